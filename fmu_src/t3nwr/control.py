@@ -1,0 +1,134 @@
+"""Controller parameters (Table 1 and the values the paper leaves out) and the control laws.
+
+x1 channel, eq. 31 (repaired): surface sigma = w1 + c1 sig(e1)^p1 with w1 = u1 - u1d, and
+    v1 = u1d' - c1 p1 |e1|^(p1-1) w1 - k1 sig(sigma)^p1
+(the paper prints 2 for c1 p1 = 3 and a bare x1e^-0.4; powers are sign-preserving and guarded).
+
+x2/x3 channel, eqs. 41-47 (repaired, see docs/paper-deviations.md): the printed first surface
+psi1 = x2e + x3e has unstable zero dynamics (SCENARIO.md, defect 1).  We take x3e as the
+output of the chain x3e -> x2e -> u2 -> v2 (relative degree 3) and normalise it by the
+channel gain g_d = u1d + df/dx2(xd) of the reference model (eq. 54), whose sign follows the
+true gain g along the path:
+    psi1 = x3e / g_d
+    psi2 = psi1' + rho1 sig(psi1)^(a1/b1)
+    psi3 = psi2' + rho2 sig(psi2)^(a2/b2)  (+ s_weight * s; the paper's + s, off by default)
+and v2 = u2' makes psi3' = -delta psi3 - zeta sig(psi3)^(a3/b3) (eq. 47).  The derivatives come
+from the estimator and the model:
+    x3e'  = x2 u1 - x2d u1d + f_hat + phi_hat - f(xd)                (eq. 28; T3-FLS + observer)
+    x3e'' = (u1 + df/dx2) x2e' + (u2d + df/dx1) x1e' + x2 (v1 - u1d') + x2e u1d'
+            + phi_hat'  (the reference model's gradient at xd; phi_hat' from a first-order
+            filter of time constant phi_filter_time; the drift of f_hat neglected)
+    x3e''' = (u1 + df/dx2)(v2 - u2d') + terms neglected (the law's robustness covers them).
+"""
+from dataclasses import dataclass, fields
+
+from .powers import sig_pow, DEFAULT_GUARD
+
+
+@dataclass
+class ControllerParams:
+    # Observer (eqs. 33-35), Table 1
+    k: float = 10.0
+    mu: float = 2.0
+    epsilon: float = 3.0
+    a0: float = 3.0
+    b0: float = 5.0
+    # Recursive terminal surfaces (eq. 41) and law (eq. 46), Table 1; a2, a3, b3 missing there
+    a1: float = 5.0
+    b1: float = 9.0
+    a2: float = 5.0
+    b2: float = 7.0
+    a3: float = 3.0
+    b3: float = 5.0
+    rho1: float = 3.0
+    rho2: float = 2.0
+    delta: float = 5.0
+    zeta: float = 1.5
+    # x1 law, eq. 31: surface e2 + 5 sig(x1e)^0.6, reaching gain 4
+    x1_surface_gain: float = 5.0
+    x1_reaching_gain: float = 4.0
+    x1_power: float = 0.6
+    # T3-FLS learning (eq. 24) as a continuous rate: theta' = learning_rate * Omega * (y - f_hat)
+    learning_rate: float = 20.0
+    # Time constant of the filter that estimates phi_hat' for the x3e'' model [s]
+    phi_filter_time: float = 0.05
+    # Guard radius of the sign-preserving powers (powers.py)
+    power_guard: float = DEFAULT_GUARD
+    # The paper's "+ s" in psi3 (eq. 41); 0 removes it (SCENARIO.md, defect 3)
+    s_weight: float = 0.0
+    # Smallest |g_u / g_d| the law divides by (the x3 channel's gain ratio, ~1 near the path)
+    min_gain_ratio: float = 0.1
+    # Ablations: feed the observer's estimate forward, use the T3-FLS, the printed surface
+    feedforward_observer: bool = True
+    use_fuzzy: bool = True
+    printed_surface: bool = False
+
+    def validate(self):
+        """Raise ValueError naming the first bad parameter."""
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool):
+                continue
+            if not isinstance(v, (int, float)) or v != v or v in (float("inf"), float("-inf")):
+                raise ValueError(f"parameter {f.name} = {v!r} is not a finite number")
+        positive = ("k", "mu", "epsilon", "a0", "b0", "a1", "b1", "a2", "b2", "a3", "b3",
+                    "rho1", "rho2", "delta", "zeta", "x1_surface_gain", "x1_reaching_gain",
+                    "x1_power", "power_guard", "min_gain_ratio", "phi_filter_time")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ValueError(f"parameter {name} = {getattr(self, name)} must be > 0")
+        for a, b in (("a0", "b0"), ("a1", "b1"), ("a2", "b2"), ("a3", "b3")):
+            if getattr(self, a) >= getattr(self, b):
+                raise ValueError(f"parameter {a} = {getattr(self, a)} must be < {b} = "
+                                 f"{getattr(self, b)} (terminal power {a}/{b} < 1)")
+        if self.x1_power >= 1:
+            raise ValueError(f"parameter x1_power = {self.x1_power} must be < 1")
+        if self.learning_rate < 0 or self.s_weight < 0:
+            raise ValueError("parameters learning_rate and s_weight must be >= 0")
+
+
+def x1_law(e1, w1, u1d_dot, p):
+    """v1 of eq. 31 (repaired); returns v1."""
+    g, dg, _ = sig_pow(e1, p.x1_power, p.power_guard)
+    sigma = w1 + p.x1_surface_gain * g
+    return (u1d_dot - p.x1_surface_gain * dg * w1
+            - p.x1_reaching_gain * sig_pow(sigma, p.x1_power, p.power_guard)[0])
+
+
+def x23_law(e3, d1, d2, gain_ratio, u2d_dot, s, p):
+    """v2 from the recursive terminal surfaces (eqs. 41-47, repaired).
+
+    e3, d1, d2: psi1 = x3e/g_d and its model derivatives x3e'/g_d, x3e''/g_d;
+    gain_ratio: g_u / g_d, the coefficient of (v2 - u2d') in psi1'''.
+    Returns v2, (psi1, psi2, psi3).
+    """
+    z0 = p.power_guard
+    psi1 = e3
+    q1, dq1, ddq1 = sig_pow(psi1, p.a1 / p.b1, z0)
+    psi2 = d1 + p.rho1 * q1
+    psi2_dot = d2 + p.rho1 * dq1 * d1
+    q2, dq2, _ = sig_pow(psi2, p.a2 / p.b2, z0)
+    psi3 = psi2_dot + p.rho2 * q2 + p.s_weight * s
+    q3 = sig_pow(psi3, p.a3 / p.b3, z0)[0]
+    known = p.rho1 * (ddq1 * d1 * d1 + dq1 * d2) + p.rho2 * dq2 * psi2_dot
+    ratio = max(gain_ratio, p.min_gain_ratio)
+    v2 = u2d_dot + (-p.delta * psi3 - p.zeta * q3 - known) / ratio
+    return v2, (psi1, psi2, psi3)
+
+
+def printed_x23_law(e2, e3, w2, e3_dot, e3_ddot_wo_v2, u2d_dot, p):
+    """Ablation: the printed surface psi1 = x2e + x3e (eq. 41) with the same reaching law.
+
+    psi1 has relative degree 2 in v2, so psi2 = psi1' + rho1 sig(psi1)^(a1/b1) is driven by
+    psi2' = -delta psi2 - zeta sig(psi2)^(a3/b3).  Its zero dynamics x3e' ~ -g x3e diverge once
+    g < 0 (SCENARIO.md, defect 1).
+    """
+    z0 = p.power_guard
+    psi1 = e2 + e3
+    d1 = w2 + e3_dot
+    q1, dq1, _ = sig_pow(psi1, p.a1 / p.b1, z0)
+    psi2 = d1 + p.rho1 * q1
+    q2 = sig_pow(psi2, p.a3 / p.b3, z0)[0]
+    # psi2' = (v2 - u2d') + x3e'' + rho1 dq1 d1  =  -delta psi2 - zeta q2
+    v2 = u2d_dot - e3_ddot_wo_v2 - p.rho1 * dq1 * d1 - p.delta * psi2 - p.zeta * q2
+    return v2, (psi1, psi2, 0.0)

@@ -1,0 +1,73 @@
+"""The chained-form robot (paper eq. 53) and its reference (eqs. 54, 56).
+
+x1' = u1,  x2' = u2,  x3' = f(x) + x2 u1 + phi(t) + unmodelled(x, t)
+f(x) = a x1 + b x2 (1 - x1^2)           (paper: a = -1, b = 3)
+phi(t) = cos(0.2 pi t) + 2 cos(0.4 sqrt(t + 1))
+
+SCENARIO.md: section 5 writes u1 x2 inside f, eqs. 27, 34, 54 add x2 u1 separately; we treat
+x2 u1 as the known chained structure and f as unknown to the controller.
+"""
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+
+@dataclass
+class ChainedModel:
+    """f of eq. 53 with its coefficients as parameters, and its gradient."""
+    linear: float = -1.0       # the -1 of f
+    coupling: float = 3.0      # the 3 of f
+
+    def f(self, x1, x2):
+        return self.linear * x1 + self.coupling * x2 * (1.0 - x1 * x1)
+
+    def grad(self, x1, x2):
+        """(df/dx1, df/dx2); f does not depend on x3."""
+        return self.linear - 2.0 * self.coupling * x1 * x2, self.coupling * (1.0 - x1 * x1)
+
+
+def paper_disturbance(t):
+    """phi(t) of eq. 53."""
+    return math.cos(0.2 * math.pi * t) + 2.0 * math.cos(0.4 * math.sqrt(t + 1.0))
+
+
+@dataclass
+class Plant:
+    """Eq. 53 with a scalable disturbance and an optional bounded unmodelled term in x3'."""
+    model: ChainedModel = None
+    disturbance_scale: float = 1.0
+    unmodelled_amplitude: float = 0.0      # adds A sin(x1 + x2) tanh(x3 / 10) to x3'
+    disturbance: object = paper_disturbance
+
+    def __post_init__(self):
+        self.model = self.model or ChainedModel()
+
+    def derivatives(self, t, x, u1, u2):
+        x1, x2, x3 = x
+        dx3 = self.model.f(x1, x2) + x2 * u1 + self.disturbance_scale * self.disturbance(t)
+        if self.unmodelled_amplitude:
+            dx3 += self.unmodelled_amplitude * math.sin(x1 + x2) * math.tanh(x3 / 10.0)
+        return np.array([u1, u2, dx3])
+
+
+@dataclass
+class Reference:
+    """Reference inputs (eq. 56) u1d = 1 - exp(-c1 t), u2d = 1 - exp(-c2 t), and the reference
+    model x1d' = u1d, x2d' = u2d, x3d' = f(xd) + x2d u1d (eq. 54)."""
+    model: ChainedModel = None
+    rate1: float = 2.0
+    rate2: float = 4.0
+
+    def __post_init__(self):
+        self.model = self.model or ChainedModel()
+
+    def inputs(self, t):
+        """(u1d, u1d', u1d''), (u2d, u2d', u2d'')."""
+        e1, e2 = math.exp(-self.rate1 * t), math.exp(-self.rate2 * t)
+        return ((1.0 - e1, self.rate1 * e1, -self.rate1 ** 2 * e1),
+                (1.0 - e2, self.rate2 * e2, -self.rate2 ** 2 * e2))
+
+    def derivatives(self, t, xd):
+        (u1d, _, _), (u2d, _, _) = self.inputs(t)
+        return np.array([u1d, u2d, self.model.f(xd[0], xd[1]) + xd[1] * u1d])

@@ -1,0 +1,24 @@
+"""Sign-preserving fractional powers with a guard at the origin.
+
+Terminal sliding-mode laws use sig(z)^p = sign(z) |z|^p with 0 < p < 1 (paper eqs. 31, 34,
+41, 46).  Its derivative p |z|^(p-1) is infinite at z = 0, which is the singular power
+x1e^-0.4 of eq. 31.  Inside |z| < z0 we replace sig(z)^p by the odd cubic A z + B z^3 that
+matches value and slope at z0, so the function is C1, monotone and its first and second
+derivatives are bounded (guard documented in docs/paper-deviations.md).
+"""
+import numpy as np
+
+DEFAULT_GUARD = 1e-3
+
+
+def sig_pow(z, p, z0=DEFAULT_GUARD):
+    """Return (g, g', g'') of the guarded sig(z)^p at scalar z."""
+    a = abs(z)
+    if a >= z0 or p >= 1.0:
+        g = np.copysign(a ** p, z) if a > 0.0 else 0.0
+        d1 = p * a ** (p - 1.0) if a > 0.0 else (1.0 if p == 1.0 else 0.0)
+        d2 = p * (p - 1.0) * a ** (p - 2.0) * np.sign(z)
+        return g, d1, d2
+    b = 0.5 * (p - 1.0) * z0 ** (p - 3.0)
+    lin = 0.5 * (3.0 - p) * z0 ** (p - 1.0)
+    return lin * z + b * z ** 3, lin + 3.0 * b * z * z, 6.0 * b * z

@@ -1,0 +1,94 @@
+"""Reference simulation: plant and controller integrated together in one process by
+fixed-step RK4 (default h = 1e-3 s), with the plant state fed to the controller continuously."""
+from dataclasses import dataclass
+import math
+import time
+
+import numpy as np
+
+from .controller import T3Controller, InitialState
+from .model import Plant
+
+PAPER_X0 = (2.5, 0.5, 0.5)
+# Table 2 of the paper: RMSE of x1e, x2e, x3e and execution time
+PAPER_TABLE2 = {
+    "predictive [39]": (1.0154, 0.2307, 0.5674, 0.1201),
+    "T3-FLC [40]": (0.6974, 0.1570, 0.7954, 0.1221),
+    "SMC [7]": (0.8064, 0.3145, 0.7874, 0.1101),
+    "proposed": (0.5014, 0.0871, 0.4871, 0.1220),
+}
+
+
+@dataclass
+class Result:
+    time: np.ndarray
+    columns: dict            # name -> array, one value per communication point
+    wall_s: float
+    ok: bool = True
+    message: str = ""
+
+    def rmse(self):
+        return {f"x{i}e": float(np.sqrt(np.mean(self.columns[f"e{i}"] ** 2))) for i in (1, 2, 3)}
+
+
+def rk4_step(rhs, t, y, h):
+    """One classical Runge-Kutta step of y' = rhs(t, y)."""
+    k1 = rhs(t, y)
+    k2 = rhs(t + 0.5 * h, y + 0.5 * h * k1)
+    k3 = rhs(t + 0.5 * h, y + 0.5 * h * k2)
+    k4 = rhs(t + h, y + h * k3)
+    return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+COLUMNS = ("x1", "x2", "x3") + T3Controller.OUTPUTS
+
+
+def simulate(controller=None, plant=None, x0=PAPER_X0, init=None, stop=20.0, step=1e-3,
+             on_row=None):
+    """Run the closed loop; returns a Result with plant states, controller outputs, errors.
+
+    on_row(t, values) is called at every communication point with the values of COLUMNS, so a
+    caller can stream results to disk while the run goes on.
+    """
+    ctrl = controller or T3Controller()
+    plant = plant or Plant()
+    n = int(round(stop / step))
+    if n < 1 or not math.isclose(n * step, stop, rel_tol=1e-9, abs_tol=1e-12):
+        raise ValueError(f"stop {stop} is not a whole number of steps {step}")
+    y = np.concatenate([np.asarray(x0, float), ctrl.initial_state(init)])
+
+    def rhs(t, y):
+        x, z = y[:3], y[3:]
+        dz, out = ctrl.evaluate(t, z, x)
+        return np.concatenate([plant.derivatives(t, x, out["u1"], out["u2"]), dz])
+
+    names = COLUMNS
+    data = np.full((n + 1, len(names)), np.nan)
+    times = np.arange(n + 1) * step
+
+    def record(k, t, y):
+        _, out = ctrl.evaluate(t, y[3:], y[:3])
+        data[k, :3] = y[:3]
+        data[k, 3:] = [out[name] for name in T3Controller.OUTPUTS]
+        if on_row is not None:
+            t_out = time.perf_counter()
+            on_row(t, data[k])
+            io_s[0] += time.perf_counter() - t_out
+
+    ok, message, last = True, "completed", n
+    io_s = [0.0]       # time spent in on_row, kept out of wall_s (INTERFACE.md)
+    start = time.perf_counter()
+    record(0, 0.0, y)
+    with np.errstate(all="raise"):
+        for k in range(n):
+            try:
+                y = rk4_step(rhs, times[k], y, step)
+                if not np.all(np.isfinite(y)):
+                    raise FloatingPointError("non-finite state")
+                record(k + 1, times[k + 1], y)
+            except (FloatingPointError, OverflowError) as exc:
+                ok, message, last = False, f"diverged at t = {times[k]:.4f} s: {exc}", k
+                break
+    wall = time.perf_counter() - start - io_s[0]
+    cols = {name: data[: last + 1, i] for i, name in enumerate(names)}
+    return Result(times[: last + 1], cols, wall, ok, message)

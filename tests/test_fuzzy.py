@@ -1,0 +1,122 @@
+"""T3-FLS (paper section 3) against its definition, written here a second time with loops."""
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from t3nwr.fuzzy import T3FLS, T3FLSConfig, SCENARIO_RANGES
+
+RNG = np.random.default_rng(7)
+
+
+def scenario_points(n):
+    lo = np.array([r[0] for r in SCENARIO_RANGES])
+    hi = np.array([r[1] for r in SCENARIO_RANGES])
+    return lo + (hi - lo) * RNG.random((n, 3))
+
+
+def plain_membership(x, c, left, right, p):
+    """1 - r^p with r the distance to the centre over the spread on that side; 0 outside."""
+    spread = left if x <= c else right
+    r = abs(x - c) / spread
+    return 0.0 if r >= 1.0 else 1.0 - r ** p
+
+
+def plain_output(fls, theta, x):
+    """Eqs. 9-16 with explicit loops: firing by product, per-level type reduction, weighting
+    by the levels.  theta blocks (eq. 19): [lo@sig_lo, lo@sig_up, up@sig_lo, up@sig_up]."""
+    x = [min(max(x[i], fls.centres[i][0]), fls.centres[i][-1]) for i in range(3)]
+    n = fls.n_slices
+    nr = fls.n_rules
+    blocks = {("lo", "siglo"): theta[:nr], ("lo", "sigup"): theta[nr:2 * nr],
+              ("up", "siglo"): theta[2 * nr:3 * nr], ("up", "sigup"): theta[3 * nr:]}
+    num = den = 0.0
+    for k, sigma in enumerate(fls.sigma):
+        side = "siglo" if k < n else "sigup"
+        p_up = fls.config.fou ** (1.0 - sigma)
+        p_lo = fls.config.fou ** -(1.0 - sigma)
+        top = bottom = 0.0
+        for l, combo in enumerate(itertools.product(*[range(len(c)) for c in fls.centres])):
+            b_up = b_lo = 1.0
+            for i, j in enumerate(combo):
+                args = (x[i], fls.centres[i][j], fls.left[i][j], fls.right[i][j])
+                b_up *= plain_membership(*args, p_up)
+                b_lo *= plain_membership(*args, p_lo)
+            top += b_up * blocks[("up", side)][l] + b_lo * blocks[("lo", side)][l]
+            bottom += b_up + b_lo
+        num += sigma * top / bottom          # eq. 14 with l_i of eqs. 15, 16
+        den += sigma
+    return num / den
+
+
+@pytest.mark.parametrize("sets_per_input,n_slices", [(3, 2), (3, 3), (4, 2), (5, 1)])
+def test_theta_omega_equals_plain_type_reduction(sets_per_input, n_slices):
+    fls = T3FLS(T3FLSConfig(sets_per_input=sets_per_input, n_slices=n_slices))
+    for x in scenario_points(20):
+        theta = RNG.normal(0.0, 1e3, fls.n_params)
+        f, om = fls.output(theta, x)
+        assert f == pytest.approx(plain_output(fls, theta, x), rel=1e-12, abs=1e-12 * 1e3)
+        assert om.sum() == pytest.approx(1.0, abs=1e-12)
+
+
+def test_output_lies_between_rule_consequents():
+    fls = T3FLS()
+    for x in scenario_points(200):
+        theta = RNG.normal(0.0, 10.0, fls.n_params)
+        f, _ = fls.output(theta, x)
+        assert theta.min() - 1e-12 <= f <= theta.max() + 1e-12
+
+
+def test_memberships_bounded_ordered_one_at_centre_zero_outside():
+    fls = T3FLS(T3FLSConfig(n_slices=3, fou=3.0))
+    for i in range(3):
+        c, left, right = fls.centres[i], fls.left[i], fls.right[i]
+        lo_x, hi_x = c[0] - 2 * left[0], c[-1] + 2 * right[-1]
+        for xi in np.linspace(lo_x, hi_x, 401):
+            up, lo = fls.memberships(i, xi)
+            assert np.all((0.0 <= lo) & (lo <= up) & (up <= 1.0))
+            outside = (xi <= c - left) | (xi >= c + right)
+            assert np.all(up[:, outside] == 0.0) and np.all(lo[:, outside] == 0.0)
+        for j, cj in enumerate(c):
+            up, lo = fls.memberships(i, cj)
+            assert np.all(up[:, j] == 1.0) and np.all(lo[:, j] == 1.0)
+
+
+def test_footprint_is_strict_below_top_level():
+    """Type-3, not type-1: below sigma = 1 the lower membership is strictly under the upper."""
+    fls = T3FLS()
+    c, left = fls.centres[0], fls.left[0]
+    up, lo = fls.memberships(0, c[1] - 0.5 * left[1])
+    below_top = fls.sigma < 1.0
+    assert np.all(lo[below_top, 1] < up[below_top, 1])
+
+
+def test_eq24_learning_cuts_rmse_tenfold_over_scenario_range():
+    """Offline learning with eq. 24 of f(x) = -x1 + 3 x2 (1 - x1^2)."""
+    fls = T3FLS()
+
+    def f(x):
+        return -x[:, 0] + 3.0 * x[:, 1] * (1.0 - x[:, 0] ** 2)
+
+    def points(n):   # the reference's range: x1d 2..22, x2d 0..20, x3d -1.2e5..0
+        return np.column_stack([RNG.uniform(2, 22, n), RNG.uniform(0, 20, n),
+                                RNG.uniform(-1.2e5, 0, n)])
+
+    def rmse(theta, xs):
+        return math.sqrt(np.mean([(fls.output(theta, x)[0] - y) ** 2 for x, y in zip(xs, f(xs))]))
+
+    train, test = points(3000), points(500)
+    theta = np.zeros(fls.n_params)
+    before = rmse(theta, test)
+    for x, y in zip(train, f(train)):
+        y_hat, om = fls.output(theta, x)
+        fls.learn(theta, om, y - y_hat, 1.0)
+    assert rmse(theta, test) < before / 10.0
+
+
+def test_bad_configuration_is_refused():
+    with pytest.raises(ValueError, match="fou"):
+        T3FLS(T3FLSConfig(fou=0.5))
+    with pytest.raises(ValueError, match="spreads"):
+        T3FLS(T3FLSConfig(sets=[([0, 1], [1, 0], [1, 1])] * 3))
