@@ -49,7 +49,7 @@ class ControllerParams:
     x1_reaching_gain: float = 4.0
     x1_power: float = 0.6
     # T3-FLS learning (eq. 24) as a continuous rate: theta' = learning_rate * Omega * (y - f_hat)
-    learning_rate: float = 20.0
+    learning_rate: float = 5.0
     # Time constant of the filter that estimates phi_hat' for the x3e'' model [s]
     phi_filter_time: float = 0.05
     # Guard radius of the sign-preserving powers (powers.py)

@@ -79,7 +79,7 @@ def simulate(controller=None, plant=None, x0=PAPER_X0, init=None, stop=20.0, ste
     io_s = [0.0]       # time spent in on_row, kept out of wall_s (INTERFACE.md)
     start = time.perf_counter()
     record(0, 0.0, y)
-    with np.errstate(all="raise"):
+    with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
         for k in range(n):
             try:
                 y = rk4_step(rhs, times[k], y, step)
