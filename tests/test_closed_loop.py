@@ -1,13 +1,12 @@
 """The closed loop of the reference simulation on the paper scenario and on plants the
 controller was not tuned for, with the controller's default parameters."""
-import math
-
 import numpy as np
 import pytest
 
 from t3nwr.control import ControllerParams
 from t3nwr.controller import T3Controller
-from t3nwr.model import ChainedModel, Plant
+from t3nwr.model import Plant
+from t3nwr.scenarios import unseen_plants
 from t3nwr.simulate import PAPER_TABLE2, simulate
 
 PAPER = dict(zip(("x1e", "x2e", "x3e"), PAPER_TABLE2["proposed"][:3]))
@@ -47,23 +46,13 @@ def test_paper_scenario_errors_below_0p1_after_10s(paper_run):
     assert max(late_max(paper_run, 19.0)) < 0.02
 
 
-UNSEEN = {
-    "linear coefficient -1.3": dict(plant=Plant(ChainedModel(linear=-1.3))),
-    "linear coefficient -0.7": dict(plant=Plant(ChainedModel(linear=-0.7))),
-    "disturbance x2": dict(plant=Plant(disturbance_scale=2.0)),
-    "disturbance x-2": dict(plant=Plant(disturbance_scale=-2.0)),
-    "6 sin(0.6 t)": dict(plant=Plant(disturbance=lambda t: 6.0 * math.sin(0.6 * t))),
-    "3 sin(0.5 t) + 3 cos(0.3 t)": dict(
-        plant=Plant(disturbance=lambda t: 3.0 * math.sin(0.5 * t) + 3.0 * math.cos(0.3 * t))),
-    "unmodelled term 0.5": dict(plant=Plant(unmodelled_amplitude=0.5)),
-    "x0 one above": dict(plant=Plant(), x0=(3.5, 1.5, 1.5)),
-    "x0 one below": dict(plant=Plant(), x0=(1.5, -0.5, -0.5)),
-}
+UNSEEN = unseen_plants()
 
 
 @pytest.mark.parametrize("case", list(UNSEEN))
 def test_unseen_plant_tracks_with_default_parameters(case):
-    r = simulate(T3Controller(), stop=20.0, step=1e-3, **UNSEEN[case])
+    plant, x0 = UNSEEN[case]
+    r = simulate(T3Controller(), plant, x0=x0, stop=20.0, step=1e-3)
     assert r.ok, r.message
     assert max(late_max(r)) < 0.1, late_max(r)
 
