@@ -44,7 +44,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     with ProcessPoolExecutor(max_workers=2) as pool:
         rows = dict(pool.map(run_variant, VARIANTS))
-    print(f"| variant | x1e | x2e | x3e | max abs e after 10 s | ended |")
+    print("| variant | x1e | x2e | x3e | max abs e after 10 s | ended |")
     print("| --- | --- | --- | --- | --- | --- |")
     for name, row in rows.items():
         cells = " | ".join(f"{row['rmse'][k]:.4g}" for k in ("x1e", "x2e", "x3e"))

@@ -4,8 +4,8 @@
                             [--set fmu.var=value ...]
 """
 import argparse
-import json
 import math
+import signal
 import sys
 from pathlib import Path
 
@@ -57,6 +57,8 @@ def main(argv=None):
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
 
+    # Ctrl-C ends the run cleanly (files finished) even where SIGINT was inherited as ignored.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     writer = ResultWriter(args.out, reference_engine.column_names(),
                           ["controller.e1", "controller.e2", "controller.e3"])
     result, ended = None, "completed"

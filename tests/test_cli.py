@@ -47,3 +47,25 @@ def test_unknown_variable_is_named(tmp_path):
 def test_bad_step_is_refused(tmp_path):
     r = cosim("--engine", "reference", "--out", str(tmp_path), "--step", "-1")
     assert r.returncode != 0 and "--step" in r.stderr
+
+
+def test_ctrl_c_keeps_results_written_so_far(tmp_path):
+    import signal
+    import time
+    proc = subprocess.Popen([sys.executable, str(ROOT / "harness" / "cosim.py"), "--engine",
+                             "reference", "--out", str(tmp_path), "--no-plots"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    csv_path = tmp_path / "results.csv"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:    # rows reach the file while the run goes on
+        if csv_path.exists() and csv_path.stat().st_size > 50_000:
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["ended"].startswith("interrupted") and 0 < m["last_time"] < 20.0
+    with open(csv_path) as fh:
+        rows = list(csv.reader(fh))
+    assert len(rows) - 1 == m["rows"] and float(rows[-1][0]) == m["last_time"]

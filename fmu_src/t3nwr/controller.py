@@ -11,8 +11,7 @@ expansion about the reference state (`f_prior = "reference"`):
     f_hat(x) = f(xd) + grad f(xd) . (x - xd) + T3(x)
 which uses only the reference model of eq. 54, never the plant's f (docs/paper-deviations.md).
 """
-from dataclasses import dataclass, field
-import math
+from dataclasses import dataclass
 
 import numpy as np
 

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from .controller import T3Controller, InitialState
+from .controller import T3Controller
 from .model import Plant
 
 PAPER_X0 = (2.5, 0.5, 0.5)
