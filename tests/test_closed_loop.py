@@ -69,3 +69,13 @@ def test_observer_feedforward_is_what_makes_x3e_small(paper_run):
     assert r.ok
     assert r.rmse()["x3e"] > 1.5 * paper_run.rmse()["x3e"]
     assert late_max(r)[2] > 2.0 * late_max(paper_run)[2]
+
+
+def test_reference_through_zero_channel_gain_stays_finite():
+    """From x1d(0) = 0 the x3 channel's gain g_d = u1d + 3 (1 - x1d^2) crosses zero near
+    x1d = 1.2: uncontrollable there, but the law must stay finite (min_channel_gain)."""
+    from t3nwr.controller import InitialState
+    r = simulate(T3Controller(), Plant(), x0=(0.3, 0.2, 0.2),
+                 init=InitialState(xd=(0.0, 0.0, 0.0)), stop=3.0)
+    assert r.ok, r.message
+    assert all(np.all(np.isfinite(c)) for c in r.columns.values())

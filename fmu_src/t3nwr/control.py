@@ -56,6 +56,8 @@ class ControllerParams:
     power_guard: float = DEFAULT_GUARD
     # The paper's "+ s" in psi3 (eq. 41); 0 removes it (SCENARIO.md, defect 3)
     s_weight: float = 0.0
+    # Smallest |g_d| the surfaces divide by (|g_d| >= 9 along the paper's reference)
+    min_channel_gain: float = 1.0
     # Smallest |g_u / g_d| the law divides by (the x3 channel's gain ratio, ~1 near the path)
     min_gain_ratio: float = 0.1
     # Ablations: feed the observer's estimate forward, use the T3-FLS, the printed surface
@@ -73,7 +75,7 @@ class ControllerParams:
                 raise ValueError(f"parameter {f.name} = {v!r} is not a finite number")
         positive = ("k", "mu", "epsilon", "a0", "b0", "a1", "b1", "a2", "b2", "a3", "b3",
                     "rho1", "rho2", "delta", "zeta", "x1_surface_gain", "x1_reaching_gain",
-                    "x1_power", "power_guard", "min_gain_ratio", "phi_filter_time")
+                    "x1_power", "power_guard", "min_gain_ratio", "phi_filter_time", "min_channel_gain")
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"parameter {name} = {getattr(self, name)} must be > 0")

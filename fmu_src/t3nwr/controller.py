@@ -13,6 +13,8 @@ which uses only the reference model of eq. 54, never the plant's f (docs/paper-d
 """
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 
 from .control import ControllerParams, x1_law, x23_law, printed_x23_law
@@ -60,7 +62,7 @@ class T3Controller:
         u1, u2, eta = z[0], z[1], z[2]
         xd = z[3:6]
         theta = z[N_FIXED:]
-        (u1d, du1d, ddu1d), (u2d, du2d, _) = self.ref.inputs(t)
+        (u1d, du1d, _), (u2d, du2d, _) = self.ref.inputs(t)
         e1, e2, e3 = x[0] - xd[0], x[1] - xd[1], x[2] - xd[2]
         w1, w2 = u1 - u1d, u2 - u2d
         model = self.ref.model
@@ -89,7 +91,10 @@ class T3Controller:
         if p.printed_surface:
             v2, psi = printed_x23_law(e2, e3, w2, e3_dot, e3_ddot, du2d, p)
         else:
+            # The x3 channel's gain along the reference; where a reference makes it cross 0
+            # the channel is uncontrollable, and the floor keeps the law finite there.
             g_d = u1d + fx2_d
+            g_d = math.copysign(max(abs(g_d), p.min_channel_gain), g_d)
             v2, psi = x23_law(e3 / g_d, e3_dot / g_d, e3_ddot / g_d, g_u / g_d, du2d, s, p)
 
         dz = np.empty_like(z)
