@@ -4,15 +4,12 @@
     python harness/ablations.py [--out DIR]      (writes DIR/ablations.json)
 """
 import argparse
-import json
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from harness.report import run_table, summarise  # noqa: E402
 from t3nwr.control import ControllerParams  # noqa: E402
 from t3nwr.controller import T3Controller  # noqa: E402
 from t3nwr.simulate import simulate  # noqa: E402
@@ -27,30 +24,17 @@ VARIANTS = {
 }
 
 
-def run_variant(name):
+def run_case(name):
     overrides, prior = VARIANTS[name]
     r = simulate(T3Controller(ControllerParams(**overrides), f_prior=prior), stop=20.0, step=1e-3)
-    late = r.time >= 10.0
-    with np.errstate(all="ignore"):
-        rmse = r.rmse()
-        late_max = max(float(np.max(np.abs(r.columns[f"e{i}"][late]))) for i in (1, 2, 3)) \
-            if r.ok else float("nan")
-    return name, {"ok": r.ok, "ended": r.message, "rmse": rmse, "late_max_abs_e": late_max}
+    return name, summarise(r)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out")
     args = ap.parse_args(argv)
-    with ProcessPoolExecutor(max_workers=2) as pool:
-        rows = dict(pool.map(run_variant, VARIANTS))
-    print("| variant | x1e | x2e | x3e | max abs e after 10 s | ended |")
-    print("| --- | --- | --- | --- | --- | --- |")
-    for name, row in rows.items():
-        cells = " | ".join(f"{row['rmse'][k]:.4g}" for k in ("x1e", "x2e", "x3e"))
-        print(f"| {name} | {cells} | {row['late_max_abs_e']:.3g} | {row['ended']} |")
-    Path(args.out).mkdir(parents=True, exist_ok=True)
-    (Path(args.out) / "ablations.json").write_text(json.dumps(rows, indent=2, default=str))
+    run_table(run_case, VARIANTS, "variant", Path(args.out) / "ablations.json")
 
 
 if __name__ == "__main__":

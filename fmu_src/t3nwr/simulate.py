@@ -28,7 +28,16 @@ class Result:
     message: str = ""
 
     def rmse(self):
-        return {f"x{i}e": float(np.sqrt(np.mean(self.columns[f"e{i}"] ** 2))) for i in (1, 2, 3)}
+        with np.errstate(over="ignore"):
+            return {f"x{i}e": float(np.sqrt(np.mean(self.columns[f"e{i}"] ** 2)))
+                    for i in (1, 2, 3)}
+
+    def max_abs_error(self, t_from=10.0):
+        """Largest |e_i| over i = 1..3 from t_from on (NaN if the run ended before)."""
+        late = self.time >= t_from
+        if not self.ok or not late.any():
+            return float("nan")
+        return max(float(np.max(np.abs(self.columns[f"e{i}"][late]))) for i in (1, 2, 3))
 
 
 def rk4_step(rhs, t, y, h):
