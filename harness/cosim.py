@@ -53,7 +53,7 @@ def main(argv=None):
         ap.error(f"--stop {args.stop}: must be a positive finite number")
     settings = parse_set(args.set)
     try:
-        reference_engine.build(settings)
+        built = reference_engine.build(settings)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
 
@@ -63,7 +63,7 @@ def main(argv=None):
                           ["controller.e1", "controller.e2", "controller.e3"])
     result, ended = None, "completed"
     try:
-        result = reference_engine.run(settings, args.stop, args.step, writer.append)
+        result = reference_engine.run(built, args.stop, args.step, writer.append)
         ended = "completed" if result.ok else result.message
     except ValueError as exc:
         ended = f"error: {exc}"

@@ -51,6 +51,7 @@ def build(settings):
     return T3Controller(params), plant, tuple(x0), init
 
 
-def run(settings, stop, step, on_row):
-    controller, plant, x0, init = build(settings)
+def run(built, stop, step, on_row):
+    """Run the closed loop for the (controller, plant, x0, init) that build() returned."""
+    controller, plant, x0, init = built
     return simulate(controller, plant, x0=x0, init=init, stop=stop, step=step, on_row=on_row)

@@ -12,7 +12,6 @@ expansion about the reference state (`f_prior = "reference"`):
 which uses only the reference model of eq. 54, never the plant's f (docs/paper-deviations.md).
 """
 from dataclasses import dataclass
-
 import math
 
 import numpy as np
