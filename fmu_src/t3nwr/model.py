@@ -32,6 +32,14 @@ def paper_disturbance(t):
     return math.cos(0.2 * math.pi * t) + 2.0 * math.cos(0.4 * math.sqrt(t + 1.0))
 
 
+def paper_plus_sine(scale=1.0, amplitude=0.0, frequency=0.0, phase=0.0):
+    """phi(t) of eq. 53 times scale, plus A sin(w t + phase): the disturbances of the unseen
+    plant cases, as one callable (the FMU and the reference engine build it the same way)."""
+    def disturbance(t):
+        return scale * paper_disturbance(t) + amplitude * math.sin(frequency * t + phase)
+    return disturbance
+
+
 @dataclass
 class Plant:
     """Eq. 53 with a scalable disturbance and an optional bounded unmodelled term in x3'."""

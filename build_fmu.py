@@ -1,0 +1,144 @@
+"""Build every FMU of the project into dist/ (or --out DIR) and validate each.
+
+    python build_fmu.py [--out DIR] [--force]
+
+Each FMU is built by pythonfmu from its script in fmu_src/ with the algorithm package t3nwr
+and the shared wrapper base bundled in its resources.  Then the model description gets what
+pythonfmu leaves out: unit definitions and units on every Real, and
+ModelStructure/InitialUnknowns.  `fmpy validate` must then report no problem.  An FMU whose
+bundled sources match fmu_src/ (a hash kept in its resources) is not rebuilt.
+"""
+import argparse
+import hashlib
+import importlib
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+SRC = ROOT / "fmu_src"
+DIST = ROOT / "dist"
+# script in fmu_src -> model name (the class pythonfmu finds in it)
+FMUS = {"t3_controller_fmu.py": "T3Controller", "nwr_plant_fmu.py": "NWRPlant"}
+SHARED = ("t3nwr", "nwr_fmu_base.py")
+HASH_ENTRY = "resources/source_hash.txt"
+# the SI base-unit exponents of the units our FMUs use
+UNITS = {"1": {}, "s": {"s": "1"}, "1/s": {"s": "-1"}, "1/s2": {"s": "-2"},
+         "rad": {"rad": "1"}, "rad/s": {"rad": "1", "s": "-1"}}
+
+
+def source_hash():
+    """Hash of every file that goes into the FMUs (and of this build script)."""
+    digest = hashlib.sha256()
+    files = [SRC / name for name in FMUS] + [Path(__file__).resolve()]
+    files += sorted((SRC / "t3nwr").rglob("*.py")) + [SRC / "nwr_fmu_base.py"]
+    for path in files:
+        digest.update(path.relative_to(ROOT).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def is_current(fmu_path, digest):
+    try:
+        with zipfile.ZipFile(fmu_path) as zf:
+            return zf.read(HASH_ENTRY).decode() == digest
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return False
+
+
+def slave_units(script):
+    """{variable name: unit} from the slave class of a script (its add_real calls)."""
+    sys.path.insert(0, str(SRC))
+    try:
+        module = importlib.import_module(Path(script).stem)
+        return getattr(module, FMUS[script])(instance_name="build").units
+    finally:
+        sys.path.remove(str(SRC))
+
+
+def complete_model_description(xml_bytes, units):
+    """Add UnitDefinitions, a unit on each Real, and ModelStructure/InitialUnknowns."""
+    root = ET.fromstring(xml_bytes)
+    unit_defs = ET.Element("UnitDefinitions")
+    for name in sorted(set(units.values())):
+        unit = ET.SubElement(unit_defs, "Unit", name=name)
+        if UNITS[name]:
+            ET.SubElement(unit, "BaseUnit", UNITS[name])
+    root.insert(list(root).index(root.find("CoSimulation")) + 1, unit_defs)
+    outputs = []
+    for index, var in enumerate(root.find("ModelVariables"), start=1):
+        real = var.find("Real")
+        if real is not None:
+            real.set("unit", units[var.get("name")])
+        if var.get("causality") == "output":
+            outputs.append(index)
+    structure = root.find("ModelStructure")
+    initial = ET.SubElement(structure, "InitialUnknowns")
+    for index in outputs:       # outputs are calculated at initialisation from the parameters
+        ET.SubElement(initial, "Unknown", index=str(index))
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def build_one(script, out_dir, digest):
+    from pythonfmu import FmuBuilder
+
+    with tempfile.TemporaryDirectory(prefix="t3nwr_build_") as tmp:
+        raw = FmuBuilder.build_FMU(SRC / script, dest=tmp,
+                                   project_files=[SRC / name for name in SHARED],
+                                   canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        target = Path(out_dir) / raw.name
+        units = slave_units(script)
+        with zipfile.ZipFile(raw) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
+            for item in src.infolist():
+                data = src.read(item.filename)
+                if item.filename == "modelDescription.xml":
+                    data = complete_model_description(data, units)
+                dst.writestr(item.filename, data)
+            dst.writestr(HASH_ENTRY, digest)
+    return target
+
+
+def validate(fmu_path):
+    from fmpy.validation import validate_fmu
+
+    problems = validate_fmu(str(fmu_path))
+    if problems:
+        raise RuntimeError(f"{fmu_path.name} fails validation:\n  " + "\n  ".join(problems))
+
+
+def build_all(out_dir=DIST, force=False, quiet=False):
+    """Build (when missing, stale or forced) and validate every FMU; return their paths."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    digest, paths = source_hash(), []
+    for script, model in FMUS.items():
+        path = out_dir / f"{model}.fmu"
+        if force or not is_current(path, digest):
+            path = build_one(script, out_dir, digest)
+            validate(path)
+            if not quiet:
+                print(f"built {path} ({path.stat().st_size // 1024} KiB), fmpy validate: no problems")
+        elif not quiet:
+            print(f"up to date: {path}")
+        paths.append(path)
+    return paths
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(DIST), help="output folder (default dist/)")
+    ap.add_argument("--force", action="store_true", help="rebuild even when up to date")
+    args = ap.parse_args(argv)
+    try:
+        build_all(args.out, force=args.force)
+    except (RuntimeError, ValueError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

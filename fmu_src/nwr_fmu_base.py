@@ -1,0 +1,133 @@
+"""What the project's pythonfmu slaves share (no mathematics here: that is t3nwr's).
+
+* Variables registered with a unit and a description; build_fmu.py writes the units into
+  modelDescription.xml, which pythonfmu does not.
+* Errors never escape into the FMI layer: under pythonfmu 0.7 an exception becomes fmi2Fatal,
+  so a bad parameter, input or step is logged at error level and do_step returns False
+  (fmi2Discard) until the cause is fixed or the instance is reset (../shared/INTERFACE.md).
+* FMU state covers every registered variable and the numpy arrays named in STATE_ARRAYS, as
+  plain lists of floats: JSON-serialisable and restored bit for bit.
+"""
+import math
+
+import numpy as np
+from pythonfmu import (Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave,
+                       Fmi2Variability, Real)
+from pythonfmu.enums import Fmi2Status
+
+_VARIABILITY = {Fmi2Causality.parameter: Fmi2Variability.fixed,
+                Fmi2Causality.input: Fmi2Variability.continuous,
+                Fmi2Causality.output: Fmi2Variability.continuous}
+
+
+class NWRSlave(Fmi2Slave):
+    """Base of the project's FMUs: time keeping, checks, logging and state."""
+
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0, step_size=1e-3)
+    author = "t3nwr project"
+    license = "MIT"
+    STATE_ARRAYS = ()          # names of numpy-array attributes that belong to the FMU state
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.units = {}
+        self.inputs = []
+        self.time = 0.0
+        self.fault = ""        # why the instance can not step; "" when it can
+        self.initialised = False
+
+    # --- variables -----------------------------------------------------------------------
+    def add_real(self, name, causality, unit, description, getter=None, setter=None):
+        """Register a Real; parameters are fixed (set before the run), inputs and outputs
+        continuous.  Parameters and inputs need the attribute `name` to exist (its value is
+        the start value)."""
+        initial = Fmi2Initial.calculated if causality == Fmi2Causality.output else None
+        self.register_variable(Real(name, causality=causality, variability=_VARIABILITY[causality],
+                                    initial=initial, description=description,
+                                    getter=getter, setter=setter))
+        self.units[name] = unit
+        if causality == Fmi2Causality.input:
+            self.inputs.append(name)
+
+    def add_bool_parameter(self, name, description, setter=None):
+        self.register_variable(Boolean(name, causality=Fmi2Causality.parameter,
+                                       variability=Fmi2Variability.fixed,
+                                       description=description, setter=setter))
+
+    # --- FMI calls -------------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self.time = float(start_time)
+
+    def exit_initialization_mode(self):
+        self.initialised = True
+        self.fault = self.configure()
+        if self.fault:
+            self.log_error(self.fault)
+
+    def do_step(self, current_time, step_size):
+        problem = self.fault or self.step_problem(current_time, step_size) or self.input_problem()
+        if problem:
+            self.log_error(problem, current_time)
+            return False
+        try:
+            with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
+                problem = self.advance(current_time, step_size)
+        except Exception as exc:        # noqa: BLE001: any escape would be fmi2Fatal
+            problem = f"step failed: {type(exc).__name__}: {exc}"
+        if problem:
+            self.log_error(f"step from t = {current_time:.6g} s with h = {step_size:.6g} s "
+                           f"discarded: {problem}", current_time)
+            return False
+        self.time = current_time + step_size
+        return True
+
+    # --- what subclasses provide -----------------------------------------------------------
+    def configure(self):
+        """Build the model from the parameters; return '' or what is wrong with them."""
+        return ""
+
+    def advance(self, t, h):
+        """Integrate over [t, t + h]; commit only on success; return '' or the problem."""
+        raise NotImplementedError
+
+    # --- checks ----------------------------------------------------------------------------
+    def step_problem(self, t, h):
+        if not self.initialised:
+            return "doStep called before exitInitializationMode"
+        if not (math.isfinite(h) and h > 0):
+            return f"bad communication step h = {h!r}: must be finite and > 0"
+        if not math.isfinite(t) or abs(t - self.time) > 1e-9 * max(1.0, abs(t)) + 1e-6 * h:
+            return (f"doStep at t = {t!r} s, but this instance is at t = {self.time!r} s "
+                    "(steps must follow each other; use set FMU state to go back)")
+        return ""
+
+    def input_problem(self):
+        for name in self.inputs:
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                return f"input {name} = {value!r} is not finite"
+        return ""
+
+    def log_error(self, message, t=None):
+        when = self.time if t is None else t
+        self.log(f"{self.modelName} '{self.instance_name}' at t = {when:.6g} s: {message}",
+                 Fmi2Status.error)
+
+    # --- FMU state -------------------------------------------------------------------------
+    def _get_fmu_state(self):
+        state = {var.name: getattr(self, var.name) for var in self.vars.values()
+                 if var.causality != Fmi2Causality.output}
+        for name in self.STATE_ARRAYS:
+            state[name] = np.asarray(getattr(self, name), float).tolist()
+        state.update(time=self.time, fault=self.fault, initialised=self.initialised)
+        return state
+
+    def _set_fmu_state(self, state):
+        for name, value in state.items():
+            if name in self.STATE_ARRAYS:
+                value = np.array(value, float)
+            setattr(self, name, value)
+        self.state_restored()
+
+    def state_restored(self):
+        """Drop anything cached from the state before a set FMU state."""

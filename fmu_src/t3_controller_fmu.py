@@ -1,0 +1,196 @@
+"""T3Controller.fmu: the paper's proposed controller (t3nwr.controller.T3Controller) as an
+FMI 2.0 co-simulation slave.  Variable names follow ../shared/INTERFACE.md.
+
+do_step(t, h) integrates the controller's own states (u1, u2, eta, the reference xd, the
+observer filter and the T3-FLS parameters) over [t, t + h] by RK4 substeps, holding the sampled
+tracking error e_k = x_k - xd(t_k): inside the step the measurement is taken as
+x(tau) = xd(tau) + e_k, so measurement and reference stay at the same instant while the
+reference moves (SCENARIO.md, defect 7).  `input_sample_lead` says when x_k was measured:
+0 at t (Jacobi, controller-first Gauss-Seidel: the FMI convention), 1 at t + h (a master that
+steps the plant first and passes its new state to this step).
+"""
+from dataclasses import fields, replace
+import math
+
+import numpy as np
+from pythonfmu import Fmi2Causality
+
+from nwr_fmu_base import NWRSlave
+from t3nwr.control import ControllerParams
+from t3nwr.controller import InitialState, T3Controller as ControlLaw
+from t3nwr.simulate import PAPER_X0, rk4_step
+
+P, IN, OUT = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
+
+PARAMETERS = {   # name: (unit, description); defaults are ControllerParams'
+    "k": ("1", "observer gain k (eqs. 33-35, Table 1)"),
+    "mu": ("1/s", "observer switching gain mu (eq. 34, Table 1)"),
+    "epsilon": ("1", "observer power gain epsilon (eq. 34, Table 1)"),
+    "a0": ("1", "observer power numerator a0 (eq. 34, Table 1), a0 < b0"),
+    "b0": ("1", "observer power denominator b0 (Table 1)"),
+    "a1": ("1", "surface power numerator a1 (eq. 41, Table 1), a1 < b1"),
+    "b1": ("1", "surface power denominator b1 (eq. 41, Table 1)"),
+    "a2": ("1", "surface power numerator a2 (eq. 41; missing in Table 1), a2 < b2"),
+    "b2": ("1", "surface power denominator b2 (eq. 41, Table 1)"),
+    "a3": ("1", "reaching-law power numerator a3 (eq. 46; missing in Table 1), a3 < b3"),
+    "b3": ("1", "reaching-law power denominator b3 (eq. 46; missing in Table 1)"),
+    "rho1": ("1/s", "surface gain rho1 (eq. 41, Table 1)"),
+    "rho2": ("1/s", "surface gain rho2 (eq. 41, Table 1)"),
+    "delta": ("1/s", "reaching-law gain delta (eq. 46, Table 1)"),
+    "zeta": ("1/s", "reaching-law power gain zeta (eq. 46, Table 1)"),
+    "x1_surface_gain": ("1", "x1 surface gain c1 in w1 + c1 sig(x1e)^p1 (eq. 31)"),
+    "x1_reaching_gain": ("1/s", "x1 reaching gain k1 (eq. 31)"),
+    "x1_power": ("1", "x1 surface power p1 (eq. 31), 0 < p1 < 1"),
+    "learning_rate": ("1/s", "T3-FLS learning rate (eq. 24, continuous time)"),
+    "phi_filter_time": ("s", "time constant of the filter estimating phi_hat'"),
+    "power_guard": ("1", "radius of the C1 guard of the sign-preserving powers"),
+    "s_weight": ("1", "weight of the paper's + s in psi3 (eq. 41); 0 removes it"),
+    "min_channel_gain": ("1/s", "smallest |g_d| the x3 surfaces divide by"),
+    "min_gain_ratio": ("1", "smallest g_u/g_d the x3 law divides by"),
+}
+SWITCHES = {
+    "feedforward_observer": "feed the observer's disturbance estimate forward (x3 channel)",
+    "use_fuzzy": "use the T3-FLS estimate of f (off: reference-model prior only)",
+    "printed_surface": "ablation: the printed surface psi1 = x2e + x3e of eq. 41 (diverges)",
+}
+INITIAL = {   # name: (InitialState field or xd index, unit, description)
+    "u1_start": ("u1", "1/s", "u1(0) (section 5: 3)"),
+    "u2_start": ("u2", "1/s", "u2(0) (section 5: -2)"),
+    "eta_start": ("eta", "1", "observer state eta(0) (section 5: 0.6)"),
+    "x1d_start": (0, "1", "reference x1d(0)"),
+    "x2d_start": (1, "1", "reference x2d(0)"),
+    "x3d_start": (2, "1", "reference x3d(0)"),
+}
+OUTPUTS = {
+    "u1": ("1/s", "control input u1 for the plant"),
+    "u2": ("1/s", "control input u2 for the plant"),
+    "x1d": ("1", "reference x1d (eqs. 54, 56)"),
+    "x2d": ("1", "reference x2d (eqs. 54, 56)"),
+    "x3d": ("1", "reference x3d (eqs. 54, 56)"),
+    "e1": ("1", "tracking error x1 - x1d"),
+    "e2": ("1", "tracking error x2 - x2d"),
+    "e3": ("1", "tracking error x3 - x3d"),
+    "s": ("1", "observer surface s = eta - x3 (eq. 33)"),
+    "psi1": ("1", "first sliding surface (eq. 41, repaired: x3e / g_d)"),
+    "psi2": ("1/s", "second sliding surface (eq. 41)"),
+    "psi3": ("1/s2", "third sliding surface (eq. 41)"),
+    "f_hat": ("1/s", "estimate of f: reference-model prior plus T3-FLS"),
+    "phi_hat": ("1/s", "observer's disturbance estimate (eq. 35)"),
+    "v1": ("1/s2", "u1' from the x1 law (eq. 31)"),
+    "v2": ("1/s2", "u2' from the x2/x3 law (eq. 46, repaired)"),
+}
+
+
+class T3Controller(NWRSlave):
+    """Observer-based type-3 fuzzy terminal sliding-mode tracking controller."""
+
+    description = ("Observer-based type-3 fuzzy terminal sliding-mode controller for the "
+                   "chained-form wheeled robot (inputs x, outputs u)")
+    STATE_ARRAYS = ("z",)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        defaults, init = ControllerParams(), InitialState()
+        for name, (unit, doc) in PARAMETERS.items():
+            setattr(self, name, float(getattr(defaults, name)))
+            self.add_real(name, P, unit, doc)
+        for name, doc in SWITCHES.items():
+            setattr(self, name, bool(getattr(defaults, name)))
+            self.add_bool_parameter(name, doc)
+        for name, (field, unit, doc) in INITIAL.items():
+            setattr(self, name, float(init.xd[field] if isinstance(field, int)
+                                      else getattr(init, field)))
+            self.add_real(name, P, unit, doc)
+        self.max_internal_step = 1e-3
+        self.add_real("max_internal_step", P, "s", "largest RK4 substep inside a doStep")
+        self.input_sample_lead = 0.0
+        self.add_real("input_sample_lead", P, "1",
+                      "when the x set before doStep(t, h) was measured: 0 at t, 1 at t + h")
+        for i, name in enumerate(("x1", "x2", "x3")):
+            setattr(self, name, PAPER_X0[i])
+            self.add_real(name, IN, "1", f"measured plant state {name}")
+        for name, (unit, doc) in OUTPUTS.items():
+            self.add_real(name, OUT, unit, doc, getter=lambda name=name: self.output(name))
+        self.law, self.z, self._cache = None, None, (None, None)
+
+    # --- set-up ----------------------------------------------------------------------------
+    def params(self):
+        values = {f.name: getattr(self, f.name) for f in fields(ControllerParams)}
+        return replace(ControllerParams(), **values)
+
+    def configure(self):
+        """Validate the parameters, build the law and the initial state."""
+        try:
+            law = ControlLaw(self.params())
+            init = self.initial_values()
+        except ValueError as exc:
+            self.law = None
+            return f"bad parameter: {exc}"
+        for name in ("max_internal_step", "input_sample_lead"):
+            if not math.isfinite(getattr(self, name)):
+                return f"bad parameter: {name} = {getattr(self, name)!r} is not finite"
+        if self.max_internal_step <= 0:
+            return f"bad parameter: max_internal_step = {self.max_internal_step} must be > 0"
+        if self.input_sample_lead not in (0.0, 1.0):
+            return f"bad parameter: input_sample_lead = {self.input_sample_lead} must be 0 or 1"
+        self.law, self.z = law, law.initial_state(init)
+        self._cache = (None, None)
+        return ""
+
+    def initial_values(self):
+        values = [getattr(self, name) for name in INITIAL]
+        for name, value in zip(INITIAL, values):
+            if not math.isfinite(value):
+                raise ValueError(f"parameter {name} = {value!r} is not a finite number")
+        return InitialState(u1=values[0], u2=values[1], eta=values[2], xd=tuple(values[3:]))
+
+    # --- outputs ---------------------------------------------------------------------------
+    def measured(self):
+        return np.array([self.x1, self.x2, self.x3])
+
+    def output(self, name):
+        """Outputs at the instance's time for the inputs set now (valid from
+        exitInitializationMode on; NaN while the parameters are bad)."""
+        if not self.initialised and not self.fault:
+            if self.configure():            # outputs requested during initialisation
+                return math.nan
+        if self.law is None:
+            return math.nan
+        x = self.measured()
+        key = (self.time, tuple(x))
+        if self._cache[0] != key:
+            with np.errstate(all="ignore"):
+                self._cache = (key, self.law.evaluate(self.time, self.z, x)[1])
+        return float(self._cache[1][name])
+
+    # --- stepping --------------------------------------------------------------------------
+    def advance(self, t, h):
+        n = max(1, math.ceil(h / self.max_internal_step - 1e-9))
+        dt = h / n
+        x = self.measured()
+        # The sampled error, measurement and reference taken at the same instant
+        xd_sample = self.z[3:6] if self.input_sample_lead == 0.0 else self.reference_at(t, h, n)
+        error = x - xd_sample
+        law = self.law
+
+        def rhs(tau, z):
+            return law.evaluate(tau, z, z[3:6] + error)[0]
+
+        z = self.z
+        for i in range(n):
+            z = rk4_step(rhs, t + i * dt, z, dt)
+        if not np.all(np.isfinite(z)):
+            return "the controller state became non-finite"
+        self.z = z
+        return ""
+
+    def reference_at(self, t, h, n):
+        """xd(t + h) from the reference model alone, with the same RK4 substeps."""
+        ref, xd, dt = self.law.ref, self.z[3:6].copy(), h / n
+        for i in range(n):
+            xd = rk4_step(ref.derivatives, t + i * dt, xd, dt)
+        return xd
+
+    def state_restored(self):
+        self._cache = (None, None)
+        self.law = ControlLaw(self.params()) if self.initialised and not self.fault else None

@@ -1,0 +1,249 @@
+"""Co-simulation masters on fmpy's FMI 2.0 API (fmpy.fmi2.FMU2Slave): Jacobi and
+Gauss-Seidel with a fixed communication step, over any FMUs wired by a System (config.py).
+
+At every communication point t_k the master sets every connected input from its source's
+output, records every output, then steps:
+  jacobi        every FMU steps from t_k with the inputs of t_k;
+  gauss-seidel  the FMUs step one after another in `system.order`; each one's inputs are set
+                from the outputs its predecessors have just computed at t_k + h.
+So recorded rows hold the values of every FMU at the same instant.
+"""
+from ctypes import byref
+from dataclasses import dataclass, field
+import math
+import sys
+import time
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi1 import calloc, free
+
+MASTERS = ("gauss-seidel", "jacobi")
+STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+
+
+class CosimError(Exception):
+    """A failure the user can act on: names the FMU, the call and the simulated time."""
+
+
+@dataclass
+class LogRecord:
+    instance: str
+    status: str
+    category: str
+    message: str
+
+
+class FmuInstance:
+    """One FMU instantiated through fmpy, its variables by name, FMI calls that name it."""
+
+    def __init__(self, name, path, log, echo=sys.stderr):
+        self.name, self.path, self.log = name, path, log
+        try:
+            self.md = read_model_description(str(path))
+        except Exception as exc:        # noqa: BLE001: fmpy raises many kinds here
+            raise CosimError(f"FMU {name} ({path}) is not a valid FMU: {exc}") from None
+        if self.md.coSimulation is None:
+            raise CosimError(f"FMU {name} ({path}): not a co-simulation FMU")
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.outputs = [v for v in self.md.modelVariables if v.causality == "output"]
+        self.output_vrs = [v.valueReference for v in self.outputs]
+        self.unzipdir = extract(str(path))
+        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
+                               modelIdentifier=self.md.coSimulation.modelIdentifier,
+                               instanceName=name)
+        self._echo = echo
+        self._callbacks = self._make_callbacks()
+        self.time = 0.0
+        self.call("fmi2Instantiate", self.slave.instantiate, callbacks=self._callbacks,
+                  loggingOn=True)
+
+    def _make_callbacks(self):
+        from fmpy.logging import addLoggerProxy
+
+        def logger(env, instance, status, category, message):
+            record = LogRecord(instance.decode(errors="replace"), STATUS[status] if
+                               0 <= status < len(STATUS) else str(status),
+                               category.decode(errors="replace"), message.decode(errors="replace"))
+            self.log.append(record)
+            if status >= 2 and self._echo is not None:
+                print(f"[{self.name}] {record.status}: {record.message}", file=self._echo)
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(callbacks))
+        return callbacks
+
+    def call(self, what, function, *args, **kwargs):
+        """Call an FMI function; a non-OK status becomes a CosimError naming FMU, call, time."""
+        try:
+            return function(*args, **kwargs)
+        except FMICallException as exc:
+            said = [r.message for r in self.log if r.instance == self.name and
+                    r.status in ("discard", "error", "fatal")]
+            reason = f": {said[-1]}" if said else ""
+            raise CosimError(f"FMU {self.name}: {what} returned {STATUS[exc.status]} at "
+                             f"t = {self.time:.6g} s{reason}") from None
+        except Exception as exc:        # e.g. instantiation returning NULL
+            raise CosimError(f"FMU {self.name}: {what} failed at t = {self.time:.6g} s: "
+                             f"{exc}") from None
+
+    def variable(self, var, causalities, role):
+        """The model variable `var`, checked to have one of `causalities`."""
+        if var not in self.vars:
+            raise CosimError(f"{role}: FMU {self.name} has no variable {var!r}; it has "
+                             + ", ".join(sorted(self.vars)))
+        v = self.vars[var]
+        if v.causality not in causalities:
+            raise CosimError(f"{role}: {self.name}.{var} is a {v.causality}, expected "
+                             + " or ".join(causalities))
+        return v
+
+    def set_value(self, var, value):
+        """Set a parameter or input by name with the setter of its type."""
+        v = self.variable(var, ("parameter", "input"), f"setting {self.name}.{var}")
+        if v.variability == "constant":
+            raise CosimError(f"setting {self.name}.{var}: it is a constant")
+        setter = {"Real": (self.slave.setReal, float), "Integer": (self.slave.setInteger, int),
+                  "Boolean": (self.slave.setBoolean, bool)}.get(v.type)
+        if setter is None:
+            raise CosimError(f"setting {self.name}.{var}: type {v.type} is not supported")
+        function, kind = setter
+        if kind is not float and float(value) != int(value):
+            raise CosimError(f"setting {self.name}.{var}: {value} is not a valid {v.type}")
+        self.call(f"fmi2Set{v.type}({var})", function, [v.valueReference], [kind(value)])
+
+    def free(self):
+        try:
+            self.slave.terminate()
+        except Exception:       # noqa: BLE001: a failed instance may refuse; free it anyway
+            pass
+        self.slave.freeInstance()
+
+
+@dataclass
+class Wire:
+    """The connections from one source FMU to one destination FMU, as value references."""
+    src: FmuInstance
+    src_vrs: list = field(default_factory=list)
+    dst_vrs: list = field(default_factory=list)
+
+
+class Master:
+    """Instantiate the system's FMUs, initialise them, and step them with a fixed step."""
+
+    def __init__(self, system, algorithm="gauss-seidel", echo=sys.stderr):
+        if algorithm not in MASTERS:
+            raise CosimError(f"unknown master {algorithm!r}; choose from {', '.join(MASTERS)}")
+        self.system, self.algorithm, self.log = system, algorithm, []
+        self.wall_s = 0.0
+        self.fmus = {}
+        try:
+            for name, path in system.fmus.items():
+                self.fmus[name] = FmuInstance(name, path, self.log, echo)
+            self.wires = self._wire()
+        except Exception:
+            self.free()
+            raise
+        self.columns = [f"{name}.{v.name}" for name, fmu in self.fmus.items() for v in fmu.outputs]
+
+    def _wire(self):
+        """{destination name: [Wire, ...]}, after checking names, causality and type."""
+        wires, driven = {name: {} for name in self.fmus}, {}
+        for (sf, sv), (df, dv) in self.system.connections:
+            for fmu, var in ((sf, sv), (df, dv)):
+                if fmu not in self.fmus:
+                    raise CosimError(f"connection {sf}.{sv} -> {df}.{dv}: no FMU {fmu!r}; the "
+                                     f"system has {', '.join(self.fmus)}")
+            role = f"connection {sf}.{sv} -> {df}.{dv}"
+            src = self.fmus[sf].variable(sv, ("output",), role)
+            dst = self.fmus[df].variable(dv, ("input",), role)
+            if src.type != dst.type:
+                raise CosimError(f"{role}: type mismatch, {src.type} -> {dst.type}")
+            if (df, dv) in driven:
+                raise CosimError(f"{role}: {df}.{dv} is already driven by {driven[(df, dv)]}")
+            driven[(df, dv)] = f"{sf}.{sv}"
+            wire = wires[df].setdefault(sf, Wire(self.fmus[sf]))
+            wire.src_vrs.append(src.valueReference)
+            wire.dst_vrs.append(dst.valueReference)
+        return {name: list(by_src.values()) for name, by_src in wires.items()}
+
+    def initialise(self, stop, settings):
+        """setupExperiment, parameters and start values ({(fmu, var): value}), init mode."""
+        for (fmu, var) in settings:
+            if fmu not in self.fmus:
+                raise CosimError(f"--set {fmu}.{var}: no FMU {fmu!r}; the system has "
+                                 f"{', '.join(self.fmus)}")
+        for name, fmu in self.fmus.items():
+            fmu.call("fmi2SetupExperiment", fmu.slave.setupExperiment, startTime=0.0,
+                     stopTime=stop)
+            fmu.call("fmi2EnterInitializationMode", fmu.slave.enterInitializationMode)
+            for (target, var), value in settings.items():
+                if target == name:
+                    fmu.set_value(var, value)
+        for fmu in self.fmus.values():
+            fmu.call("fmi2ExitInitializationMode", fmu.slave.exitInitializationMode)
+
+    def set_inputs(self, name):
+        dst = self.fmus[name]
+        for wire in self.wires[name]:
+            values = wire.src.call("fmi2GetReal", wire.src.slave.getReal, wire.src_vrs)
+            dst.call("fmi2SetReal", dst.slave.setReal, wire.dst_vrs, values)
+
+    def read_outputs(self):
+        row = []
+        for fmu in self.fmus.values():
+            row += fmu.call("fmi2GetReal", fmu.slave.getReal, fmu.output_vrs)
+        return row
+
+    def step(self, t, h):
+        """One communication step from t; afterwards every input holds the values at t + h."""
+        order = self.system.order if self.algorithm == "gauss-seidel" else list(self.fmus)
+        for i, name in enumerate(order):
+            if self.algorithm == "gauss-seidel" and i > 0:
+                self.set_inputs(name)
+            fmu = self.fmus[name]
+            fmu.time = t
+            fmu.call("fmi2DoStep", fmu.slave.doStep, currentCommunicationPoint=t,
+                     communicationStepSize=h)
+        for name, fmu in self.fmus.items():
+            fmu.time = t + h
+            self.set_inputs(name)
+
+    def run(self, stop, step, on_row, progress=None):
+        """Step from 0 to stop; on_row(t, values) gets every communication point.  Returns
+        the wall time of the stepping loop without on_row; a CosimError stops the run after
+        everything up to the last completed step has been passed to on_row."""
+        n = steps_for(stop, step)
+        io_s, start = 0.0, time.perf_counter()
+        try:
+            for name in self.fmus:
+                self.set_inputs(name)
+            for k in range(n + 1):
+                row = self.read_outputs()
+                t_io = time.perf_counter()
+                on_row(k * step, row)
+                if progress is not None:
+                    progress(k, n)
+                io_s += time.perf_counter() - t_io
+                if k < n:
+                    self.step(k * step, step)
+        finally:
+            self.wall_s = time.perf_counter() - start - io_s
+        return self.wall_s
+
+    def free(self):
+        for fmu in self.fmus.values():
+            fmu.free()
+        self.fmus = {}
+
+
+def steps_for(stop, step):
+    n = int(round(stop / step))
+    if n < 1 or not math.isclose(n * step, stop, rel_tol=1e-9, abs_tol=1e-12):
+        raise CosimError(f"stop {stop} s is not a whole number of steps of {step} s")
+    return n
