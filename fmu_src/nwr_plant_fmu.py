@@ -27,7 +27,7 @@ PARAMETERS = {   # name: (default, unit, description)
     "sine_amplitude": (0.0, "1/s", "adds A sin(w t + phase) to the disturbance"),
     "sine_frequency": (0.0, "rad/s", "w of the added sine disturbance"),
     "sine_phase": (0.0, "rad", "phase of the added sine disturbance"),
-    "max_internal_step": (1e-4, "s", "largest RK4 substep inside a doStep"),
+    "max_internal_step": (2.5e-4, "s", "largest RK4 substep inside a doStep"),
 }
 
 

@@ -79,6 +79,9 @@ OUTPUTS = {
     "v1": ("1/s2", "u1' from the x1 law (eq. 31)"),
     "v2": ("1/s2", "u2' from the x2/x3 law (eq. 46, repaired)"),
 }
+# where the outputs that are states sit in the law's state vector z = [u1, u2, eta, xd, ...]
+STATE_OUTPUTS = {"u1": 0, "u2": 1, "x1d": 3, "x2d": 4, "x3d": 5}
+ERROR_OUTPUTS = {"e1": 0, "e2": 1, "e3": 2}
 
 
 class T3Controller(NWRSlave):
@@ -157,6 +160,11 @@ class T3Controller(NWRSlave):
         if self.law is None:
             return math.nan
         x = self.measured()
+        if name in STATE_OUTPUTS:            # states and errors need no evaluation
+            return float(self.z[STATE_OUTPUTS[name]])
+        if name in ERROR_OUTPUTS:
+            i = ERROR_OUTPUTS[name]
+            return float(x[i] - self.z[3 + i])
         key = (self.time, tuple(x))
         if self._cache[0] != key:
             with np.errstate(all="ignore"):

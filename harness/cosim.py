@@ -1,21 +1,29 @@
 """Co-simulate the paper's case study and print the RMSE table beside the paper's Table 2.
 
-    python harness/cosim.py [--engine reference] [--stop S] [--step H] [--out DIR]
-                            [--set fmu.var=value ...]
+    python harness/cosim.py [--engine fmpy|reference] [--master gauss-seidel|jacobi]
+                            [--config FILE.toml] [--stop S] [--step H] [--out DIR]
+                            [--set fmu.var=value ...] [--no-plots]
+
+engine fmpy (default): the controller and plant FMUs (built into dist/ when missing or stale)
+co-simulated by our master on fmpy's FMI 2.0 API; engine reference: the same mathematics in one
+process, integrated by RK4 with continuous coupling.
 """
 import argparse
 import math
 import signal
 import sys
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from harness import plots, reference_engine  # noqa: E402
+from harness.config import PAPER_CONFIG, load_config  # noqa: E402
+from harness.master import MASTERS, CosimError, Master, steps_for  # noqa: E402
 from harness.results import ResultWriter, rmse_table  # noqa: E402
 from t3nwr.simulate import PAPER_TABLE2  # noqa: E402
 
-ENGINES = ("reference",)
+ENGINES = ("fmpy", "reference")
 
 
 def parse_set(items):
@@ -36,31 +44,42 @@ def parse_set(items):
     return out
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--engine", choices=ENGINES, default="reference",
-                    help="reference: plant and controller in one process, RK4")
-    ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
-    ap.add_argument("--step", type=float, default=1e-3, help="step [s] (default 1e-3)")
-    ap.add_argument("--out", default="out", help="output folder (default out/)")
-    ap.add_argument("--set", action="append", default=[], metavar="FMU.VAR=VALUE",
-                    help="set a parameter or start value, e.g. plant.disturbance_scale=2")
-    ap.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    args = ap.parse_args(argv)
-    if not (args.step > 0 and math.isfinite(args.step)):
-        ap.error(f"--step {args.step}: must be a positive finite number")
-    if not (args.stop > 0 and math.isfinite(args.stop)):
-        ap.error(f"--stop {args.stop}: must be a positive finite number")
-    settings = parse_set(args.set)
+class Progress:
+    """A one-line progress bar on stderr, redrawn at most 5 times a second (terminals only)."""
+
+    def __init__(self, stop, enabled):
+        self.stop, self.enabled, self.last = stop, enabled, 0.0
+
+    def __call__(self, k, n):
+        now = time.monotonic()
+        if not self.enabled or (now - self.last < 0.2 and k < n):
+            return
+        self.last = now
+        done = int(30 * k / n)
+        sys.stderr.write(f"\r[{'#' * done}{'.' * (30 - done)}] {100 * k / n:5.1f} %  "
+                         f"t = {self.stop * k / n:7.3f} s")
+        if k == n:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def error_columns(columns):
+    """The e1..e3 outputs of the first FMU that has all three (the controller's)."""
+    for name in columns:
+        prefix = name[: -len("e1")]
+        if name.endswith(".e1") and all(f"{prefix}e{i}" in columns for i in (2, 3)):
+            return [f"{prefix}e{i}" for i in (1, 2, 3)]
+    return []
+
+
+def run_reference(args, settings):
     try:
         built = reference_engine.build(settings)
-    except ValueError as exc:
+        steps_for(args.stop, args.step)
+    except (ValueError, CosimError) as exc:
         raise SystemExit(f"error: {exc}") from None
-
-    # Ctrl-C ends the run cleanly (files finished) even where SIGINT was inherited as ignored.
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    writer = ResultWriter(args.out, reference_engine.column_names(),
-                          ["controller.e1", "controller.e2", "controller.e3"])
+    columns = reference_engine.column_names()
+    writer = ResultWriter(args.out, columns, error_columns(columns))
     result, ended = None, "completed"
     try:
         result = reference_engine.run(built, args.stop, args.step, writer.append)
@@ -69,14 +88,74 @@ def main(argv=None):
         ended = f"error: {exc}"
     except KeyboardInterrupt:
         ended = "interrupted (Ctrl-C)"
+    return writer, {"master": "monolithic-rk4", "wall_s": result.wall_s if result else None,
+                    "ended": ended}
+
+
+def run_fmpy(args, settings):
+    try:
+        steps_for(args.stop, args.step)
+        system = load_config(args.config)
+        master = Master(system, args.master)
+    except CosimError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    ended = "completed"
+    try:
+        master.initialise(args.stop, {**system.parameters, **settings})
+        writer = ResultWriter(args.out, master.columns, error_columns(master.columns))
+        try:
+            master.run(args.stop, args.step, writer.append,
+                       Progress(args.stop, sys.stderr.isatty() and not args.no_progress))
+        except CosimError as exc:
+            ended = f"error: {exc}"
+        except KeyboardInterrupt:
+            ended = "interrupted (Ctrl-C)"
+    except CosimError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    finally:
+        master.free()
+    return writer, {"master": args.master, "wall_s": master.wall_s, "ended": ended,
+                    "config": str(args.config),
+                    "fmus": {name: str(path) for name, path in system.fmus.items()}}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--engine", choices=ENGINES, default="fmpy",
+                    help="fmpy: the FMUs under our master (default); reference: one process, RK4")
+    ap.add_argument("--master", choices=MASTERS, default="gauss-seidel",
+                    help="co-simulation master of the fmpy engine (default gauss-seidel)")
+    ap.add_argument("--config", default=str(PAPER_CONFIG),
+                    help="system file: FMUs, connections, order, parameters (default: the paper's loop)")
+    ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
+    ap.add_argument("--step", type=float, default=1e-3, help="communication step [s] (default 1e-3)")
+    ap.add_argument("--out", default="out", help="output folder (default out/)")
+    ap.add_argument("--set", action="append", default=[], metavar="FMU.VAR=VALUE",
+                    help="set a parameter or start value, e.g. plant.disturbance_scale=2")
+    ap.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = ap.parse_args(argv)
+    if not (args.step > 0 and math.isfinite(args.step)):
+        ap.error(f"--step {args.step}: must be a positive finite number")
+    if not (args.stop > 0 and math.isfinite(args.stop)):
+        ap.error(f"--stop {args.stop}: must be a positive finite number")
+    settings = parse_set(args.set)
+    # Ctrl-C ends the run cleanly (files finished) even where SIGINT was inherited as ignored.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    run = run_fmpy if args.engine == "fmpy" else run_reference
+    writer, info = run(args, settings)
     metrics = writer.close({
-        "engine": args.engine, "master": "monolithic-rk4", "step": args.step,
-        "stop": args.stop, "steps": max(writer.rows - 1, 0),
-        "wall_s": result.wall_s if result else None, "ended": ended,
-        "settings": {f"{f}.{v}": x for (f, v), x in settings.items()}})
+        "engine": args.engine, "master": info["master"], "step": args.step, "stop": args.stop,
+        "steps": max(writer.rows - 1, 0), "wall_s": info["wall_s"], "ended": info["ended"],
+        "settings": {f"{f}.{v}": x for (f, v), x in settings.items()},
+        **{k: v for k, v in info.items() if k not in ("master", "wall_s", "ended")}})
+    ended = info["ended"]
     print(rmse_table(metrics["rmse"], PAPER_TABLE2))
-    print(f"engine {args.engine}: {metrics['steps']} steps of {args.step} s, "
-          f"wall {metrics['wall_s'] or float('nan'):.2f} s, {ended}")
+    print(f"engine {args.engine}, master {info['master']}: {metrics['steps']} steps of "
+          f"{args.step} s, wall {metrics['wall_s'] or float('nan'):.2f} s, {ended}")
+    if ended != "completed":
+        print(f"run ended early: {ended}; results up to t = {writer.last_time} s kept",
+              file=sys.stderr)
     if not args.no_plots and writer.rows > 1:
         for path in plots.plot_all(Path(args.out) / "results.csv", args.out):
             print(f"wrote {path}")

@@ -178,6 +178,7 @@ class Master:
             if fmu not in self.fmus:
                 raise CosimError(f"--set {fmu}.{var}: no FMU {fmu!r}; the system has "
                                  f"{', '.join(self.fmus)}")
+        settings = {**self.sample_leads(), **settings}
         for name, fmu in self.fmus.items():
             fmu.call("fmi2SetupExperiment", fmu.slave.setupExperiment, startTime=0.0,
                      stopTime=stop)
@@ -187,6 +188,20 @@ class Master:
                     fmu.set_value(var, value)
         for fmu in self.fmus.values():
             fmu.call("fmi2ExitInitializationMode", fmu.slave.exitInitializationMode)
+
+    def sample_leads(self):
+        """{(fmu, 'input_sample_lead'): 0 or 1} for FMUs that declare the parameter: 1 when
+        Gauss-Seidel steps all of an FMU's sources before it (its inputs are then the values
+        at t + h), else 0 (SCENARIO.md, defect 7)."""
+        leads = {}
+        for name, fmu in self.fmus.items():
+            if "input_sample_lead" not in fmu.vars or not self.wires[name]:
+                continue
+            position = self.system.order.index
+            ahead = all(position(w.src.name) < position(name) for w in self.wires[name])
+            lead = self.algorithm == "gauss-seidel" and ahead
+            leads[(name, "input_sample_lead")] = 1.0 if lead else 0.0
+        return leads
 
     def set_inputs(self, name):
         dst = self.fmus[name]

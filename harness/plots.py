@@ -9,6 +9,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
+# the units of the controller FMU's outputs (fmu_src/t3_controller_fmu.py)
+SURFACE_UNITS = {"s": "-", "psi1": "-", "psi2": "1/s", "psi3": "1/s$^2$"}
+
+
 def read_results(path):
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
@@ -47,13 +51,13 @@ def plot_all(results_csv, out_dir, controller="controller", plant="plant"):
 
     save("fig5_trajectories.png",
          [[(f"x{i}", d[f"{p}x{i}"], "-"), (f"x{i}d", d[f"{c}x{i}d"], "--")] for i in (1, 2, 3)],
-         ["x1 [m]", "x2 [-]", "x3 [-]"], "Trajectories and reference (cf. paper Fig. 5)")
+         ["x1 [-]", "x2 [-]", "x3 [-]"], "Trajectories and reference (cf. paper Fig. 5)")
     save("fig6_errors.png", [[(f"x{i}e", d[f"{c}e{i}"], "-")] for i in (1, 2, 3)],
-         ["x1e [m]", "x2e [-]", "x3e [-]"], "Tracking errors (cf. paper Fig. 6)")
+         ["x1e [-]", "x2e [-]", "x3e [-]"], "Tracking errors (cf. paper Fig. 6)")
     save("fig7_controls.png", [[("u1", d[f"{c}u1"], "-")], [("u2", d[f"{c}u2"], "-")]],
-         ["u1 [m/s]", "u2 [1/s]"], "Control inputs (cf. paper Fig. 7)")
+         ["u1 [1/s]", "u2 [1/s]"], "Control inputs (cf. paper Fig. 7)")
     surfaces = [n for n in ("s", "psi1", "psi2", "psi3") if f"{c}{n}" in d]
     if surfaces:
         save("fig8_surfaces.png", [[(n, d[f"{c}{n}"], "-")] for n in surfaces],
-             [f"{n} [-]" for n in surfaces], "Sliding surfaces (cf. paper Fig. 8)")
+             [f"{n} [{SURFACE_UNITS[n]}]" for n in surfaces], "Sliding surfaces (cf. paper Fig. 8)")
     return written

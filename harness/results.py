@@ -41,7 +41,7 @@ class ResultWriter:
             self._last_flush = now
 
     def rmse(self):
-        if not self.rows:
+        if not self.rows or not self._err_idx:
             return {"x1e": math.nan, "x2e": math.nan, "x3e": math.nan}
         r = np.sqrt(self._sq / self.rows)
         return {"x1e": float(r[0]), "x2e": float(r[1]), "x3e": float(r[2])}
