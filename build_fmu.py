@@ -88,7 +88,10 @@ def build_one(script, out_dir, digest):
     with tempfile.TemporaryDirectory(prefix="t3nwr_build_") as tmp:
         raw = FmuBuilder.build_FMU(SRC / script, dest=tmp,
                                    project_files=[SRC / name for name in SHARED],
-                                   canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+                                   canGetAndSetFMUstate=True,
+                                   # pythonfmu 0.7's fmi2DeSerializeFMUstate corrupts the
+                                   # host's heap (docs/fmi-notes.md): do not advertise it
+                                   canSerializeFMUstate=False)
         target = Path(out_dir) / raw.name
         units = slave_units(script)
         with zipfile.ZipFile(raw) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:

@@ -99,17 +99,20 @@ def run_fmpy(args, settings):
         master = Master(system, args.master)
     except CosimError as exc:
         raise SystemExit(f"error: {exc}") from None
-    ended = "completed"
+    ended, interrupt = "completed", []
     try:
         master.initialise(args.stop, {**system.parameters, **settings})
         writer = ResultWriter(args.out, master.columns, error_columns(master.columns))
+        # Ctrl-C only raises a flag that the master reads between steps (never inside an FMU)
+        signal.signal(signal.SIGINT, lambda *_: interrupt.append(True))
         try:
             master.run(args.stop, args.step, writer.append,
-                       Progress(args.stop, sys.stderr.isatty() and not args.no_progress))
+                       Progress(args.stop, sys.stderr.isatty() and not args.no_progress),
+                       should_stop=lambda: bool(interrupt))
+            if master.interrupted:
+                ended = f"interrupted (Ctrl-C) at t = {writer.last_time} s"
         except CosimError as exc:
             ended = f"error: {exc}"
-        except KeyboardInterrupt:
-            ended = "interrupted (Ctrl-C)"
     except CosimError as exc:
         raise SystemExit(f"error: {exc}") from None
     finally:

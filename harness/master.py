@@ -140,7 +140,7 @@ class Master:
         if algorithm not in MASTERS:
             raise CosimError(f"unknown master {algorithm!r}; choose from {', '.join(MASTERS)}")
         self.system, self.algorithm, self.log = system, algorithm, []
-        self.wall_s = 0.0
+        self.wall_s, self.interrupted = 0.0, False
         self.fmus = {}
         try:
             for name, path in system.fmus.items():
@@ -229,10 +229,13 @@ class Master:
             fmu.time = t + h
             self.set_inputs(name)
 
-    def run(self, stop, step, on_row, progress=None):
+    def run(self, stop, step, on_row, progress=None, should_stop=None):
         """Step from 0 to stop; on_row(t, values) gets every communication point.  Returns
         the wall time of the stepping loop without on_row; a CosimError stops the run after
-        everything up to the last completed step has been passed to on_row."""
+        everything up to the last completed step has been passed to on_row.  should_stop()
+        is asked between steps (a Ctrl-C flag: a KeyboardInterrupt raised inside an FMU's
+        Python code would make it fmi2Fatal); when it says yes, run returns early with
+        self.interrupted set."""
         n = steps_for(stop, step)
         io_s, start = 0.0, time.perf_counter()
         try:
@@ -245,6 +248,9 @@ class Master:
                 if progress is not None:
                     progress(k, n)
                 io_s += time.perf_counter() - t_io
+                if k < n and should_stop is not None and should_stop():
+                    self.interrupted = True
+                    break
                 if k < n:
                     self.step(k * step, step)
         finally:

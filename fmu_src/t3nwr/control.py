@@ -85,8 +85,9 @@ class ControllerParams:
                                  f"{getattr(self, b)} (terminal power {a}/{b} < 1)")
         if self.x1_power >= 1:
             raise ValueError(f"parameter x1_power = {self.x1_power} must be < 1")
-        if self.learning_rate < 0 or self.s_weight < 0:
-            raise ValueError("parameters learning_rate and s_weight must be >= 0")
+        for name in ("learning_rate", "s_weight"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"parameter {name} = {getattr(self, name)} must be >= 0")
 
 
 def x1_law(e1, w1, u1d_dot, p):

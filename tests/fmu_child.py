@@ -1,0 +1,251 @@
+"""Drive the built FMUs through plain fmpy (not our harness) in a child process and print one
+JSON object; the tests run it with subprocess and check the exit code, so a host crash, at
+exit included, fails the test instead of killing pytest.
+
+    python tests/fmu_child.py CASE DIST_DIR [ARGS...]
+"""
+import json
+import math
+import sys
+from pathlib import Path
+
+from fmpy import extract, instantiate_fmu, read_model_description
+from fmpy.fmi1 import FMICallException
+
+
+class Fmu:
+    """One instance, its value references by name, and the log messages it sent."""
+
+    def __init__(self, path, name, logs):
+        self.md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+        self.name, self.logs = name, logs
+
+        def logger(env, instance, status, category, message):
+            logs.append({"instance": instance.decode(), "status": status,
+                         "category": category.decode(), "message": message.decode()})
+
+        self._logger = logger
+        # fmpy's own instantiation (not our harness), logging on, our logger callback
+        self.s = instantiate_fmu(extract(str(path)), self.md, "CoSimulation",
+                                 debug_logging=True, logger=logger)
+
+    def init(self, **values):
+        self.s.setupExperiment(startTime=0.0)
+        self.s.enterInitializationMode()
+        for var, value in values.items():
+            self.set(var, value)
+        self.s.exitInitializationMode()
+
+    def set(self, var, value):
+        if self.types[var] == "Boolean":
+            self.s.setBoolean([self.vr[var]], [bool(value)])
+        else:
+            self.s.setReal([self.vr[var]], [float(value)])
+
+    def get(self, *names):
+        return self.s.getReal([self.vr[n] for n in names])
+
+    def step(self, t, h):
+        """doStep status: 0 ok, 2 discard (fmpy raises on anything above warning)."""
+        try:
+            self.s.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+            return 0
+        except FMICallException as exc:
+            return exc.status
+
+    def free(self):
+        self.s.terminate()
+        self.s.freeInstance()
+
+
+CONTROLLER_OUT = ("u1", "u2", "x1d", "x2d", "x3d", "e1", "e2", "e3", "s", "psi1", "psi2",
+                  "psi3", "f_hat", "phi_hat")
+
+
+def drive(c, steps, t0=0.0, h=1e-3, x=(2.5, 0.5, 0.5)):
+    """Step a controller with fixed inputs; return the outputs after each step."""
+    out = []
+    for k in range(steps):
+        c.s.setReal([c.vr["x1"], c.vr["x2"], c.vr["x3"]], list(x))
+        assert c.step(t0 + k * h, h) == 0
+        out.append(c.get(*CONTROLLER_OUT))
+    return out
+
+
+def case_rollback(dist):
+    logs = []
+    c = Fmu(dist / "T3Controller.fmu", "c", logs)
+    c.init()
+    drive(c, 200)                       # the T3-FLS parameters have learnt something by now
+    state = c.s.getFMUstate()
+    first = drive(c, 50, t0=0.2)
+    c.s.setFMUstate(state)
+    again = drive(c, 50, t0=0.2)
+    c.s.setFMUstate(state)             # a state can be restored more than once
+    twice = drive(c, 50, t0=0.2)
+    c.s.freeFMUstate(state)
+    p = Fmu(dist / "NWRPlant.fmu", "p", logs)
+    p.init()
+    for k in range(100):
+        p.step(k * 1e-3, 1e-3)
+    pstate = p.s.getFMUstate()
+    p.step(0.1, 1e-3)
+    x_first = p.get("x1", "x2", "x3")
+    p.s.setFMUstate(pstate)
+    p.step(0.1, 1e-3)
+    x_again = p.get("x1", "x2", "x3")
+    c.free()
+    p.free()
+    return {"controller_same": first == again, "restored_twice_same": first == twice,
+            "changed": first[0] != first[-1], "plant_same": x_first == x_again}
+
+
+def case_reset(dist):
+    logs = []
+    c = Fmu(dist / "T3Controller.fmu", "c", logs)
+    c.init()
+    fresh = drive(c, 100)
+    c.s.reset()
+    c.init()
+    after = drive(c, 100)
+    c.free()
+    return {"same_after_reset": fresh == after, "moved": fresh[0] != fresh[-1]}
+
+
+def case_two_instances(dist):
+    logs = []
+    a = Fmu(dist / "T3Controller.fmu", "a", logs)
+    b = Fmu(dist / "T3Controller.fmu", "b", logs)
+    p = Fmu(dist / "NWRPlant.fmu", "p", logs)
+    a.init()
+    b.init(learning_rate=0.0, delta=8.0)
+    p.init(x1_start=3.0)
+    out_a, out_b = drive(a, 100), drive(b, 100)
+    p.step(0.0, 1e-3)
+    x_plant = p.get("x1")
+    for f in (a, b, p):
+        f.free()
+    lone = Fmu(dist / "T3Controller.fmu", "lone", [])
+    lone.init()
+    out_lone = drive(lone, 100)
+    lone.free()
+    return {"a_equals_lone": out_a == out_lone, "b_differs": out_a != out_b,
+            "plant_x1": x_plant[0]}
+
+
+def case_bad_inputs(dist):
+    """Each bad input of INTERFACE.md: the status of the first doStep, the error-level log
+    messages it caused, and whether a fixed cause lets the instance step again."""
+    results = {}
+    bad_params = {"a0": 6.0, "k": -1.0, "b3": math.nan, "learning_rate": -1.0,
+                  "max_internal_step": 0.0}
+    for var, value in bad_params.items():
+        logs = []
+        c = Fmu(dist / "T3Controller.fmu", f"c_{var}", logs)
+        c.init(**{var: value})
+        status = c.step(0.0, 1e-3)
+        status_again = c.step(0.0, 1e-3)
+        c.s.reset()
+        c.init()
+        after_reset = c.step(0.0, 1e-3)
+        results[f"controller parameter {var}"] = {
+            "status": status, "again": status_again, "after_fix": after_reset, "logs": logs}
+        c.free()
+    for label, fmu, var, value, h in (
+            ("controller input x3 = nan", "T3Controller.fmu", "x3", math.nan, 1e-3),
+            ("controller input x1 = inf", "T3Controller.fmu", "x1", math.inf, 1e-3),
+            ("plant input u2 = nan", "NWRPlant.fmu", "u2", math.nan, 1e-3),
+            ("controller step h = 0", "T3Controller.fmu", None, None, 0.0),
+            ("controller step h = -1e-3", "T3Controller.fmu", None, None, -1e-3),
+            ("plant step h = nan", "NWRPlant.fmu", None, None, math.nan)):
+        logs = []
+        f = Fmu(dist / fmu, "f", logs)
+        f.init()
+        good = {"x1": 2.5, "x2": 0.5, "x3": 0.5, "u1": 3.0, "u2": -2.0}
+        if var is not None:
+            f.set(var, value)
+        status = f.step(0.0, h)
+        if var is not None:
+            f.set(var, good[var])
+        after_fix = f.step(0.0, 1e-3)
+        results[label] = {"status": status, "after_fix": after_fix, "logs": logs}
+        f.free()
+    logs = []
+    p = Fmu(dist / "NWRPlant.fmu", "p", logs)
+    p.init(disturbance_scale=math.inf)
+    results["plant parameter disturbance_scale"] = {"status": p.step(0.0, 1e-3), "logs": logs}
+    p.free()
+    return results
+
+
+def case_initial_outputs(dist):
+    c = Fmu(dist / "T3Controller.fmu", "c", [])
+    c.init(u1_start=2.0)
+    out = dict(zip(CONTROLLER_OUT, c.get(*CONTROLLER_OUT)))
+    c.free()
+    p = Fmu(dist / "NWRPlant.fmu", "p", [])
+    p.init(x2_start=0.75)
+    x = p.get("x1", "x2", "x3")
+    p.free()
+    return {"controller": out, "plant": x}
+
+
+def case_loop(dist, ordering, stop, *plant_settings):
+    """The closed loop by a master written here: 'jacobi', 'controller-first' or
+    'plant-first' Gauss-Seidel.  Returns the RMSE and the largest |e| from 10 s on, with
+    e = plant x - controller xd (not the controller's own e outputs)."""
+    stop, h = float(stop), 1e-3
+    settings = dict(item.split("=") for item in plant_settings)
+    c, p = Fmu(dist / "T3Controller.fmu", "c", []), Fmu(dist / "NWRPlant.fmu", "p", [])
+    c.init(input_sample_lead=1.0 if ordering == "plant-first" else 0.0)
+    p.init(**{k: float(v) for k, v in settings.items()})
+    xs, us = ["x1", "x2", "x3"], ["u1", "u2"]
+
+    def to_controller():
+        c.s.setReal([c.vr[n] for n in xs], p.get(*xs))
+
+    def to_plant():
+        p.s.setReal([p.vr[n] for n in us], c.get(*us))
+
+    n, sq, late, rows = int(round(stop / h)), [0.0] * 3, [0.0] * 3, 0
+    for k in range(n + 1):
+        x, xd = p.get(*xs), c.get("x1d", "x2d", "x3d")
+        for i in range(3):
+            e = x[i] - xd[i]
+            sq[i] += e * e
+            if k * h >= 10.0:
+                late[i] = max(late[i], abs(e))
+        rows += 1
+        if k == n:
+            break
+        t = k * h
+        if ordering == "jacobi":
+            to_controller()
+            to_plant()
+            status = c.step(t, h) or p.step(t, h)
+        elif ordering == "controller-first":
+            to_controller()
+            status = c.step(t, h)
+            to_plant()
+            status = status or p.step(t, h)
+        else:
+            to_plant()
+            status = p.step(t, h)
+            to_controller()
+            status = status or c.step(t, h)
+        if status:
+            return {"failed_at": t}
+    c.free()
+    p.free()
+    return {"rmse": [math.sqrt(s / rows) for s in sq], "late_max": late}
+
+
+CASES = {"rollback": case_rollback, "reset": case_reset, "two_instances": case_two_instances,
+         "bad_inputs": case_bad_inputs, "initial_outputs": case_initial_outputs,
+         "loop": case_loop}
+
+if __name__ == "__main__":
+    case, dist, *rest = sys.argv[1:]
+    print(json.dumps(CASES[case](Path(dist), *rest)))
