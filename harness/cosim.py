@@ -72,6 +72,14 @@ def error_columns(columns):
     return []
 
 
+def catch_ctrl_c():
+    """From now on Ctrl-C only appends to the returned list, which the run reads between
+    steps: a KeyboardInterrupt raised inside an FMU's Python code would be fmi2Fatal."""
+    flag = []
+    signal.signal(signal.SIGINT, lambda *_: flag.append(True))
+    return flag
+
+
 def run_reference(args, settings):
     try:
         built = reference_engine.build(settings)
@@ -80,14 +88,21 @@ def run_reference(args, settings):
         raise SystemExit(f"error: {exc}") from None
     columns = reference_engine.column_names()
     writer = ResultWriter(args.out, columns, error_columns(columns))
+    interrupt = catch_ctrl_c()
+
+    def on_row(t, values):
+        writer.append(t, values)
+        if interrupt:           # stop between rows, never inside one
+            raise KeyboardInterrupt
+
     result, ended = None, "completed"
     try:
-        result = reference_engine.run(built, args.stop, args.step, writer.append)
+        result = reference_engine.run(built, args.stop, args.step, on_row)
         ended = "completed" if result.ok else result.message
     except ValueError as exc:
         ended = f"error: {exc}"
     except KeyboardInterrupt:
-        ended = "interrupted (Ctrl-C)"
+        ended = f"interrupted (Ctrl-C) at t = {writer.last_time} s"
     return writer, {"master": "monolithic-rk4", "wall_s": result.wall_s if result else None,
                     "ended": ended}
 
@@ -99,12 +114,11 @@ def run_fmpy(args, settings):
         master = Master(system, args.master)
     except CosimError as exc:
         raise SystemExit(f"error: {exc}") from None
-    ended, interrupt = "completed", []
+    ended = "completed"
     try:
         master.initialise(args.stop, {**system.parameters, **settings})
         writer = ResultWriter(args.out, master.columns, error_columns(master.columns))
-        # Ctrl-C only raises a flag that the master reads between steps (never inside an FMU)
-        signal.signal(signal.SIGINT, lambda *_: interrupt.append(True))
+        interrupt = catch_ctrl_c()
         try:
             master.run(args.stop, args.step, writer.append,
                        Progress(args.stop, sys.stderr.isatty() and not args.no_progress),
@@ -143,7 +157,8 @@ def main(argv=None):
     if not (args.stop > 0 and math.isfinite(args.stop)):
         ap.error(f"--stop {args.stop}: must be a positive finite number")
     settings = parse_set(args.set)
-    # Ctrl-C ends the run cleanly (files finished) even where SIGINT was inherited as ignored.
+    # Ctrl-C before the run starts just ends the program, even where SIGINT was inherited
+    # as ignored; during the run catch_ctrl_c() takes over and the files get finished.
     signal.signal(signal.SIGINT, signal.default_int_handler)
     run = run_fmpy if args.engine == "fmpy" else run_reference
     writer, info = run(args, settings)

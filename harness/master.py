@@ -268,3 +268,19 @@ def steps_for(stop, step):
     if n < 1 or not math.isclose(n * step, stop, rel_tol=1e-9, abs_tol=1e-12):
         raise CosimError(f"stop {stop} s is not a whole number of steps of {step} s")
     return n
+
+
+def simulate_system(system, algorithm="gauss-seidel", stop=20.0, step=1e-3, settings=None):
+    """Run a system to the end in memory: (time array, {column: array}, wall_s).  A
+    CosimError propagates after the FMUs are freed."""
+    import numpy as np
+
+    master = Master(system, algorithm, echo=None)
+    rows = []
+    try:
+        master.initialise(stop, {**system.parameters, **(settings or {})})
+        master.run(stop, step, lambda t, values: rows.append([t, *values]))
+    finally:
+        master.free()
+    data = np.array(rows)
+    return data[:, 0], {c: data[:, i + 1] for i, c in enumerate(master.columns)}, master.wall_s

@@ -4,11 +4,13 @@ from dataclasses import fields, replace
 
 from t3nwr.control import ControllerParams
 from t3nwr.controller import T3Controller, InitialState
-from t3nwr.model import ChainedModel, Plant
+from t3nwr.model import ChainedModel, Plant, paper_plus_sine
 from t3nwr.simulate import COLUMNS, PAPER_X0, simulate
 
 PLANT_VARS = ("x1_start", "x2_start", "x3_start", "disturbance_scale", "f_linear",
-              "f_coupling", "unmodelled_amplitude")
+              "f_coupling", "unmodelled_amplitude", "sine_amplitude", "sine_frequency",
+              "sine_phase")
+SINE_VARS = ("disturbance_scale", "sine_amplitude", "sine_frequency", "sine_phase")
 INIT_VARS = ("u1_start", "u2_start", "eta_start", "x1d_start", "x2d_start", "x3d_start")
 CONTROLLER_PARAMS = tuple(f.name for f in fields(ControllerParams))
 
@@ -47,7 +49,9 @@ def build(settings):
     init = replace(init, xd=tuple(xd))
     model = ChainedModel(linear=plant_kw.pop("f_linear", -1.0),
                          coupling=plant_kw.pop("f_coupling", 3.0))
-    plant = Plant(model=model, **plant_kw)
+    disturbance = paper_plus_sine(*(plant_kw.pop(v, 1.0 if v == "disturbance_scale" else 0.0)
+                                    for v in SINE_VARS))
+    plant = Plant(model=model, disturbance=disturbance, **plant_kw)
     return T3Controller(params), plant, tuple(x0), init
 
 

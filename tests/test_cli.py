@@ -1,9 +1,11 @@
-"""`python harness/cosim.py --engine reference` as a user runs it."""
+"""`python harness/cosim.py` as a user runs it: the default fmpy engine and the reference one."""
 import csv
 import json
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -49,14 +51,15 @@ def test_bad_step_is_refused(tmp_path):
     assert r.returncode != 0 and "--step" in r.stderr
 
 
-def test_ctrl_c_keeps_results_written_so_far(tmp_path):
+@pytest.mark.parametrize("engine", ["reference", "fmpy"])
+def test_ctrl_c_keeps_results_written_so_far(tmp_path, engine):
     import signal
     import time
     proc = subprocess.Popen([sys.executable, str(ROOT / "harness" / "cosim.py"), "--engine",
-                             "reference", "--out", str(tmp_path), "--no-plots"],
+                             engine, "--out", str(tmp_path), "--no-plots"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     csv_path = tmp_path / "results.csv"
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 120
     while time.monotonic() < deadline:    # rows reach the file while the run goes on
         if csv_path.exists() and csv_path.stat().st_size > 50_000:
             break
@@ -67,5 +70,91 @@ def test_ctrl_c_keeps_results_written_so_far(tmp_path):
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert m["ended"].startswith("interrupted") and 0 < m["last_time"] < 20.0
     with open(csv_path) as fh:
+        rows = list(csv.reader(fh))
+    assert len(rows) - 1 == m["rows"] and float(rows[-1][0]) == m["last_time"]
+
+
+def test_fmpy_engine_is_the_default_and_writes_contract_files(tmp_path):
+    r = cosim("--stop", "0.5", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    assert "this run" in r.stdout and "master gauss-seidel" in r.stdout
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert (m["engine"], m["master"], m["steps"], m["step"], m["stop"]) == (
+        "fmpy", "gauss-seidel", 500, 1e-3, 0.5)
+    assert m["wall_s"] > 0 and m["ended"] == "completed"
+    with open(tmp_path / "results.csv") as fh:
+        rows = list(csv.reader(fh))
+    header = rows[0]
+    for name in ("plant.x1", "plant.x3", "controller.u2", "controller.x3d", "controller.e3",
+                 "controller.psi3", "controller.f_hat", "controller.phi_hat"):
+        assert name in header
+    assert len(rows) == 502 and float(rows[-1][0]) == 0.5
+    e3 = [float(row[header.index("controller.e3")]) for row in rows[1:]]
+    assert abs((sum(v * v for v in e3) / len(e3)) ** 0.5 - m["rmse"]["x3e"]) < 1e-12
+    for fig in ("fig5_trajectories", "fig6_errors", "fig7_controls", "fig8_surfaces"):
+        assert (tmp_path / f"{fig}.png").stat().st_size > 10_000
+
+
+def test_jacobi_master_and_set_reach_the_fmus(tmp_path):
+    a = cosim("--master", "jacobi", "--stop", "0.2", "--out", str(tmp_path / "a"), "--no-plots")
+    b = cosim("--master", "jacobi", "--stop", "0.2", "--out", str(tmp_path / "b"), "--no-plots",
+              "--set", "plant.x1_start=3.0", "--set", "controller.use_fuzzy=0")
+    assert a.returncode == b.returncode == 0, a.stderr + b.stderr
+    ma, mb = (json.loads((tmp_path / d / "metrics.json").read_text()) for d in "ab")
+    assert ma["master"] == "jacobi" and mb["settings"]["plant.x1_start"] == 3.0
+    assert mb["rmse"]["x1e"] > ma["rmse"]["x1e"]
+
+
+def write_config(tmp_path, connections, fmus=None):
+    fmus = fmus or {"plant": str(ROOT / "dist" / "NWRPlant.fmu"),
+                    "controller": str(ROOT / "dist" / "T3Controller.fmu")}
+    text = "[fmus]\n" + "".join(f'{k} = "{v}"\n' for k, v in fmus.items())
+    text += "".join(f'[[connections]]\nfrom = "{a}"\nto = "{b}"\n' for a, b in connections)
+    path = tmp_path / "system.toml"
+    path.write_text(text)
+    return path
+
+
+GOOD = [("plant.x1", "controller.x1"), ("plant.x2", "controller.x2"),
+        ("plant.x3", "controller.x3"), ("controller.u1", "plant.u1"), ("controller.u2", "plant.u2")]
+
+
+@pytest.mark.parametrize("connections, fmus, expected", [
+    (GOOD[:-1] + [("controller.u9", "plant.u2")], None, "controller has no variable 'u9'"),
+    (GOOD[:-1] + [("controller.u2", "plant.x2")], None, "plant.x2 is a output, expected input"),
+    (GOOD[:-1] + [("plant.u2", "controller.x1")], None, "plant.u2 is a input, expected output"),
+    (GOOD + [("controller.u1", "plant.u2")], None, "plant.u2 is already driven"),
+    (GOOD, {"plant": "missing/NWRPlant.fmu", "controller": "T3Controller.fmu"}, "FMU file not found"),
+])
+def test_bad_systems_are_refused_with_the_reason(tmp_path, connections, fmus, expected):
+    cosim("--stop", "0.01", "--out", str(tmp_path / "warm"), "--no-plots")   # builds dist/
+    r = cosim("--config", str(write_config(tmp_path, connections, fmus)), "--stop", "0.1",
+              "--out", str(tmp_path / "out"), "--no-plots")
+    assert r.returncode != 0 and expected in r.stderr, r.stderr
+
+
+def test_invalid_fmu_file_is_named(tmp_path):
+    fake = tmp_path / "Fake.fmu"
+    fake.write_text("not a zip")
+    path = write_config(tmp_path, [], {"plant": str(fake)})
+    r = cosim("--config", str(path), "--stop", "0.1", "--out", str(tmp_path / "o"), "--no-plots")
+    assert r.returncode != 0 and "is not a valid FMU" in r.stderr and "Fake.fmu" in r.stderr
+
+
+def test_unknown_fmu_variable_in_set_is_named(tmp_path):
+    r = cosim("--stop", "0.1", "--out", str(tmp_path), "--set", "controller.gain=1")
+    assert r.returncode != 0 and "controller has no variable 'gain'" in r.stderr
+
+
+def test_fmu_failing_mid_run_is_named_and_results_kept(tmp_path):
+    """The printed surface of eq. 41 makes the controller diverge at about 7.5 s; its FMU
+    discards the step and the harness stops there with everything recorded so far."""
+    r = cosim("--stop", "10", "--out", str(tmp_path), "--no-plots",
+              "--set", "controller.printed_surface=1")
+    assert r.returncode == 1
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["ended"].startswith("error: FMU controller: fmi2DoStep returned discard at t = ")
+    assert 5.0 < m["last_time"] < 10.0 and str(m["last_time"])[:3] in m["ended"]
+    with open(tmp_path / "results.csv") as fh:
         rows = list(csv.reader(fh))
     assert len(rows) - 1 == m["rows"] and float(rows[-1][0]) == m["last_time"]
