@@ -72,7 +72,7 @@ class NWRSlave(Fmi2Slave):
         try:
             with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
                 problem = self.advance(current_time, step_size)
-        except Exception as exc:        # noqa: BLE001: any escape would be fmi2Fatal
+        except Exception as exc:        # noqa: BLE001 -- any escape would be fmi2Fatal
             problem = f"step failed: {type(exc).__name__}: {exc}"
         if problem:
             self.log_error(f"step from t = {current_time:.6g} s with h = {step_size:.6g} s "

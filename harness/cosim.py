@@ -102,7 +102,7 @@ def run_reference(args, settings):
     except ValueError as exc:
         ended = f"error: {exc}"
     except KeyboardInterrupt:
-        ended = f"interrupted (Ctrl-C) at t = {writer.last_time} s"
+        ended = f"interrupted (Ctrl-C) at t = {writer.last_time:.6g} s"
     return writer, {"master": "monolithic-rk4", "wall_s": result.wall_s if result else None,
                     "ended": ended}
 
@@ -124,7 +124,7 @@ def run_fmpy(args, settings):
                        Progress(args.stop, sys.stderr.isatty() and not args.no_progress),
                        should_stop=lambda: bool(interrupt))
             if master.interrupted:
-                ended = f"interrupted (Ctrl-C) at t = {writer.last_time} s"
+                ended = f"interrupted (Ctrl-C) at t = {writer.last_time:.6g} s"
         except CosimError as exc:
             ended = f"error: {exc}"
     except CosimError as exc:
@@ -172,8 +172,8 @@ def main(argv=None):
     print(f"engine {args.engine}, master {info['master']}: {metrics['steps']} steps of "
           f"{args.step} s, wall {metrics['wall_s'] or float('nan'):.2f} s, {ended}")
     if ended != "completed":
-        print(f"run ended early: {ended}; results up to t = {writer.last_time} s kept",
-              file=sys.stderr)
+        kept = "no rows" if writer.last_time is None else f"rows up to t = {writer.last_time:.6g} s"
+        print(f"run ended early: {ended}; results kept: {kept}", file=sys.stderr)
     if not args.no_plots and writer.rows > 1:
         for path in plots.plot_all(Path(args.out) / "results.csv", args.out):
             print(f"wrote {path}")

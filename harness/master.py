@@ -43,7 +43,7 @@ class FmuInstance:
         self.name, self.path, self.log = name, path, log
         try:
             self.md = read_model_description(str(path))
-        except Exception as exc:        # noqa: BLE001: fmpy raises many kinds here
+        except Exception as exc:        # noqa: BLE001 -- fmpy raises many kinds here
             raise CosimError(f"FMU {name} ({path}) is not a valid FMU: {exc}") from None
         if self.md.coSimulation is None:
             raise CosimError(f"FMU {name} ({path}): not a co-simulation FMU")
@@ -120,7 +120,7 @@ class FmuInstance:
     def free(self):
         try:
             self.slave.terminate()
-        except Exception:       # noqa: BLE001: a failed instance may refuse; free it anyway
+        except Exception:       # noqa: BLE001 -- a failed instance may refuse; free it anyway
             pass
         self.slave.freeInstance()
 

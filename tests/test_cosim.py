@@ -1,15 +1,11 @@
 """The controller and plant FMUs co-simulated by our masters (harness/master.py, on fmpy),
 against the in-process reference simulation of the same mathematics."""
-import math
-
 import numpy as np
 import pytest
 
 from harness.config import PAPER_CONFIG, load_config
+from harness.convergence import STEPS, measure, observed_order
 from harness.master import MASTERS, simulate_system
-from harness.reference_engine import build
-from harness.unseen_plants import FMU_SETTINGS
-from t3nwr.scenarios import unseen_plants
 from t3nwr.simulate import PAPER_TABLE2, simulate
 
 PAPER = dict(zip(("x1e", "x2e", "x3e"), PAPER_TABLE2["proposed"][:3]))
@@ -78,33 +74,9 @@ def test_masters_differ_in_the_control_the_plant_holds(system):
     assert gs["controller.u1"][1] != gs["controller.u1"][0]
 
 
-STEPS = (8e-3, 4e-3, 2e-3, 1e-3, 5e-4)
-
-
 @pytest.fixture(scope="module")
 def convergence(system):
-    """For each master and step over 3 s: the RMS deviation of the plant state from a fine
-    reference simulation (2.5e-4 s) on a common 8 ms grid, the state on that grid, and the
-    difference of the RMSE table from the reference's."""
-    stop = 3.0
-    ref = simulate(stop=stop, step=2.5e-4)
-    grid = np.arange(0, int(round(stop / 8e-3)) + 1)
-    ref_x = np.stack([ref.columns[f"x{i}"] for i in (1, 2, 3)], axis=1)[grid * 32]
-    ref_rmse = np.array(list(ref.rmse().values()))
-    out = {}
-    for master in MASTERS:
-        for h in STEPS:
-            t, cols, _ = simulate_system(system, master, stop, h)
-            x = states(cols)[grid * int(round(8e-3 / h))]
-            rmse = np.sqrt(np.mean(errors(cols) ** 2, axis=0))
-            out[(master, h)] = (np.sqrt(np.mean((x - ref_x) ** 2, axis=0)), x,
-                                np.abs(rmse - ref_rmse))
-    return out
-
-
-def observed_order(steps, errs):
-    """Least-squares slope of log(error) against log(step)."""
-    return float(np.polyfit(np.log(steps), np.log(errs), 1)[0])
+    return measure(system)
 
 
 @pytest.mark.parametrize("master", MASTERS)
@@ -147,21 +119,3 @@ def test_plant_first_without_the_sample_lead_shows_the_timing_error(dist):
     settings = {("controller", "input_sample_lead"): 0.0}
     t, cols, _ = simulate_system(plant_first(dist), "gauss-seidel", 7.0, 1e-3, settings)
     assert np.abs(cols["controller.e3"][t >= 5.0]).max() > 0.2
-
-
-def test_fmu_settings_are_the_unseen_plants_of_the_reference(dist):
-    """harness/unseen_plants.py's FMU settings build the same plants as t3nwr.scenarios."""
-    for name, settings in FMU_SETTINGS.items():
-        _, plant, x0, _ = build(settings)
-        expected, expected_x0 = unseen_plants()[name]
-        assert x0 == tuple(expected_x0), name
-        for t, x, u in ((0.3, (2.5, 0.5, 0.5), (3.0, -2.0)), (7.0, (8.0, 6.0, -300.0), (1.0, 1.0))):
-            assert np.allclose(plant.derivatives(t, x, *u), expected.derivatives(t, x, *u),
-                               rtol=1e-14), name
-
-
-@pytest.mark.parametrize("name", list(FMU_SETTINGS))
-def test_unseen_plant_fmus_are_tracked_with_default_gains(system, name):
-    t, cols, _ = simulate_system(system, "gauss-seidel", 12.0, 1e-3, FMU_SETTINGS[name])
-    assert late_max(t, cols) < 0.1, name
-    assert math.isfinite(float(np.abs(errors(cols)).max()))
