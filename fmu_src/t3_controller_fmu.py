@@ -18,7 +18,7 @@ from pythonfmu import Fmi2Causality
 from nwr_fmu_base import NWRSlave
 from t3nwr.control import ControllerParams
 from t3nwr.controller import InitialState, T3Controller as ControlLaw
-from t3nwr.simulate import PAPER_X0, rk4_step
+from t3nwr.simulate import PAPER_X0, rk4_over
 
 P, IN, OUT = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
 
@@ -173,31 +173,22 @@ class T3Controller(NWRSlave):
 
     # --- stepping --------------------------------------------------------------------------
     def advance(self, t, h):
-        n = max(1, math.ceil(h / self.max_internal_step - 1e-9))
-        dt = h / n
-        x = self.measured()
-        # The sampled error, measurement and reference taken at the same instant
-        xd_sample = self.z[3:6] if self.input_sample_lead == 0.0 else self.reference_at(t, h, n)
+        x, law, max_step = self.measured(), self.law, self.max_internal_step
+        # The sampled error: measurement and reference taken at the same instant
+        if self.input_sample_lead == 0.0:
+            xd_sample = self.z[3:6]
+        else:               # x was measured at t + h: compare with the reference there
+            xd_sample = rk4_over(law.ref.derivatives, t, self.z[3:6].copy(), h, max_step)
         error = x - xd_sample
-        law = self.law
 
         def rhs(tau, z):
             return law.evaluate(tau, z, z[3:6] + error)[0]
 
-        z = self.z
-        for i in range(n):
-            z = rk4_step(rhs, t + i * dt, z, dt)
+        z = rk4_over(rhs, t, self.z, h, max_step)
         if not np.all(np.isfinite(z)):
             return "the controller state became non-finite"
         self.z = z
         return ""
-
-    def reference_at(self, t, h, n):
-        """xd(t + h) from the reference model alone, with the same RK4 substeps."""
-        ref, xd, dt = self.law.ref, self.z[3:6].copy(), h / n
-        for i in range(n):
-            xd = rk4_step(ref.derivatives, t + i * dt, xd, dt)
-        return xd
 
     def state_restored(self):
         self._cache = (None, None)

@@ -49,6 +49,15 @@ def rk4_step(rhs, t, y, h):
     return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
+def rk4_over(rhs, t, y, h, max_step):
+    """Integrate y' = rhs(t, y) from t to t + h by equal RK4 substeps of at most max_step."""
+    n = max(1, math.ceil(h / max_step - 1e-9))
+    dt = h / n
+    for i in range(n):
+        y = rk4_step(rhs, t + i * dt, y, dt)
+    return y
+
+
 COLUMNS = ("x1", "x2", "x3") + T3Controller.OUTPUTS
 
 
