@@ -99,7 +99,8 @@ class FmuInstance:
                              + ", ".join(sorted(self.vars)))
         v = self.vars[var]
         if v.causality not in causalities:
-            raise CosimError(f"{role}: {self.name}.{var} is a {v.causality}, expected "
+            article = "an" if v.causality[0] in "aeiou" else "a"
+            raise CosimError(f"{role}: {self.name}.{var} is {article} {v.causality}, expected "
                              + " or ".join(causalities))
         return v
 
@@ -164,6 +165,8 @@ class Master:
             dst = self.fmus[df].variable(dv, ("input",), role)
             if src.type != dst.type:
                 raise CosimError(f"{role}: type mismatch, {src.type} -> {dst.type}")
+            if src.type != "Real":
+                raise CosimError(f"{role}: only Real connections are supported, not {src.type}")
             if (df, dv) in driven:
                 raise CosimError(f"{role}: {df}.{dv} is already driven by {driven[(df, dv)]}")
             driven[(df, dv)] = f"{sf}.{sv}"
@@ -176,7 +179,7 @@ class Master:
         """setupExperiment, parameters and start values ({(fmu, var): value}), init mode."""
         for (fmu, var) in settings:
             if fmu not in self.fmus:
-                raise CosimError(f"--set {fmu}.{var}: no FMU {fmu!r}; the system has "
+                raise CosimError(f"setting {fmu}.{var}: no FMU {fmu!r}; the system has "
                                  f"{', '.join(self.fmus)}")
         settings = {**self.sample_leads(), **settings}
         for name, fmu in self.fmus.items():

@@ -121,8 +121,8 @@ GOOD = [("plant.x1", "controller.x1"), ("plant.x2", "controller.x2"),
 
 @pytest.mark.parametrize("connections, fmus, expected", [
     (GOOD[:-1] + [("controller.u9", "plant.u2")], None, "controller has no variable 'u9'"),
-    (GOOD[:-1] + [("controller.u2", "plant.x2")], None, "plant.x2 is a output, expected input"),
-    (GOOD[:-1] + [("plant.u2", "controller.x1")], None, "plant.u2 is a input, expected output"),
+    (GOOD[:-1] + [("controller.u2", "plant.x2")], None, "plant.x2 is an output, expected input"),
+    (GOOD[:-1] + [("plant.u2", "controller.x1")], None, "plant.u2 is an input, expected output"),
     (GOOD + [("controller.u1", "plant.u2")], None, "plant.u2 is already driven"),
     (GOOD, {"plant": "missing/NWRPlant.fmu", "controller": "T3Controller.fmu"}, "FMU file not found"),
 ])
@@ -158,3 +158,18 @@ def test_fmu_failing_mid_run_is_named_and_results_kept(tmp_path):
     with open(tmp_path / "results.csv") as fh:
         rows = list(csv.reader(fh))
     assert len(rows) - 1 == m["rows"] and float(rows[-1][0]) == m["last_time"]
+
+
+def test_config_parameters_reach_the_fmus_and_set_overrides_them(tmp_path):
+    cfg = write_config(tmp_path, GOOD)
+    cfg.write_text(cfg.read_text() + '[parameters.plant]\nx1_start = 3.0\n')
+    runs = {"config": (), "set": ("--set", "plant.x1_start=2.5")}
+    x1_at_0 = {}
+    for name, extra in runs.items():
+        r = cosim("--config", str(cfg), "--stop", "0.2", "--out", str(tmp_path / name),
+                  "--no-plots", *extra)
+        assert r.returncode == 0, r.stderr
+        with open(tmp_path / name / "results.csv") as fh:
+            rows = list(csv.reader(fh))
+        x1_at_0[name] = float(rows[1][rows[0].index("plant.x1")])
+    assert x1_at_0 == {"config": 3.0, "set": 2.5}
