@@ -38,6 +38,10 @@ def load_config(path=PAPER_CONFIG, dist=DIST):
         raise CosimError(f"config {path}: needs a [fmus] table naming at least one FMU")
     fmus = {name: resolve_fmu(str(file), path.parent, Path(dist))
             for name, file in data["fmus"].items()}
+    build_own_fmus(fmus.values(), Path(dist))
+    for fmu in fmus.values():
+        if not fmu.is_file():
+            raise CosimError(f"FMU file not found: {fmu}")
     connections = []
     for i, item in enumerate(data.get("connections", [])):
         role = f"config {path}, connection {i + 1}"
@@ -57,14 +61,19 @@ def load_config(path=PAPER_CONFIG, dist=DIST):
 
 
 def resolve_fmu(file, config_dir, dist):
+    """A bare file name is looked up in dist, a path relative to the config file."""
+    if "/" not in file and "\\" not in file:
+        return dist / file
+    return (config_dir / file).resolve()
+
+
+def build_own_fmus(paths, dist):
+    """Build this project's FMUs into dist when the system uses them from there."""
     import build_fmu
 
-    if "/" not in file and "\\" not in file:
-        if file in {f"{model}.fmu" for model in build_fmu.FMUS.values()}:
+    own = {dist / f"{model}.fmu" for model in build_fmu.FMUS.values()}
+    if own & set(paths):
+        try:
             build_fmu.build_all(dist, quiet=True)
-        fmu = dist / file
-    else:
-        fmu = (config_dir / file).resolve()
-    if not fmu.is_file():
-        raise CosimError(f"FMU file not found: {fmu}")
-    return fmu
+        except Exception as exc:    # noqa: BLE001 -- any build failure, told to the user
+            raise CosimError(f"building the FMUs into {dist} failed: {exc}") from None
