@@ -112,8 +112,9 @@ def validate(fmu_path):
         raise RuntimeError(f"{fmu_path.name} fails validation:\n  " + "\n  ".join(problems))
 
 
-def build_all(out_dir=DIST, force=False, quiet=False):
-    """Build (when missing, stale or forced) and validate every FMU; return their paths."""
+def build_all(out_dir=DIST, force=False, report_current=True):
+    """Build (when missing, stale or forced) and validate every FMU; return their paths.
+    Prints what it built and, with report_current, what was up to date."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     digest, paths = source_hash(), []
@@ -122,9 +123,8 @@ def build_all(out_dir=DIST, force=False, quiet=False):
         if force or not is_current(path, digest):
             path = build_one(script, out_dir, digest)
             validate(path)
-            if not quiet:
-                print(f"built {path} ({path.stat().st_size // 1024} KiB), fmpy validate: no problems")
-        elif not quiet:
+            print(f"built {path} ({path.stat().st_size // 1024} KiB), fmpy validate: no problems")
+        elif report_current:
             print(f"up to date: {path}")
         paths.append(path)
     return paths

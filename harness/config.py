@@ -32,8 +32,10 @@ def load_config(path=PAPER_CONFIG, dist=DIST):
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise CosimError(f"config {path}: {exc}") from None
+    except OSError as exc:
+        raise CosimError(f"cannot read config {path}: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise CosimError(f"config {path} is not valid TOML: {exc}") from None
     if not isinstance(data.get("fmus"), dict) or not data["fmus"]:
         raise CosimError(f"config {path}: needs a [fmus] table naming at least one FMU")
     fmus = {name: resolve_fmu(str(file), path.parent, Path(dist))
@@ -74,6 +76,6 @@ def build_own_fmus(paths, dist):
     own = {dist / f"{model}.fmu" for model in build_fmu.FMUS.values()}
     if own & set(paths):
         try:
-            build_fmu.build_all(dist, quiet=True)
+            build_fmu.build_all(dist, report_current=False)
         except Exception as exc:    # noqa: BLE001 -- any build failure, told to the user
             raise CosimError(f"building the FMUs into {dist} failed: {exc}") from None

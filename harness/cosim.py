@@ -169,6 +169,9 @@ def main(argv=None):
         **{k: v for k, v in info.items() if k not in ("master", "wall_s", "ended")}})
     ended = info["ended"]
     print(rmse_table(metrics["rmse"], PAPER_TABLE2))
+    if (args.stop, args.step) != (20.0, 1e-3):
+        print(f"(the paper's rows are for 20 s at 1e-3 s; this run is {args.stop:g} s at "
+              f"{args.step:g} s, so its RMSE is not comparable with them)")
     print(f"engine {args.engine}, master {info['master']}: {metrics['steps']} steps of "
           f"{args.step} s, wall {metrics['wall_s'] or float('nan'):.2f} s, {ended}")
     if ended != "completed":

@@ -95,8 +95,10 @@ class FmuInstance:
     def variable(self, var, causalities, role):
         """The model variable `var`, checked to have one of `causalities`."""
         if var not in self.vars:
-            raise CosimError(f"{role}: FMU {self.name} has no variable {var!r}; it has "
-                             + ", ".join(sorted(self.vars)))
+            usable = sorted(n for n, v in self.vars.items() if v.causality in causalities)
+            raise CosimError(f"{role}: FMU {self.name} has no variable {var!r}; its "
+                             f"{' and '.join(c + 's' for c in causalities)} are "
+                             + ", ".join(usable))
         v = self.vars[var]
         if v.causality not in causalities:
             article = "an" if v.causality[0] in "aeiou" else "a"
