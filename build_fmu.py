@@ -21,7 +21,8 @@ ROOT = Path(__file__).resolve().parent
 SRC = ROOT / "fmu_src"
 DIST = ROOT / "dist"
 # script in fmu_src -> model name (the class pythonfmu finds in it)
-FMUS = {"t3_controller_fmu.py": "T3Controller", "nwr_plant_fmu.py": "NWRPlant"}
+FMUS = {"t3_controller_fmu.py": "T3Controller", "nwr_plant_fmu.py": "NWRPlant",
+        "sensor_fmu.py": "Sensor", "actuator_fmu.py": "Actuator"}
 SHARED = ("t3nwr", "nwr_fmu_base.py")
 HASH_ENTRY = "resources/source_hash.txt"
 # the SI base-unit exponents of the units our FMUs use
@@ -48,18 +49,21 @@ def is_current(fmu_path, digest):
         return False
 
 
-def slave_units(script):
-    """{variable name: unit} from the slave class of a script (its add_real calls)."""
+def slave_info(script):
+    """The slave of a script as its add_real calls describe it: ({variable: unit},
+    {output: [inputs it depends on directly]})."""
     sys.path.insert(0, str(SRC))
     try:
         module = importlib.import_module(Path(script).stem)
-        return getattr(module, FMUS[script])(instance_name="build").units
+        slave = getattr(module, FMUS[script])(instance_name="build")
+        return slave.units, slave.depends
     finally:
         sys.path.remove(str(SRC))
 
 
-def complete_model_description(xml_bytes, units):
-    """Add UnitDefinitions, a unit on each Real, and ModelStructure/InitialUnknowns."""
+def complete_model_description(xml_bytes, units, depends):
+    """Add UnitDefinitions, a unit on each Real, the direct dependencies of each output
+    (ModelStructure/Outputs) and ModelStructure/InitialUnknowns."""
     root = ET.fromstring(xml_bytes)
     unit_defs = ET.Element("UnitDefinitions")
     for name in sorted(set(units.values())):
@@ -67,14 +71,20 @@ def complete_model_description(xml_bytes, units):
         if UNITS[name]:
             ET.SubElement(unit, "BaseUnit", UNITS[name])
     root.insert(list(root).index(root.find("CoSimulation")) + 1, unit_defs)
-    outputs = []
+    outputs, index_of = [], {}
     for index, var in enumerate(root.find("ModelVariables"), start=1):
+        index_of[var.get("name")] = index
         real = var.find("Real")
         if real is not None:
             real.set("unit", units[var.get("name")])
         if var.get("causality") == "output":
             outputs.append(index)
     structure = root.find("ModelStructure")
+    names = {i: n for n, i in index_of.items()}
+    for unknown in structure.find("Outputs"):
+        inputs = depends[names[int(unknown.get("index"))]]
+        unknown.set("dependencies", " ".join(str(index_of[n]) for n in inputs))
+        unknown.set("dependenciesKind", " ".join("dependent" for _ in inputs))
     initial = ET.SubElement(structure, "InitialUnknowns")
     for index in outputs:       # outputs are calculated at initialisation from the parameters
         ET.SubElement(initial, "Unknown", index=str(index))
@@ -93,12 +103,12 @@ def build_one(script, out_dir, digest):
                                    # host's heap (docs/fmi-notes.md): do not advertise it
                                    canSerializeFMUstate=False)
         target = Path(out_dir) / raw.name
-        units = slave_units(script)
+        units, depends = slave_info(script)
         with zipfile.ZipFile(raw) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
             for item in src.infolist():
                 data = src.read(item.filename)
                 if item.filename == "modelDescription.xml":
-                    data = complete_model_description(data, units)
+                    data = complete_model_description(data, units, depends)
                 dst.writestr(item.filename, data)
             dst.writestr(HASH_ENTRY, digest)
     return target

@@ -8,10 +8,11 @@
 * FMU state covers every registered variable and the numpy arrays named in STATE_ARRAYS, as
   plain lists of floats: JSON-serialisable and restored bit for bit.
 """
+import copy
 import math
 
 import numpy as np
-from pythonfmu import (Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave,
+from pythonfmu import (DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave,
                        Fmi2Variability, Real)
 from pythonfmu.enums import Fmi2Status
 
@@ -27,32 +28,57 @@ class NWRSlave(Fmi2Slave):
     author = "t3nwr project"
     license = "MIT"
     STATE_ARRAYS = ()          # names of numpy-array attributes that belong to the FMU state
+    STATE_ATTRS = ()           # other attributes of the FMU state (copied deeply)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.units = {}
+        self.depends = {}      # output -> the inputs it depends on directly (ModelStructure)
         self.inputs = []
+        self.active = {}       # fixed parameter -> the value in use since initialisation
         self.time = 0.0
         self.fault = ""        # why the instance can not step; "" when it can
         self.initialised = False
+        self.rejected = {}     # fixed parameters set after initialisation: name -> value
 
     # --- variables -----------------------------------------------------------------------
-    def add_real(self, name, causality, unit, description, getter=None, setter=None):
+    def add_real(self, name, causality, unit, description, getter=None, depends_on=()):
         """Register a Real; parameters are fixed (set before the run), inputs and outputs
         continuous.  Parameters and inputs need the attribute `name` to exist (its value is
-        the start value)."""
+        the start value); an output lists the inputs it depends on without delay."""
         initial = Fmi2Initial.calculated if causality == Fmi2Causality.output else None
+        setter = self._fixed_setter(name) if causality == Fmi2Causality.parameter else None
         self.register_variable(Real(name, causality=causality, variability=_VARIABILITY[causality],
                                     initial=initial, description=description,
                                     getter=getter, setter=setter))
         self.units[name] = unit
         if causality == Fmi2Causality.input:
             self.inputs.append(name)
+        if causality == Fmi2Causality.output:
+            self.depends[name] = list(depends_on)
 
-    def add_bool_parameter(self, name, description, setter=None):
-        self.register_variable(Boolean(name, causality=Fmi2Causality.parameter,
-                                       variability=Fmi2Variability.fixed,
-                                       description=description, setter=setter))
+    def add_parameter(self, name, kind, description):
+        """A fixed Boolean or Integer parameter (kind: pythonfmu's Boolean or Integer)."""
+        self.register_variable(kind(name, causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.fixed,
+                                    description=description, setter=self._fixed_setter(name)))
+
+    def _fixed_setter(self, name):
+        """Fixed parameters change before exitInitializationMode only.  A later set is not
+        applied: it is logged and the instance discards steps until the parameter is set back
+        to the value in use, or reset (an exception here would be fmi2Fatal)."""
+        def setter(value):
+            if not self.initialised:
+                setattr(self, name, value)
+                return
+            if value == self.active[name]:
+                self.rejected.pop(name, None)
+            else:
+                self.rejected[name] = value
+                self.log_error(f"parameter {name} is fixed: set to {value!r} after "
+                               f"initialisation, kept at {self.active[name]!r} (reset the "
+                               "instance to change it)")
+        return setter
 
     # --- FMI calls -------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -60,12 +86,15 @@ class NWRSlave(Fmi2Slave):
 
     def exit_initialization_mode(self):
         self.initialised = True
+        self.active = {v.name: getattr(self, v.name) for v in self.vars.values()
+                       if v.causality == Fmi2Causality.parameter}
         self.fault = self.configure()
         if self.fault:
             self.log_error(self.fault)
 
     def do_step(self, current_time, step_size):
-        problem = self.fault or self.step_problem(current_time, step_size) or self.input_problem()
+        problem = (self.fault or self.step_problem(current_time, step_size)
+                   or self.input_problem() or self.rejected_problem())
         if problem:
             self.log_error(problem, current_time)
             return False
@@ -108,6 +137,12 @@ class NWRSlave(Fmi2Slave):
                 return f"input {name} = {value!r} is not finite"
         return ""
 
+    def rejected_problem(self):
+        if self.rejected:
+            return ("fixed parameters set after initialisation: " + ", ".join(
+                f"{n} = {v!r} (in use: {self.active[n]!r})" for n, v in self.rejected.items()))
+        return ""
+
     def log_error(self, message, t=None):
         when = self.time if t is None else t
         self.log(f"{self.modelName} '{self.instance_name}' at t = {when:.6g} s: {message}",
@@ -119,6 +154,8 @@ class NWRSlave(Fmi2Slave):
                  if var.causality != Fmi2Causality.output}
         for name in self.STATE_ARRAYS:
             state[name] = np.asarray(getattr(self, name), float).tolist()
+        for name in self.STATE_ATTRS + ("active", "rejected"):
+            state[name] = copy.deepcopy(getattr(self, name))
         state.update(time=self.time, fault=self.fault, initialised=self.initialised)
         return state
 
@@ -126,6 +163,8 @@ class NWRSlave(Fmi2Slave):
         for name, value in state.items():
             if name in self.STATE_ARRAYS:
                 value = np.array(value, float)
+            elif name in self.STATE_ATTRS + ("active", "rejected"):
+                value = copy.deepcopy(value)
             setattr(self, name, value)
         self.state_restored()
 

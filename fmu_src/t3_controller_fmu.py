@@ -13,7 +13,7 @@ from dataclasses import fields, replace
 import math
 
 import numpy as np
-from pythonfmu import Fmi2Causality
+from pythonfmu import Boolean, Fmi2Causality
 
 from nwr_fmu_base import NWRSlave
 from t3nwr.control import ControllerParams
@@ -99,7 +99,7 @@ class T3Controller(NWRSlave):
             self.add_real(name, P, unit, doc)
         for name, doc in SWITCHES.items():
             setattr(self, name, bool(getattr(defaults, name)))
-            self.add_bool_parameter(name, doc)
+            self.add_parameter(name, Boolean, doc)
         for name, (field, unit, doc) in INITIAL.items():
             setattr(self, name, float(init.xd[field] if isinstance(field, int)
                                       else getattr(init, field)))
@@ -113,7 +113,8 @@ class T3Controller(NWRSlave):
             setattr(self, name, PAPER_X0[i])
             self.add_real(name, IN, "1", f"measured plant state {name}")
         for name, (unit, doc) in OUTPUTS.items():
-            self.add_real(name, OUT, unit, doc, getter=lambda name=name: self.output(name))
+            self.add_real(name, OUT, unit, doc, getter=lambda name=name: self.output(name),
+                          depends_on=() if name in STATE_OUTPUTS else ("x1", "x2", "x3"))
         self.law, self.z, self._cache = None, None, (None, None)
 
     # --- set-up ----------------------------------------------------------------------------

@@ -106,6 +106,14 @@ class FmuInstance:
                              + " or ".join(causalities))
         return v
 
+    def direct_inputs(self, output):
+        """The inputs an output depends on without delay (ModelStructure/Outputs); all inputs
+        when the FMU does not say."""
+        for unknown in self.md.outputs:
+            if unknown.variable.name == output and unknown.dependencies is not None:
+                return {v.name for v in unknown.dependencies if v.causality == "input"}
+        return {v.name for v in self.md.modelVariables if v.causality == "input"}
+
     def set_value(self, var, value):
         """Set a parameter or input by name with the setter of its type."""
         v = self.variable(var, ("parameter", "input"), f"setting {self.name}.{var}")
@@ -155,8 +163,11 @@ class Master:
         self.columns = [f"{name}.{v.name}" for name, fmu in self.fmus.items() for v in fmu.outputs]
 
     def _wire(self):
-        """{destination name: [Wire, ...]}, after checking names, causality and type."""
-        wires, driven = {name: {} for name in self.fmus}, {}
+        """Check every connection (names, causality, type, one driver per input) and group
+        them: {destination: [Wire, ...]} for Gauss-Seidel, and self.propagation, the same
+        connections in the order that respects direct feedthrough (a sensor's output is set
+        from its input before it is read)."""
+        wires, driven, links = {name: {} for name in self.fmus}, {}, []
         for (sf, sv), (df, dv) in self.system.connections:
             for fmu, var in ((sf, sv), (df, dv)):
                 if fmu not in self.fmus:
@@ -175,7 +186,34 @@ class Master:
             wire = wires[df].setdefault(sf, Wire(self.fmus[sf]))
             wire.src_vrs.append(src.valueReference)
             wire.dst_vrs.append(dst.valueReference)
+            links.append((sf, sv, df, dv, src.valueReference, dst.valueReference))
+        self.propagation = self._feedthrough_levels(links)
         return {name: list(by_src.values()) for name, by_src in wires.items()}
+
+    def _feedthrough_levels(self, links):
+        """[(dst FMU, [Wire, ...]), ...] level by level: a connection whose source output
+        depends directly on an input comes after the connection that drives that input."""
+        level = {}
+
+        def depth(link, seen=()):
+            if link in level:
+                return level[link]
+            if link in seen:
+                raise CosimError("algebraic loop through " + " -> ".join(
+                    f"{sf}.{sv}" for sf, sv, *_ in seen + (link,)))
+            sf, sv = link[0], link[1]
+            feeds = self.fmus[sf].direct_inputs(sv)
+            parents = [lk for lk in links if lk[2] == sf and lk[3] in feeds]
+            level[link] = 1 + max((depth(p, seen + (link,)) for p in parents), default=-1)
+            return level[link]
+
+        batches = {}
+        for link in links:
+            sf, _, df, _, svr, dvr = link
+            wire = batches.setdefault((depth(link), df, sf), Wire(self.fmus[sf]))
+            wire.src_vrs.append(svr)
+            wire.dst_vrs.append(dvr)
+        return [(df, wire) for (_, df, _), wire in sorted(batches.items(), key=lambda i: i[0][0])]
 
     def initialise(self, stop, settings):
         """setupExperiment, parameters and start values ({(fmu, var): value}), init mode."""
@@ -230,9 +268,16 @@ class Master:
             fmu.time = t
             fmu.call("fmi2DoStep", fmu.slave.doStep, currentCommunicationPoint=t,
                      communicationStepSize=h)
-        for name, fmu in self.fmus.items():
+        for fmu in self.fmus.values():
             fmu.time = t + h
-            self.set_inputs(name)
+        self.propagate()
+
+    def propagate(self):
+        """Set every connected input from its source, feedthrough order respected."""
+        for name, wire in self.propagation:
+            dst = self.fmus[name]
+            values = wire.src.call("fmi2GetReal", wire.src.slave.getReal, wire.src_vrs)
+            dst.call("fmi2SetReal", dst.slave.setReal, wire.dst_vrs, values)
 
     def run(self, stop, step, on_row, progress=None, should_stop=None):
         """Step from 0 to stop; on_row(t, values) gets every communication point.  Returns
@@ -244,8 +289,7 @@ class Master:
         n = steps_for(stop, step)
         io_s, start = 0.0, time.perf_counter()
         try:
-            for name in self.fmus:
-                self.set_inputs(name)
+            self.propagate()
             for k in range(n + 1):
                 row = self.read_outputs()
                 t_io = time.perf_counter()
