@@ -6,7 +6,9 @@ The output at a communication point T is  q(x(T - delay) + n_k):  x(T - delay) i
 linearly in the inputs seen at the communication points (before the first one: the first
 input), n_k ~ N(0, noise_std^2) drawn once per communication point from the seeded generator
 (part of the FMU state), q rounding to a multiple of `quantum` (0: none).  With no delay the
-output follows the input set now, so the sensor adds no step of lag of its own.
+output follows the input set now, so the sensor adds no step of lag of its own.  As for the
+controller, `input_sample_lead` says whether the input set before doStep(t, h) is the value at
+t (0) or at t + h (1, the source stepped first); the delay is timed from that.
 """
 import bisect
 import math
@@ -29,9 +31,12 @@ class Sensor(NWRSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.noise_std, self.quantum, self.delay, self.seed = 0.0, 0.0, 0.0, 1
+        self.input_sample_lead = 0.0
         self.add_real("noise_std", P, "1", "standard deviation of the noise added to each state")
         self.add_real("quantum", P, "1", "quantisation step of the measurement (0: none)")
         self.add_real("delay", P, "s", "transport delay of the measurement (0: none)")
+        self.add_real("input_sample_lead", P, "1",
+                      "when the x set before doStep(t, h) holds: 0 at t, 1 at t + h")
         self.add_parameter("seed", Integer, "seed of the noise generator")
         for i, name in enumerate(NAMES):
             setattr(self, name, 0.0)
@@ -45,6 +50,8 @@ class Sensor(NWRSlave):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 return f"bad parameter: {name} = {value!r} must be finite and >= 0"
+        if self.input_sample_lead not in (0.0, 1.0):
+            return f"bad parameter: input_sample_lead = {self.input_sample_lead!r} must be 0 or 1"
         rng = np.random.default_rng(int(self.seed))
         self.noise = (rng.normal(0.0, 1.0, 3) * self.noise_std).tolist()
         self.rng_state = rng.bit_generator.state
@@ -61,8 +68,10 @@ class Sensor(NWRSlave):
         if self.delay == 0.0 or not self.history_t:
             return now
         target = self.time - self.delay
-        times = self.history_t + [self.time]
-        values = [x[i] for x in self.history_x] + [now]
+        times, values = list(self.history_t), [x[i] for x in self.history_x]
+        if times[-1] < self.time:
+            times.append(self.time)
+            values.append(now)
         if target <= times[0]:
             return values[0]
         k = bisect.bisect_right(times, target)
@@ -72,7 +81,8 @@ class Sensor(NWRSlave):
         return values[k - 1] + w * (values[k] - values[k - 1])
 
     def advance(self, t, h):
-        self.history_t.append(t)
+        # the input's instant: t, or t + h when the master stepped the source first
+        self.history_t.append(t + self.input_sample_lead * h)
         self.history_x.append([getattr(self, n) for n in NAMES])
         while len(self.history_t) > 2 and self.history_t[1] < t + h - self.delay:
             del self.history_t[0], self.history_x[0]     # keep what the delay still needs

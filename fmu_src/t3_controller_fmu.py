@@ -47,6 +47,7 @@ PARAMETERS = {   # name: (unit, description); defaults are ControllerParams'
     "s_weight": ("1", "weight of the paper's + s in psi3 (eq. 41); 0 removes it"),
     "min_channel_gain": ("1/s", "smallest |g_d| the x3 surfaces divide by"),
     "min_gain_ratio": ("1", "smallest g_u/g_d the x3 law divides by"),
+    "measurement_filter_rate": ("1/s", "rate of the kinematic filter of measured x1, x2 (0: none)"),
 }
 SWITCHES = {
     "feedforward_observer": "feed the observer's disturbance estimate forward (x3 channel)",
@@ -90,6 +91,7 @@ class T3Controller(NWRSlave):
     description = ("Observer-based type-3 fuzzy terminal sliding-mode controller for the "
                    "chained-form wheeled robot (inputs x, outputs u)")
     STATE_ARRAYS = ("z",)
+    STATE_ATTRS = ("filter_started",)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -116,6 +118,7 @@ class T3Controller(NWRSlave):
             self.add_real(name, OUT, unit, doc, getter=lambda name=name: self.output(name),
                           depends_on=() if name in STATE_OUTPUTS else ("x1", "x2", "x3"))
         self.law, self.z, self._cache = None, None, (None, None)
+        self.filter_started = False
 
     # --- set-up ----------------------------------------------------------------------------
     def params(self):
@@ -137,8 +140,8 @@ class T3Controller(NWRSlave):
             return f"bad parameter: max_internal_step = {self.max_internal_step} must be > 0"
         if self.input_sample_lead not in (0.0, 1.0):
             return f"bad parameter: input_sample_lead = {self.input_sample_lead} must be 0 or 1"
-        self.law, self.z = law, law.initial_state(init)
-        self._cache = (None, None)
+        self.law, self.z = law, law.initial_state(init, self.measured())
+        self._cache, self.filter_started = (None, None), False
         return ""
 
     def initial_values(self):
@@ -175,6 +178,10 @@ class T3Controller(NWRSlave):
     # --- stepping --------------------------------------------------------------------------
     def advance(self, t, h):
         x, law, max_step = self.measured(), self.law, self.max_internal_step
+        if not self.filter_started:     # the measurement filter starts at the first sample
+            self.z = self.z.copy()
+            self.z[7:9] = x[:2]
+            self.filter_started = True
         # The sampled error: measurement and reference taken at the same instant
         if self.input_sample_lead == 0.0:
             xd_sample = self.z[3:6]

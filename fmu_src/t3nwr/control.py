@@ -60,6 +60,8 @@ class ControllerParams:
     min_channel_gain: float = 1.0
     # Smallest |g_u / g_d| the law divides by (the x3 channel's gain ratio, ~1 near the path)
     min_gain_ratio: float = 0.1
+    # Rate [1/s] of the kinematic filter of the measured x1, x2 (controller.py); 0: none
+    measurement_filter_rate: float = 5.0
     # Ablations: feed the observer's estimate forward, use the T3-FLS, the printed surface
     feedforward_observer: bool = True
     use_fuzzy: bool = True
@@ -85,7 +87,7 @@ class ControllerParams:
                                  f"{getattr(self, b)} (terminal power {a}/{b} < 1)")
         if self.x1_power >= 1:
             raise ValueError(f"parameter x1_power = {self.x1_power} must be < 1")
-        for name in ("learning_rate", "s_weight"):
+        for name in ("learning_rate", "s_weight", "measurement_filter_rate"):
             if getattr(self, name) < 0:
                 raise ValueError(f"parameter {name} = {getattr(self, name)} must be >= 0")
 

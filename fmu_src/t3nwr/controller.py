@@ -1,10 +1,15 @@
 """The proposed controller as one ODE: dynamic extension, reference, observer and T3-FLS.
 
-State z = [u1, u2, eta, x1d, x2d, x3d, phi_lag, theta...]:
+State z = [u1, u2, eta, x1d, x2d, x3d, phi_lag, x1_hat, x2_hat, theta...]:
     u1' = v1 (eq. 29, law 31),  u2' = v2 (law 46, repaired),  eta' (eq. 34),
     xd' (eqs. 54, 56),  phi_lag' = (phi_hat - phi_lag) / tau: a first-order filter whose
     output (phi_hat - phi_lag) / tau estimates phi_hat' for the x3e'' model,  theta' = learning_rate * Omega * (y - f_hat) with y = f_hat + phi_hat
-    (eq. 24 in continuous time; its Euler step of size h is eq. 24 with epsilon = rate * h).
+    (eq. 24 in continuous time; its Euler step of size h is eq. 24 with epsilon = rate * h),
+    x1_hat' = u1 + l (x1 - x1_hat),  x2_hat' = u2 + l (x2 - x2_hat): a kinematic filter of the
+    measured x1, x2 on the known structure x1' = u1, x2' = u2 of eq. 53, l =
+    measurement_filter_rate (0: the law uses the raw measurement, as the paper).  The law's
+    model terms multiply x1, x2 by gradients of f that reach 1e3 along the reference, so
+    unfiltered measurement noise would enter x3' a thousandfold (docs/paper-deviations.md).
 
 The T3-FLS estimates f.  By default it learns on top of the reference model's first-order
 expansion about the reference state (`f_prior = "reference"`):
@@ -21,7 +26,7 @@ from .fuzzy import T3FLS
 from .model import Reference
 from . import observer
 
-N_FIXED = 7
+N_FIXED = 9
 
 
 @dataclass
@@ -49,10 +54,12 @@ class T3Controller:
         self.ref = reference or Reference()
         self.n_state = N_FIXED + self.fls.n_params
 
-    def initial_state(self, init=None):
+    def initial_state(self, init=None, x0=None):
+        """z(0); the filter starts at the first measurement x0 (at xd(0) without one)."""
         init = init or InitialState()
+        x0 = init.xd if x0 is None else x0
         z = np.zeros(self.n_state)
-        z[:N_FIXED] = (init.u1, init.u2, init.eta, *init.xd, 0.0)
+        z[:N_FIXED] = (init.u1, init.u2, init.eta, *init.xd, 0.0, x0[0], x0[1])
         return z
 
     def evaluate(self, t, z, x):
@@ -62,6 +69,9 @@ class T3Controller:
         xd = z[3:6]
         theta = z[N_FIXED:]
         (u1d, du1d, _), (u2d, du2d, _) = self.ref.inputs(t)
+        measured = x
+        if p.measurement_filter_rate > 0:
+            x = np.array([z[7], z[8], x[2]])
         e1, e2, e3 = x[0] - xd[0], x[1] - xd[1], x[2] - xd[2]
         w1, w2 = u1 - u1d, u2 - u2d
         model = self.ref.model
@@ -100,11 +110,16 @@ class T3Controller:
         dz[0], dz[1], dz[2] = v1, v2, d_eta
         dz[3:6] = (u1d, u2d, f_d + xd[1] * u1d)                               # eq. 54
         dz[6] = phi_rate
+        if p.measurement_filter_rate > 0:      # the chained structure x1' = u1, x2' = u2 (eq. 53)
+            dz[7] = u1 + p.measurement_filter_rate * (measured[0] - z[7])
+            dz[8] = u2 + p.measurement_filter_rate * (measured[1] - z[8])
+        else:
+            dz[7] = dz[8] = 0.0
         if om is not None:
             dz[N_FIXED:] = p.learning_rate * phi_hat * om                     # eq. 24
         else:
             dz[N_FIXED:] = 0.0
         out = {"u1": u1, "u2": u2, "x1d": xd[0], "x2d": xd[1], "x3d": xd[2],
-               "e1": e1, "e2": e2, "e3": e3, "s": s, "psi1": psi[0], "psi2": psi[1],
+               "e1": measured[0] - xd[0], "e2": measured[1] - xd[1], "e3": e3, "s": s, "psi1": psi[0], "psi2": psi[1],
                "psi3": psi[2], "f_hat": f_hat, "phi_hat": phi_hat, "v1": v1, "v2": v2}
         return dz, out

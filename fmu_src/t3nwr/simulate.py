@@ -73,7 +73,7 @@ def simulate(controller=None, plant=None, x0=PAPER_X0, init=None, stop=20.0, ste
     n = int(round(stop / step))
     if n < 1 or not math.isclose(n * step, stop, rel_tol=1e-9, abs_tol=1e-12):
         raise ValueError(f"stop {stop} is not a whole number of steps {step}")
-    y = np.concatenate([np.asarray(x0, float), ctrl.initial_state(init)])
+    y = np.concatenate([np.asarray(x0, float), ctrl.initial_state(init, x0)])
 
     def rhs(t, y):
         x, z = y[:3], y[3:]
