@@ -80,14 +80,15 @@ def catch_ctrl_c():
     return flag
 
 
-def run_reference(args, settings):
+def run_reference(args, settings, info):
     try:
         built = reference_engine.build(settings)
         steps_for(args.stop, args.step)
     except (ValueError, CosimError) as exc:
         raise SystemExit(f"error: {exc}") from None
     columns = reference_engine.column_names()
-    writer = ResultWriter(args.out, columns, error_columns(columns))
+    writer = ResultWriter(args.out, columns, error_columns(columns),
+                          {**info, "master": "monolithic-rk4"})
     interrupt = catch_ctrl_c()
 
     def on_row(t, values):
@@ -107,7 +108,7 @@ def run_reference(args, settings):
                     "ended": ended}
 
 
-def run_fmpy(args, settings):
+def run_fmpy(args, settings, info):
     try:
         steps_for(args.stop, args.step)
         system = load_config(args.config)
@@ -117,7 +118,9 @@ def run_fmpy(args, settings):
     ended = "completed"
     try:
         master.initialise(args.stop, {**system.parameters, **settings})
-        writer = ResultWriter(args.out, master.columns, error_columns(master.columns))
+        writer = ResultWriter(args.out, master.columns, error_columns(master.columns),
+                              {**info, "config": str(args.config),
+                               "fmus": {n: str(p) for n, p in system.fmus.items()}})
         interrupt = catch_ctrl_c()
         try:
             master.run(args.stop, args.step, writer.append,
@@ -131,9 +134,7 @@ def run_fmpy(args, settings):
         raise SystemExit(f"error: {exc}") from None
     finally:
         master.free()
-    return writer, {"master": args.master, "wall_s": master.wall_s, "ended": ended,
-                    "config": str(args.config),
-                    "fmus": {name: str(path) for name, path in system.fmus.items()}}
+    return writer, {"master": args.master, "wall_s": master.wall_s, "ended": ended}
 
 
 def main(argv=None):
@@ -161,18 +162,17 @@ def main(argv=None):
     # as ignored; during the run catch_ctrl_c() takes over and the files get finished.
     signal.signal(signal.SIGINT, signal.default_int_handler)
     run = run_fmpy if args.engine == "fmpy" else run_reference
-    writer, info = run(args, settings)
-    metrics = writer.close({
-        "engine": args.engine, "master": info["master"], "step": args.step, "stop": args.stop,
-        "steps": max(writer.rows - 1, 0), "wall_s": info["wall_s"], "ended": info["ended"],
-        "settings": {f"{f}.{v}": x for (f, v), x in settings.items()},
-        **{k: v for k, v in info.items() if k not in ("master", "wall_s", "ended")}})
-    ended = info["ended"]
+    info = {"engine": args.engine, "master": args.master, "step": args.step, "stop": args.stop,
+            "settings": {f"{f}.{v}": x for (f, v), x in settings.items()}}
+    writer, result = run(args, settings, info)
+    metrics = writer.close({"master": result["master"], "steps": max(writer.rows - 1, 0),
+                            "wall_s": result["wall_s"], "ended": result["ended"]})
+    ended = result["ended"]
     print(rmse_table(metrics["rmse"], PAPER_TABLE2))
     if (args.stop, args.step) != (20.0, 1e-3):
         print(f"(the paper's rows are for 20 s at 1e-3 s; this run is {args.stop:g} s at "
               f"{args.step:g} s, so its RMSE is not comparable with them)")
-    print(f"engine {args.engine}, master {info['master']}: {metrics['steps']} steps of "
+    print(f"engine {args.engine}, master {result['master']}: {metrics['steps']} steps of "
           f"{args.step} s, wall {metrics['wall_s'] or float('nan'):.2f} s, {ended}")
     if ended != "completed":
         kept = "no rows" if writer.last_time is None else f"rows up to t = {writer.last_time:.6g} s"

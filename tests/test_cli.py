@@ -173,3 +173,29 @@ def test_config_parameters_reach_the_fmus_and_set_overrides_them(tmp_path):
             rows = list(csv.reader(fh))
         x1_at_0[name] = float(rows[1][rows[0].index("plant.x1")])
     assert x1_at_0 == {"config": 3.0, "set": 2.5}
+
+
+def test_killed_run_leaves_readable_partial_results(tmp_path):
+    import signal
+    import time
+    proc = subprocess.Popen([sys.executable, str(ROOT / "harness" / "cosim.py"), "--out",
+                             str(tmp_path), "--no-plots"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    csv_path = tmp_path / "results.csv"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if csv_path.exists() and csv_path.stat().st_size > 100_000:
+            break
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate(timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    with open(csv_path) as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], rows[1:]
+    assert len(body) > 10 and all(len(r) == len(header) for r in body)
+    times = [float(r[0]) for r in body]            # every row whole and numeric
+    assert all(b > a for a, b in zip(times, times[1:])) and times[-1] < 20.0
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["ended"].startswith("unfinished") and m["engine"] == "fmpy"
+    assert 0 < m["rows"] <= len(body) and m["last_time"] <= times[-1]
