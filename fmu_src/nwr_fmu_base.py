@@ -39,6 +39,7 @@ class NWRSlave(Fmi2Slave):
         self.time = 0.0
         self.fault = ""        # why the instance can not step; "" when it can
         self.initialised = False
+        self.terminated = False
         self.rejected = {}     # fixed parameters set after initialisation: name -> value
 
     # --- variables -----------------------------------------------------------------------
@@ -82,9 +83,18 @@ class NWRSlave(Fmi2Slave):
 
     # --- FMI calls -------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        if self.initialised:
+            self.log_error("setupExperiment after initialisation ignored (reset first)")
+            return
         self.time = float(start_time)
 
+    def terminate(self):
+        self.terminated = True
+
     def exit_initialization_mode(self):
+        if self.initialised:
+            self.log_error("exitInitializationMode called again: ignored (reset first)")
+            return
         self.initialised = True
         self.active = {v.name: getattr(self, v.name) for v in self.vars.values()
                        if v.causality == Fmi2Causality.parameter}
@@ -123,6 +133,8 @@ class NWRSlave(Fmi2Slave):
     def step_problem(self, t, h):
         if not self.initialised:
             return "doStep called before exitInitializationMode"
+        if self.terminated:
+            return "doStep called after terminate (reset the instance to run again)"
         if not (math.isfinite(h) and h > 0):
             return f"bad communication step h = {h!r}: must be finite and > 0"
         if not math.isfinite(t) or abs(t - self.time) > 1e-9 * max(1.0, abs(t)) + 1e-6 * h:
@@ -152,16 +164,18 @@ class NWRSlave(Fmi2Slave):
     def _get_fmu_state(self):
         state = {var.name: getattr(self, var.name) for var in self.vars.values()
                  if var.causality != Fmi2Causality.output}
-        for name in self.STATE_ARRAYS:
-            state[name] = np.asarray(getattr(self, name), float).tolist()
+        for name in self.STATE_ARRAYS:       # None before the model is built
+            value = getattr(self, name)
+            state[name] = None if value is None else np.asarray(value, float).tolist()
         for name in self.STATE_ATTRS + ("active", "rejected"):
             state[name] = copy.deepcopy(getattr(self, name))
-        state.update(time=self.time, fault=self.fault, initialised=self.initialised)
+        state.update(time=self.time, fault=self.fault, initialised=self.initialised,
+                     terminated=self.terminated)
         return state
 
     def _set_fmu_state(self, state):
         for name, value in state.items():
-            if name in self.STATE_ARRAYS:
+            if name in self.STATE_ARRAYS and value is not None:
                 value = np.array(value, float)
             elif name in self.STATE_ATTRS + ("active", "rejected"):
                 value = copy.deepcopy(value)

@@ -39,6 +39,7 @@ CONDITIONS = {
     "sensor noise 0.01": {("sensor", "noise_std"): 0.01},
     "noise 0.01 + saturation x2.5": {("sensor", "noise_std"): 0.01, "saturation": 2.5},
     "saturation x1.0": {"saturation": 1.0},
+    "saturation x0.8": {"saturation": 0.8},
     "quantisation 0.001": {("sensor", "quantum"): 1e-3},
     "sensor delay 0.1 ms": {("sensor", "delay"): 1e-4},
     "sensor delay 1 ms": {("sensor", "delay"): 1e-3},

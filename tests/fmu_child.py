@@ -242,7 +242,62 @@ def case_loop(dist, ordering, stop, *plant_settings):
     return {"rmse": [math.sqrt(s / rows) for s in sq], "late_max": late}
 
 
-CASES = {"rollback": case_rollback, "reset": case_reset, "two_instances": case_two_instances,
+def run_ops(f, ops):
+    """Apply ops to an instance; return each op's status (0 ok, else the fmpy status)."""
+    statuses, saved = [], None
+    for op in ops:
+        kind = op[0]
+        try:
+            if kind == "set":
+                f.set(op[1], op[2])
+            elif kind == "get":
+                values = f.get(*op[1])
+                assert all(isinstance(v, float) for v in values)
+            elif kind == "step":
+                statuses.append(f.step(op[1], op[2]))
+                continue
+            elif kind == "init":
+                f.init()
+            elif kind == "reset":
+                f.s.reset()
+            elif kind == "terminate":
+                f.s.terminate()
+            elif kind == "save":
+                saved = f.s.getFMUstate()
+            elif kind == "restore" and saved is not None:
+                f.s.setFMUstate(saved)
+            statuses.append(0)
+        except FMICallException as exc:
+            statuses.append(exc.status)
+    return statuses
+
+
+def case_sequences(dist, model, ops_file):
+    """Each sequence on a fresh instance; then reset it, run a fixed probe, and compare the
+    probe with a never-used instance's."""
+    spec = json.loads(Path(ops_file).read_text())
+    out = []
+    for ops in spec["sequences"]:
+        logs = []
+        f = Fmu(dist / f"{model}.fmu", "f", logs)
+        statuses = run_ops(f, ops)
+        f.s.reset()
+        after_reset = run_ops(f, spec["probe"]), probe_outputs(f, spec["outputs"])
+        f.free()
+        fresh_fmu = Fmu(dist / f"{model}.fmu", "fresh", [])
+        fresh = run_ops(fresh_fmu, spec["probe"]), probe_outputs(fresh_fmu, spec["outputs"])
+        fresh_fmu.free()
+        out.append({"statuses": statuses, "reset_like_fresh": after_reset == fresh,
+                    "probe_statuses": after_reset[0],
+                    "errors": sum(1 for log in logs if log["status"] == 3)})
+    return out
+
+
+def probe_outputs(f, names):
+    return [v if math.isfinite(v) else repr(v) for v in f.get(*names)]
+
+
+CASES = {"sequences": case_sequences, "rollback": case_rollback, "reset": case_reset, "two_instances": case_two_instances,
          "bad_inputs": case_bad_inputs, "initial_outputs": case_initial_outputs,
          "loop": case_loop}
 

@@ -1,0 +1,160 @@
+"""Property-based test of every FMU at the FMI boundary: random call sequences and values,
+driven through fmpy in a child process (tests/fmu_child.py), checked against the behaviour
+table of docs/fmi-behaviour.md, which `allowed` below encodes.  Also: the child exits
+cleanly, and a reset instance behaves like a fresh one."""
+import copy
+import json
+import math
+from dataclasses import dataclass, field
+
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from conftest import run_child
+
+NAN, INF = math.nan, math.inf
+
+
+@dataclass
+class Spec:
+    inputs: dict                 # input -> nominal value
+    good: list                   # (parameter, value) that is valid
+    bad: list                    # (parameter, value) that configure() refuses
+    outputs: list
+
+
+SPECS = {
+    "T3Controller": Spec({"x1": 2.5, "x2": 0.5, "x3": 0.5}, [("k", 12.0), ("learning_rate", 2.0)],
+                         [("a0", 6.0), ("k", -1.0), ("rho1", NAN), ("input_sample_lead", 0.5)],
+                         ["u1", "u2", "x3d", "e3", "psi3", "f_hat"]),
+    "NWRPlant": Spec({"u1": 3.0, "u2": -2.0}, [("disturbance_scale", 2.0), ("x1_start", 3.0)],
+                     [("max_internal_step", 0.0), ("f_linear", INF)], ["x1", "x2", "x3"]),
+    "Sensor": Spec({"x1": 2.5, "x2": 0.5, "x3": 0.5}, [("noise_std", 0.01), ("delay", 2e-3)],
+                   [("noise_std", -1.0), ("input_sample_lead", 0.5)], ["y1", "y2", "y3"]),
+    "Actuator": Spec({"u1_command": 3.0, "u2_command": -2.0},
+                     [("u1_limit", 2.0), ("u2_time_constant", 0.01)],
+                     [("u1_time_constant", -1.0), ("u2_limit", NAN)], ["u1", "u2"]),
+}
+
+
+@dataclass
+class Model:
+    """What docs/fmi-behaviour.md says an instance is in; `allowed` gives the legal statuses."""
+    spec: Spec
+    initialised: bool = False
+    terminated: bool = False
+    time: float = 0.0
+    bad_params: set = field(default_factory=set)     # set before initialisation
+    fault: bool = False
+    rejected: set = field(default_factory=set)       # fixed parameters set after it
+    active: dict = field(default_factory=dict)
+    inputs: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.inputs = dict(self.spec.inputs)
+
+    def apply(self, op):
+        """Return the set of statuses allowed for op, and update the model."""
+        kind = op[0]
+        if kind == "set" and op[1] in self.inputs:
+            self.inputs[op[1]] = op[2]
+        elif kind == "set":
+            name, value = op[1], op[2]
+            if not self.initialised:
+                self.active[name] = value
+                is_bad = (name, value) in self.spec.bad or (isinstance(value, float)
+                                                           and math.isnan(value))
+                (self.bad_params.add if is_bad else self.bad_params.discard)(name)
+            elif not (value == self.active.get(name, default_of(self.spec, name))):
+                self.rejected.add(name)
+            else:
+                self.rejected.discard(name)
+        elif kind == "init" and not self.initialised:
+            self.initialised, self.time, self.fault = True, 0.0, bool(self.bad_params)
+        elif kind == "reset":
+            self.__init__(self.spec)
+        elif kind == "terminate":
+            self.terminated = True
+        elif kind == "step":
+            return self.step(op[1], op[2])
+        return {0}
+
+    def step(self, t, h):
+        blocked = (not self.initialised or self.terminated or self.fault or self.rejected
+                   or not (math.isfinite(h) and h > 0) or t != self.time
+                   or not all(math.isfinite(v) for v in self.inputs.values()))
+        if blocked:
+            return {2}
+        wild = any(abs(v - self.spec.inputs[k]) > 10 for k, v in self.inputs.items())
+        self.time = t + h
+        return {0, 2} if wild else {0}
+
+
+def default_of(spec, name):
+    return {"k": 10.0, "learning_rate": 5.0, "a0": 3.0, "rho1": 3.0, "input_sample_lead": 0.0,
+            "disturbance_scale": 1.0, "x1_start": 2.5, "max_internal_step": 2.5e-4,
+            "f_linear": -1.0, "noise_std": 0.0, "delay": 0.0, "u1_limit": 0.0,
+            "u2_limit": 0.0, "u1_time_constant": 0.0, "u2_time_constant": 0.0}[name]
+
+
+def op_strategy(spec):
+    value = st.one_of(st.floats(-0.5, 0.5), st.sampled_from([NAN, INF, -INF, 1e300]))
+    return st.one_of(
+        st.tuples(st.just("set"), st.sampled_from(sorted(spec.inputs)), value),
+        st.sampled_from(spec.good + spec.bad).map(lambda p: ("set", *p)),
+        st.tuples(st.just("step"), st.sampled_from(["ok", "ok", "ok", "zero", "negative",
+                                                    "nan", "back", "skip"])),
+        st.sampled_from([("init",), ("init",), ("reset",), ("terminate",), ("save",),
+                         ("restore",), ("get",)]))
+
+
+def concrete(ops, spec):
+    """Turn symbolic steps into (t, h) from the model's time, input offsets into values, and
+    check each against the model; returns (ops for the child, allowed statuses, kinds)."""
+    model, out, allowed, saved = Model(spec), [], [], None
+    for op in ops:
+        if op[0] == "set" and op[1] in spec.inputs and math.isfinite(op[2]) and abs(op[2]) < 1:
+            op = ("set", op[1], spec.inputs[op[1]] + op[2])
+        if op[0] == "step":
+            t, h = model.time, 1e-3
+            t, h = {"ok": (t, h), "zero": (t, 0.0), "negative": (t, -h), "nan": (t, NAN),
+                    "back": (t - h, h), "skip": (t + 1.0, h)}[op[1]]
+            op = ("step", t, h)
+        if op[0] == "get":
+            op = ("get", spec.outputs)
+        if op[0] == "save":
+            saved = copy.deepcopy(model)
+        if op[0] == "restore" and saved is not None:
+            model = copy.deepcopy(saved)
+        allowed.append(model.apply(op) if op[0] not in ("save", "restore", "get") else {0})
+        out.append(list(op))
+    return out, allowed
+
+
+PROBE_STEPS = 5
+
+
+def probe(spec):
+    ops = [["init"]] + [["set", k, v] for k, v in spec.inputs.items()]
+    return ops + [["step", k * 1e-3, 1e-3] for k in range(PROBE_STEPS)]
+
+
+@pytest.mark.parametrize("model", list(SPECS))
+def test_random_call_sequences_follow_the_behaviour_table(model, tmp_path_factory, dist):
+    spec = SPECS[model]
+
+    @settings(max_examples=6, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+    @given(st.lists(st.lists(op_strategy(spec), min_size=1, max_size=25), min_size=4, max_size=4))
+    def check(sequences):
+        prepared = [concrete(ops, spec) for ops in sequences]
+        path = tmp_path_factory.mktemp("ops") / "ops.json"
+        path.write_text(json.dumps({"sequences": [ops for ops, _ in prepared],
+                                    "probe": probe(spec), "outputs": spec.outputs}))
+        results = run_child("sequences", dist, model, path)
+        for (ops, allowed), result in zip(prepared, results):
+            for op, ok, status in zip(ops, allowed, result["statuses"]):
+                assert status in ok, (model, op, status, ok, ops)
+            assert result["reset_like_fresh"], (model, ops)
+            assert result["probe_statuses"] == [0] * len(result["probe_statuses"])
+    check()
