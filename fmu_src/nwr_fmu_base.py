@@ -120,6 +120,32 @@ class NWRSlave(Fmi2Slave):
         self.time = current_time + step_size
         return True
 
+    # --- get and set: a wrong value reference or type is logged, never raised ---------------
+    def _guarded(self, what, function, vrs, *args, fill=None):
+        try:
+            return function(vrs, *args)
+        except (TypeError, KeyError, ValueError) as exc:
+            self.log_error(f"{what} refused: {exc}")
+            return None if fill is None else [fill] * len(vrs)
+
+    def get_real(self, vrs):
+        return self._guarded("fmi2GetReal", super().get_real, vrs, fill=math.nan)
+
+    def get_integer(self, vrs):
+        return self._guarded("fmi2GetInteger", super().get_integer, vrs, fill=0)
+
+    def get_boolean(self, vrs):
+        return self._guarded("fmi2GetBoolean", super().get_boolean, vrs, fill=False)
+
+    def set_real(self, vrs, values):
+        self._guarded("fmi2SetReal", super().set_real, vrs, values)
+
+    def set_integer(self, vrs, values):
+        self._guarded("fmi2SetInteger", super().set_integer, vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._guarded("fmi2SetBoolean", super().set_boolean, vrs, values)
+
     # --- what subclasses provide -----------------------------------------------------------
     def configure(self):
         """Build the model from the parameters; return '' or what is wrong with them."""

@@ -48,6 +48,7 @@ PARAMETERS = {   # name: (unit, description); defaults are ControllerParams'
     "min_channel_gain": ("1/s", "smallest |g_d| the x3 surfaces divide by"),
     "min_gain_ratio": ("1", "smallest g_u/g_d the x3 law divides by"),
     "measurement_filter_rate": ("1/s", "rate of the kinematic filter of measured x1, x2 (0: none)"),
+    "fuzzy_parameter_bound": ("1/s", "bound of each T3-FLS weight (projection of eq. 24)"),
 }
 SWITCHES = {
     "feedforward_observer": "feed the observer's disturbance estimate forward (x3 channel)",

@@ -23,8 +23,9 @@ class Fmu:
         self.name, self.logs = name, logs
 
         def logger(env, instance, status, category, message):
-            logs.append({"instance": instance.decode(), "status": status,
-                         "category": category.decode(), "message": message.decode()})
+            logs.append({"instance": (instance or b"").decode(), "status": status,
+                         "category": (category or b"").decode(),
+                         "message": (message or b"").decode()})
 
         self._logger = logger
         # fmpy's own instantiation (not our harness), logging on, our logger callback
@@ -41,6 +42,8 @@ class Fmu:
     def set(self, var, value):
         if self.types[var] == "Boolean":
             self.s.setBoolean([self.vr[var]], [bool(value)])
+        elif self.types[var] == "Integer":
+            self.s.setInteger([self.vr[var]], [int(value)])
         else:
             self.s.setReal([self.vr[var]], [float(value)])
 
@@ -297,7 +300,59 @@ def probe_outputs(f, names):
     return [v if math.isfinite(v) else repr(v) for v in f.get(*names)]
 
 
-CASES = {"sequences": case_sequences, "rollback": case_rollback, "reset": case_reset, "two_instances": case_two_instances,
+def case_sensor_actuator(dist):
+    """The Sensor's delay, seeded noise and quantisation, and the Actuator's saturation, lag
+    and rate limit, stepped by hand with known inputs."""
+    out = {}
+    s = Fmu(dist / "Sensor.fmu", "s", [])
+    s.init(delay=2e-3)
+    seen = []
+    for k in range(6):
+        s.set("x1", float(k))
+        seen.append(s.get("y1")[0])
+        s.step(k * 1e-3, 1e-3)
+    s.free()
+    out["delayed"] = seen
+    noise = []
+    for seed in (1, 1, 2):
+        n = Fmu(dist / "Sensor.fmu", "n", [])
+        n.init(noise_std=0.01, seed=seed)
+        ys = []
+        for k in range(200):
+            n.step(k * 1e-3, 1e-3)
+            ys.append(n.get("y2")[0])
+        noise.append(ys)
+        n.free()
+    out["noise"] = noise
+    q = Fmu(dist / "Sensor.fmu", "q", [])
+    q.init(quantum=0.25)
+    q.set("x3", 0.6)
+    out["quantised"] = q.get("y3")[0]
+    q.free()
+    a = Fmu(dist / "Actuator.fmu", "a", [])
+    a.init(u1_limit=2.0, u2_time_constant=0.01, u2_rate_limit=0.0)
+    a.set("u1_command", 5.0)
+    a.set("u2_command", 1.0)
+    out["saturated"] = a.get("u1")[0]
+    a.step(0.0, 1e-3)
+    out["lagged"] = a.get("u2")[0]
+    a.free()
+    r = Fmu(dist / "Actuator.fmu", "r", [])
+    r.init(u1_rate_limit=100.0)
+    r.set("u1_command", 10.0)
+    r.step(0.0, 1e-3)
+    out["rate_limited"] = r.get("u1")[0]
+    r.free()
+    logs = []
+    w = Fmu(dist / "Sensor.fmu", "w", logs)
+    w.init()
+    w.s.setReal([w.vr["seed"]], [3.0])         # a Real set on an Integer: refused, logged
+    out["wrong_type"] = {"step": w.step(0.0, 1e-3), "logs": [g["message"] for g in logs]}
+    w.free()
+    return out
+
+
+CASES = {"sensor_actuator": case_sensor_actuator, "sequences": case_sequences, "rollback": case_rollback, "reset": case_reset, "two_instances": case_two_instances,
          "bad_inputs": case_bad_inputs, "initial_outputs": case_initial_outputs,
          "loop": case_loop}
 

@@ -9,6 +9,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
+import build_fmu
 from conftest import ROOT, run_child
 
 CONTROLLER_IO = {"input": {"x1", "x2", "x3"},
@@ -69,13 +70,14 @@ def test_build_skips_current_fmus_and_force_rebuilds(tmp_path):
         return subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--out",
                                str(tmp_path), *extra], capture_output=True, text=True,
                               timeout=300)
+    n = len(build_fmu.FMUS)
     first = build()
-    assert first.returncode == 0 and first.stdout.count("built ") == 2, first.stderr
+    assert first.returncode == 0 and first.stdout.count("built ") == n, first.stderr
     stamp = (tmp_path / "T3Controller.fmu").stat().st_mtime_ns
     second = build()
-    assert second.stdout.count("up to date") == 2
+    assert second.stdout.count("up to date") == n
     assert (tmp_path / "T3Controller.fmu").stat().st_mtime_ns == stamp
-    assert build("--force").stdout.count("built ") == 2
+    assert build("--force").stdout.count("built ") == n
 
 
 def test_rolled_back_step_is_bit_identical(dist):

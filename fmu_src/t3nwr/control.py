@@ -60,8 +60,10 @@ class ControllerParams:
     min_channel_gain: float = 1.0
     # Smallest |g_u / g_d| the law divides by (the x3 channel's gain ratio, ~1 near the path)
     min_gain_ratio: float = 0.1
+    # Bound of each T3-FLS weight (projection of eq. 24; nominal |theta| stays below 2.5)
+    fuzzy_parameter_bound: float = 100.0
     # Rate [1/s] of the kinematic filter of the measured x1, x2 (controller.py); 0: none
-    measurement_filter_rate: float = 5.0
+    measurement_filter_rate: float = 10.0
     # Ablations: feed the observer's estimate forward, use the T3-FLS, the printed surface
     feedforward_observer: bool = True
     use_fuzzy: bool = True
@@ -77,7 +79,8 @@ class ControllerParams:
                 raise ValueError(f"parameter {f.name} = {v!r} is not a finite number")
         positive = ("k", "mu", "epsilon", "a0", "b0", "a1", "b1", "a2", "b2", "a3", "b3",
                     "rho1", "rho2", "delta", "zeta", "x1_surface_gain", "x1_reaching_gain",
-                    "x1_power", "power_guard", "min_gain_ratio", "phi_filter_time", "min_channel_gain")
+                    "x1_power", "power_guard", "min_gain_ratio", "phi_filter_time", "min_channel_gain",
+                    "fuzzy_parameter_bound")
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"parameter {name} = {getattr(self, name)} must be > 0")

@@ -116,7 +116,10 @@ class T3Controller:
         else:
             dz[7] = dz[8] = 0.0
         if om is not None:
-            dz[N_FIXED:] = p.learning_rate * phi_hat * om                     # eq. 24
+            d_theta = p.learning_rate * phi_hat * om                          # eq. 24
+            # projection: a weight at the bound does not grow past it (bounded T3-FLS)
+            d_theta[(np.abs(theta) >= p.fuzzy_parameter_bound) & (d_theta * theta > 0)] = 0.0
+            dz[N_FIXED:] = d_theta
         else:
             dz[N_FIXED:] = 0.0
         out = {"u1": u1, "u2": u2, "x1d": xd[0], "x2d": xd[1], "x3d": xd[2],
