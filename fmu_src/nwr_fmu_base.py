@@ -137,6 +137,12 @@ class NWRSlave(Fmi2Slave):
     def get_boolean(self, vrs):
         return self._guarded("fmi2GetBoolean", super().get_boolean, vrs, fill=False)
 
+    def get_string(self, vrs):
+        return self._guarded("fmi2GetString", super().get_string, vrs, fill="")
+
+    def set_string(self, vrs, values):
+        self._guarded("fmi2SetString", super().set_string, vrs, values)
+
     def set_real(self, vrs, values):
         self._guarded("fmi2SetReal", super().set_real, vrs, values)
 

@@ -245,9 +245,10 @@ def case_loop(dist, ordering, stop, *plant_settings):
     return {"rmse": [math.sqrt(s / rows) for s in sq], "late_max": late}
 
 
-def run_ops(f, ops):
-    """Apply ops to an instance; return each op's status (0 ok, else the fmpy status)."""
-    statuses, saved = [], None
+def run_ops(f, ops, outputs=()):
+    """Apply ops to an instance; return each op's status (0 ok, else the fmpy status), and
+    how many OK steps left a non-finite output among `outputs`."""
+    statuses, saved, nonfinite = [], None, 0
     for op in ops:
         kind = op[0]
         try:
@@ -258,6 +259,8 @@ def run_ops(f, ops):
                 assert all(isinstance(v, float) for v in values)
             elif kind == "step":
                 statuses.append(f.step(op[1], op[2]))
+                if statuses[-1] == 0 and outputs:
+                    nonfinite += not all(math.isfinite(v) for v in f.get(*outputs))
                 continue
             elif kind == "init":
                 f.init()
@@ -272,7 +275,7 @@ def run_ops(f, ops):
             statuses.append(0)
         except FMICallException as exc:
             statuses.append(exc.status)
-    return statuses
+    return statuses, nonfinite
 
 
 def case_sequences(dist, model, ops_file):
@@ -283,14 +286,15 @@ def case_sequences(dist, model, ops_file):
     for ops in spec["sequences"]:
         logs = []
         f = Fmu(dist / f"{model}.fmu", "f", logs)
-        statuses = run_ops(f, ops)
+        statuses, nonfinite = run_ops(f, ops, spec["outputs"])
         f.s.reset()
-        after_reset = run_ops(f, spec["probe"]), probe_outputs(f, spec["outputs"])
+        after_reset = run_ops(f, spec["probe"])[0], probe_outputs(f, spec["outputs"])
         f.free()
         fresh_fmu = Fmu(dist / f"{model}.fmu", "fresh", [])
-        fresh = run_ops(fresh_fmu, spec["probe"]), probe_outputs(fresh_fmu, spec["outputs"])
+        fresh = run_ops(fresh_fmu, spec["probe"])[0], probe_outputs(fresh_fmu, spec["outputs"])
         fresh_fmu.free()
         out.append({"statuses": statuses, "reset_like_fresh": after_reset == fresh,
+                    "nonfinite_after_ok_step": nonfinite,
                     "probe_statuses": after_reset[0],
                     "errors": sum(1 for log in logs if log["status"] == 3)})
     return out

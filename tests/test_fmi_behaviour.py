@@ -156,5 +156,6 @@ def test_random_call_sequences_follow_the_behaviour_table(model, tmp_path_factor
             for op, ok, status in zip(ops, allowed, result["statuses"]):
                 assert status in ok, (model, op, status, ok, ops)
             assert result["reset_like_fresh"], (model, ops)
+            assert result["nonfinite_after_ok_step"] == 0, (model, ops)   # finite or discarded
             assert result["probe_statuses"] == [0] * len(result["probe_statuses"])
     check()

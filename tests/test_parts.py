@@ -6,7 +6,7 @@ import pytest
 
 from t3nwr import observer
 from t3nwr.control import ControllerParams, x1_law
-from t3nwr.controller import T3Controller
+from t3nwr.controller import N_FIXED, T3Controller
 from t3nwr.simulate import rk4_step
 
 
@@ -56,3 +56,17 @@ def test_x1_law_drives_error_and_rate_to_zero():
 def test_bad_parameters_are_named(bad, match):
     with pytest.raises(ValueError, match=match):
         T3Controller(ControllerParams(**bad))
+
+
+def test_fuzzy_weights_stop_at_their_bound():
+    """Projection of eq. 24: a weight at the bound does not grow outward, and can come back."""
+    c = T3Controller(ControllerParams(fuzzy_parameter_bound=1.0))
+    z = c.initial_state(None, (2.5, 0.5, 0.5))
+    x = np.array([2.5, 0.5, 0.5])
+    free = c.evaluate(0.5, z, x)[0][N_FIXED:]
+    moving = np.flatnonzero(free)
+    assert moving.size > 0
+    z[N_FIXED:] = np.sign(free) * 1.0            # every weight at the bound, pushed outward
+    assert not np.any(c.evaluate(0.5, z, x)[0][N_FIXED:])
+    z[N_FIXED:] = -np.sign(free) * 1.0           # at the bound, pushed inward: free to move
+    assert np.count_nonzero(c.evaluate(0.5, z, x)[0][N_FIXED:]) == moving.size
