@@ -119,7 +119,7 @@ def run_fmpy(args, settings, info):
     try:
         master.initialise(args.stop, {**system.parameters, **settings})
         writer = ResultWriter(args.out, master.columns, error_columns(master.columns),
-                              {**info, "config": str(args.config),
+                              {**info, "config": str(Path(args.config).resolve()),
                                "fmus": {n: str(p) for n, p in system.fmus.items()}})
         interrupt = catch_ctrl_c()
         try:

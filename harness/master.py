@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import math
 import sys
 import time
+from pathlib import Path
 
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
@@ -21,6 +22,14 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.fmi1 import calloc, free
 
 MASTERS = ("gauss-seidel", "jacobi")
+_EXTRACTED = {}     # FMU file -> its folder, one per process: the library is then loaded once
+
+
+def extract_once(path):
+    key = str(Path(path).resolve())
+    if key not in _EXTRACTED:
+        _EXTRACTED[key] = extract(key)
+    return _EXTRACTED[key]
 STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 
 
@@ -50,7 +59,7 @@ class FmuInstance:
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.outputs = [v for v in self.md.modelVariables if v.causality == "output"]
         self.output_vrs = [v.valueReference for v in self.outputs]
-        self.unzipdir = extract(str(path))
+        self.unzipdir = extract_once(path)
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                                modelIdentifier=self.md.coSimulation.modelIdentifier,
                                instanceName=name)
@@ -63,13 +72,17 @@ class FmuInstance:
     def _make_callbacks(self):
         from fmpy.logging import addLoggerProxy
 
+        def text(raw):
+            return (raw or b"").decode(errors="replace")
+
         def logger(env, instance, status, category, message):
-            record = LogRecord(instance.decode(errors="replace"), STATUS[status] if
-                               0 <= status < len(STATUS) else str(status),
-                               category.decode(errors="replace"), message.decode(errors="replace"))
+            # fmpy's proxy sends every instance's messages to the last logger registered:
+            # the record's instance name, not self, says whose message it is
+            record = LogRecord(text(instance), STATUS[status] if 0 <= status < len(STATUS)
+                               else str(status), text(category), text(message))
             self.log.append(record)
             if status >= 2 and self._echo is not None:
-                print(f"[{self.name}] {record.status}: {record.message}", file=self._echo)
+                print(f"[{record.instance}] {record.status}: {record.message}", file=self._echo)
 
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(logger)
@@ -133,7 +146,9 @@ class FmuInstance:
             self.slave.terminate()
         except Exception:       # noqa: BLE001 -- a failed instance may refuse; free it anyway
             pass
-        self.slave.freeInstance()
+        # fmi2FreeInstance only: fmpy's freeInstance would also dlclose the library, and
+        # unloading and reloading pythonfmu's native layer has aborted hosts (docs/fmi-notes.md)
+        self.slave.fmi2FreeInstance(self.slave.component)
 
 
 @dataclass

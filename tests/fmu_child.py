@@ -29,7 +29,7 @@ class Fmu:
 
         self._logger = logger
         # fmpy's own instantiation (not our harness), logging on, our logger callback
-        self.s = instantiate_fmu(extract(str(path)), self.md, "CoSimulation",
+        self.s = instantiate_fmu(extract_once(path), self.md, "CoSimulation",
                                  debug_logging=True, logger=logger)
 
     def init(self, **values):
@@ -59,8 +59,21 @@ class Fmu:
             return exc.status
 
     def free(self):
+        """Free the instance but keep the library loaded (as harness/master.py does): fmpy's
+        freeInstance would dlclose it, and reloading pythonfmu's native layer has aborted
+        hosts at exit."""
         self.s.terminate()
-        self.s.freeInstance()
+        self.s.fmi2FreeInstance(self.s.component)
+
+
+_EXTRACTED = {}
+
+
+def extract_once(path):
+    key = str(Path(path).resolve())
+    if key not in _EXTRACTED:
+        _EXTRACTED[key] = extract(key)
+    return _EXTRACTED[key]
 
 
 CONTROLLER_OUT = ("u1", "u2", "x1d", "x2d", "x3d", "e1", "e2", "e3", "s", "psi1", "psi2",
