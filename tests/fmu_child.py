@@ -292,24 +292,25 @@ def run_ops(f, ops, outputs=()):
 
 
 def case_sequences(dist, model, ops_file):
-    """Each sequence on a fresh instance; then reset it, run a fixed probe, and compare the
-    probe with a never-used instance's."""
+    """The sequences one after another on one instance, reset between them; after each, the
+    reset instance runs a fixed probe whose outputs must equal a never-used instance's."""
     spec = json.loads(Path(ops_file).read_text())
-    out = []
+    fresh_fmu = Fmu(dist / f"{model}.fmu", "fresh", [])
+    fresh = run_ops(fresh_fmu, spec["probe"])[0], probe_outputs(fresh_fmu, spec["outputs"])
+    fresh_fmu.free()
+    logs, out = [], []
+    f = Fmu(dist / f"{model}.fmu", "f", logs)
     for ops in spec["sequences"]:
-        logs = []
-        f = Fmu(dist / f"{model}.fmu", "f", logs)
+        logs.clear()
         statuses, nonfinite = run_ops(f, ops, spec["outputs"])
+        errors = sum(1 for log in logs if log["status"] == 3)
         f.s.reset()
         after_reset = run_ops(f, spec["probe"])[0], probe_outputs(f, spec["outputs"])
-        f.free()
-        fresh_fmu = Fmu(dist / f"{model}.fmu", "fresh", [])
-        fresh = run_ops(fresh_fmu, spec["probe"])[0], probe_outputs(fresh_fmu, spec["outputs"])
-        fresh_fmu.free()
+        f.s.reset()
         out.append({"statuses": statuses, "reset_like_fresh": after_reset == fresh,
-                    "nonfinite_after_ok_step": nonfinite,
-                    "probe_statuses": after_reset[0],
-                    "errors": sum(1 for log in logs if log["status"] == 3)})
+                    "nonfinite_after_ok_step": nonfinite, "probe_statuses": after_reset[0],
+                    "errors": errors})
+    f.free()
     return out
 
 

@@ -143,9 +143,9 @@ def probe(spec):
 def test_random_call_sequences_follow_the_behaviour_table(model, tmp_path_factory, dist):
     spec = SPECS[model]
 
-    @settings(max_examples=6, deadline=None, derandomize=True,
+    @settings(max_examples=4, deadline=None, derandomize=True,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
-    @given(st.lists(st.lists(op_strategy(spec), min_size=1, max_size=25), min_size=4, max_size=4))
+    @given(st.lists(st.lists(op_strategy(spec), min_size=1, max_size=25), min_size=8, max_size=8))
     def check(sequences):
         prepared = [concrete(ops, spec) for ops in sequences]
         path = tmp_path_factory.mktemp("ops") / "ops.json"
