@@ -198,4 +198,7 @@ def test_killed_run_leaves_readable_partial_results(tmp_path):
     assert all(b > a for a, b in zip(times, times[1:])) and times[-1] < 20.0
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert m["ended"].startswith("unfinished") and m["engine"] == "fmpy"
-    assert 0 < m["rows"] <= len(body) and m["last_time"] <= times[-1]
+    # metrics.json follows the rows it describes, so a kill between the two writes leaves it
+    # one flush behind, never ahead
+    assert m["rows"] <= len(body)
+    assert m["rows"] == 0 or m["last_time"] == times[m["rows"] - 1]
