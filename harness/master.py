@@ -262,10 +262,14 @@ class Master:
         return leads
 
     def set_inputs(self, name):
-        dst = self.fmus[name]
         for wire in self.wires[name]:
-            values = wire.src.call("fmi2GetReal", wire.src.slave.getReal, wire.src_vrs)
-            dst.call("fmi2SetReal", dst.slave.setReal, wire.dst_vrs, values)
+            self._transfer(name, wire)
+
+    def _transfer(self, name, wire):
+        """Copy a wire's source outputs to the inputs of FMU `name`."""
+        dst = self.fmus[name]
+        values = wire.src.call("fmi2GetReal", wire.src.slave.getReal, wire.src_vrs)
+        dst.call("fmi2SetReal", dst.slave.setReal, wire.dst_vrs, values)
 
     def read_outputs(self):
         row = []
@@ -290,9 +294,7 @@ class Master:
     def propagate(self):
         """Set every connected input from its source, feedthrough order respected."""
         for name, wire in self.propagation:
-            dst = self.fmus[name]
-            values = wire.src.call("fmi2GetReal", wire.src.slave.getReal, wire.src_vrs)
-            dst.call("fmi2SetReal", dst.slave.setReal, wire.dst_vrs, values)
+            self._transfer(name, wire)
 
     def run(self, stop, step, on_row, progress=None, should_stop=None):
         """Step from 0 to stop; on_row(t, values) gets every communication point.  Returns

@@ -58,6 +58,12 @@ def controllers():
     return [m for m in build_fmu.FMUS.values() if m.endswith("Controller")]
 
 
+def true_errors(cols):
+    """plant x_i - controller x_id, one column per i: what the controller's own e_i would be
+    without the sensor between them."""
+    return np.stack([cols[f"plant.x{i}"] - cols[f"controller.x{i}d"] for i in (1, 2, 3)], axis=1)
+
+
 def run_case(job):
     """(controller, condition, settings, stop) -> summary dict; runs in a worker process."""
     controller, condition, settings, stop = job
@@ -68,7 +74,7 @@ def run_case(job):
         t, cols, wall = simulate_system(system, "gauss-seidel", stop, 1e-3, settings)
     except CosimError as exc:
         return {**row, "ended": f"error: {exc}", "tracks": False}
-    e = np.stack([cols[f"plant.x{i}"] - cols[f"controller.x{i}d"] for i in (1, 2, 3)], axis=1)
+    e = true_errors(cols)
     late = t >= min(T_LATE, stop / 2)
     x3d_rate = np.abs(np.gradient(cols["controller.x3d"], t))[late].max()
     late_max = float(np.abs(e[late]).max())

@@ -6,7 +6,7 @@ import pytest
 from conftest import run_child
 from harness.config import load_config
 from harness.master import simulate_system
-from harness.robustness import CONFIG
+from harness.robustness import CONFIG, true_errors
 from t3nwr.simulate import simulate
 
 
@@ -24,8 +24,7 @@ def test_sensor_and_actuator_do_what_their_parameters_say(dist):
 
 
 def true_late_max(t, cols, t_from=10.0):
-    e = np.stack([cols[f"plant.x{i}"] - cols[f"controller.x{i}d"] for i in (1, 2, 3)], axis=1)
-    return float(np.abs(e[t >= t_from]).max())
+    return float(np.abs(true_errors(cols)[t >= t_from]).max())
 
 
 @pytest.fixture(scope="module")
