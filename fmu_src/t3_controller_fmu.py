@@ -120,6 +120,7 @@ class T3Controller(NWRSlave):
                           depends_on=() if name in STATE_OUTPUTS else ("x1", "x2", "x3"))
         self.law, self.z, self._cache = None, None, (None, None)
         self.filter_started = False
+        self._configured_for = None     # settings() the law was last built from, before init
 
     # --- set-up ----------------------------------------------------------------------------
     def params(self):
@@ -152,6 +153,11 @@ class T3Controller(NWRSlave):
                 raise ValueError(f"parameter {name} = {value!r} is not a finite number")
         return InitialState(u1=values[0], u2=values[1], eta=values[2], xd=tuple(values[3:]))
 
+    def settings(self):
+        """The parameter and input values the law and its initial state are built from."""
+        return tuple(getattr(self, v.name) for v in self.vars.values()
+                     if v.causality != Fmi2Causality.output)
+
     # --- outputs ---------------------------------------------------------------------------
     def measured(self):
         return np.array([self.x1, self.x2, self.x3])
@@ -159,9 +165,11 @@ class T3Controller(NWRSlave):
     def output(self, name):
         """Outputs at the instance's time for the inputs set now (valid from
         exitInitializationMode on; NaN while the parameters are bad)."""
-        if not self.initialised and not self.fault:
-            if self.configure():            # outputs requested during initialisation
+        if not self.initialised and not self.fault and self._configured_for != self.settings():
+            # outputs requested during initialisation: build the law once per set of values
+            if self.configure():
                 return math.nan
+            self._configured_for = self.settings()
         if self.law is None:
             return math.nan
         x = self.measured()
