@@ -22,11 +22,13 @@ SRC = ROOT / "fmu_src"
 DIST = ROOT / "dist"
 # script in fmu_src -> model name (the class pythonfmu finds in it)
 FMUS = {"t3_controller_fmu.py": "T3Controller", "nwr_plant_fmu.py": "NWRPlant",
-        "sensor_fmu.py": "Sensor", "actuator_fmu.py": "Actuator"}
-SHARED = ("t3nwr", "nwr_fmu_base.py")
+        "sensor_fmu.py": "Sensor", "actuator_fmu.py": "Actuator",
+        "smc_controller_fmu.py": "SMCController", "mpc_controller_fmu.py": "MPCController",
+        "t3flc_controller_fmu.py": "T3FLCController"}
+SHARED = ("t3nwr", "nwr_fmu_base.py", "sampled_controller_base.py")
 HASH_ENTRY = "resources/source_hash.txt"
 # the SI base-unit exponents of the units our FMUs use
-UNITS = {"1": {}, "s": {"s": "1"}, "1/s": {"s": "-1"}, "1/s2": {"s": "-2"},
+UNITS = {"1": {}, "s": {"s": "1"}, "1/s": {"s": "-1"}, "1/s2": {"s": "-2"}, "s2": {"s": "2"},
          "rad": {"rad": "1"}, "rad/s": {"rad": "1", "s": "-1"}}
 
 
@@ -34,7 +36,7 @@ def source_hash():
     """Hash of every file that goes into the FMUs (and of this build script)."""
     digest = hashlib.sha256()
     files = [SRC / name for name in FMUS] + [Path(__file__).resolve()]
-    files += sorted((SRC / "t3nwr").rglob("*.py")) + [SRC / "nwr_fmu_base.py"]
+    files += sorted((SRC / "t3nwr").rglob("*.py")) + [SRC / name for name in SHARED[1:]]
     for path in files:
         digest.update(path.relative_to(ROOT).as_posix().encode())
         digest.update(path.read_bytes())

@@ -26,6 +26,10 @@ class ChainedModel:
         """(df/dx1, df/dx2); f does not depend on x3."""
         return self.linear - 2.0 * self.coupling * x1 * x2, self.coupling * (1.0 - x1 * x1)
 
+    def grad_x2_rate(self, x1, dx1):
+        """d/dt of df/dx2 along a path with x1' = dx1 (df/dx2 depends on x1 alone)."""
+        return -2.0 * self.coupling * x1 * dx1
+
 
 def paper_disturbance(t):
     """phi(t) of eq. 53."""
@@ -75,6 +79,17 @@ class Reference:
         e1, e2 = math.exp(-self.rate1 * t), math.exp(-self.rate2 * t)
         return ((1.0 - e1, self.rate1 * e1, -self.rate1 ** 2 * e1),
                 (1.0 - e2, self.rate2 * e2, -self.rate2 ** 2 * e2))
+
+    def kinematics_ahead(self, t, x1d, x2d, tau):
+        """x1d, x2d, u1d, u2d at the times t + tau (an array), exactly: x1d' = u1d and
+        x2d' = u2d do not depend on the state."""
+        tau = np.asarray(tau, float)
+        out = []
+        for x0, c in ((x1d, self.rate1), (x2d, self.rate2)):
+            decay = np.exp(-c * (t + tau))
+            out.append((x0 + tau - (math.exp(-c * t) - decay) / c, 1.0 - decay))
+        (x1, u1), (x2, u2) = out
+        return x1, x2, u1, u2
 
     def derivatives(self, t, xd):
         (u1d, _, _), (u2d, _, _) = self.inputs(t)

@@ -110,3 +110,40 @@ def simulate(controller=None, plant=None, x0=PAPER_X0, init=None, stop=20.0, ste
     wall = time.perf_counter() - start - io_s[0]
     cols = {name: data[: last + 1, i] for i, name in enumerate(names)}
     return Result(times[: last + 1], cols, wall, ok, message)
+
+
+def simulate_sampled(law, plant=None, x0=PAPER_X0, xd0=(2.0, 0.0, 0.0), stop=20.0, step=1e-3,
+                     plant_step=2.5e-4):
+    """A sampled-data baseline (baselines.py, mpc.py) in the loop of the FMUs under
+    controller-first Gauss-Seidel: at each t_k the law samples e_k = x(t_k) - xd(t_k),
+    computes u_k, integrates its states over the step with e_k and u_k held, and the plant
+    is integrated over the step with u_k held (RK4 substeps of at most plant_step).
+    Returns a Result with the plant state, xd, u and e at every communication point."""
+    plant = plant or Plant()
+    n = int(round(stop / step))
+    x, z = np.asarray(x0, float), law.initial_state(xd0)
+    data = np.full((n + 1, 11), np.nan)
+    ok, message, last = True, "completed", n
+    start = time.perf_counter()
+    with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
+        for k in range(n + 1):
+            t = k * step
+            e = x - z[:3]
+            try:
+                u1, u2, _ = law.control(t, z, e)
+                data[k] = (*x, *z[:3], u1, u2, *e)
+                if k == n:
+                    break
+                u = (u1, u2)
+                z = rk4_over(lambda tau, zz: law.derivatives(tau, zz, e, u), t, z, step, step)
+                x = rk4_over(lambda tau, xx: plant.derivatives(tau, xx, u1, u2), t, x, step,
+                             plant_step)
+                if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
+                    raise FloatingPointError("non-finite state")
+            except (FloatingPointError, OverflowError) as exc:
+                ok, message, last = False, f"diverged at t = {t:.4f} s: {exc}", k - 1
+                break
+    wall = time.perf_counter() - start
+    names = ("x1", "x2", "x3", "x1d", "x2d", "x3d", "u1", "u2", "e1", "e2", "e3")
+    cols = {name: data[: last + 1, i] for i, name in enumerate(names)}
+    return Result(np.arange(last + 1) * step, cols, wall, ok, message)

@@ -1,0 +1,146 @@
+"""What the baseline controller FMUs share: a pythonfmu slave around a sampled-data law of
+t3nwr (baselines.py, mpc.py).  Variable names follow ../shared/INTERFACE.md; the law's
+parameter dataclass supplies the parameters, with their units and descriptions.
+
+doStep(t, h): the law samples the tracking error e_k = x - xd at the instant the input x was
+measured, computes u_k, and integrates its own states over [t, t + h] with e_k and the
+applied u held.  `input_sample_lead` says when x was measured:
+  0 (at t: Jacobi, controller-first Gauss-Seidel, the FMI convention): u_k is computed at t
+    from e(t) and is the output after the step, for the plant's step over [t, t + h];
+  1 (at t + h: a master that steps the plant first): the step integrates with the u already
+    applied over [t, t + h], then computes u at t + h from e(t + h), for the next interval.
+So the outputs u1, u2 are a zero-order hold: they change at doStep only, and do not depend
+directly on the inputs.  Before the first step they hold the law at the start time.
+"""
+from dataclasses import fields
+import math
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Integer
+
+from nwr_fmu_base import NWRSlave
+from t3nwr.controller import InitialState
+from t3nwr.simulate import PAPER_X0, rk4_over
+
+P, IN, OUT = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
+INPUTS = ("x1", "x2", "x3")
+
+
+class SampledController(NWRSlave):
+    """Base of the baseline controller FMUs; a subclass names LAW and PARAMS."""
+
+    LAW = None        # the law's class: LAW(params) with OUTPUTS, n_state, ref, control, ...
+    PARAMS = None     # its parameter dataclass (fields made with t3nwr.baselines.gain)
+    STATE_ARRAYS = ("z", "held")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for f in fields(self.PARAMS):
+            setattr(self, f.name, f.default)
+            unit, doc = f.metadata["unit"], f.metadata["doc"]
+            if isinstance(f.default, int):
+                self.add_parameter(f.name, Integer, f"{doc} [{unit}]")
+            else:
+                self.add_real(f.name, P, unit, doc)
+        for i, name in enumerate(("x1d_start", "x2d_start", "x3d_start")):
+            setattr(self, name, InitialState().xd[i])
+            self.add_real(name, P, "1", f"reference x{i + 1}d(0)")
+        self.max_internal_step = 1e-3
+        self.add_real("max_internal_step", P, "s", "largest RK4 substep inside a doStep")
+        self.input_sample_lead = 0.0
+        self.add_real("input_sample_lead", P, "1",
+                      "when the x set before doStep(t, h) was measured: 0 at t, 1 at t + h")
+        for i, name in enumerate(INPUTS):
+            setattr(self, name, PAPER_X0[i])
+            self.add_real(name, IN, "1", f"measured plant state {name}")
+        held = [("u1", "1/s", "control input u1 for the plant (held over a step)"),
+                ("u2", "1/s", "control input u2 for the plant (held over a step)")]
+        held += [(name, unit, doc) for name, (unit, doc) in self.LAW.OUTPUTS.items()]
+        self.held_names = [name for name, _, _ in held]
+        for k, (name, unit, doc) in enumerate(held):
+            self.add_real(name, OUT, unit, doc, getter=lambda k=k: self.held_output(k))
+        for i in range(3):
+            self.add_real(f"x{i + 1}d", OUT, "1", f"reference x{i + 1}d (eqs. 54, 56)",
+                          getter=lambda i=i: self.state_output(i))
+            self.add_real(f"e{i + 1}", OUT, "1", f"tracking error x{i + 1} - x{i + 1}d",
+                          getter=lambda i=i: self.state_output(i, error=True),
+                          depends_on=(INPUTS[i],))
+        self.law, self.z, self.held = None, None, None
+        self._configured_for = None
+
+    # --- set-up ----------------------------------------------------------------------------
+    def configure(self):
+        values = {f.name: getattr(self, f.name) for f in fields(self.PARAMS)}
+        try:
+            law = self.LAW(self.PARAMS(**values))
+        except ValueError as exc:
+            self.law = None
+            return f"bad parameter: {exc}"
+        for name in ("x1d_start", "x2d_start", "x3d_start", "max_internal_step",
+                     "input_sample_lead"):
+            if not math.isfinite(getattr(self, name)):
+                return f"bad parameter: {name} = {getattr(self, name)!r} is not finite"
+        if self.max_internal_step <= 0:
+            return f"bad parameter: max_internal_step = {self.max_internal_step} must be > 0"
+        if self.input_sample_lead not in (0.0, 1.0):
+            return f"bad parameter: input_sample_lead = {self.input_sample_lead} must be 0 or 1"
+        z = law.initial_state((self.x1d_start, self.x2d_start, self.x3d_start))
+        with np.errstate(all="ignore"):
+            held = self.control(law, self.time, z, self.measured() - z[:3])
+        self.law, self.z, self.held = law, z, held
+        return ""
+
+    def settings(self):
+        return tuple(getattr(self, v.name) for v in self.vars.values()
+                     if v.causality != Fmi2Causality.output)
+
+    # --- outputs ---------------------------------------------------------------------------
+    def measured(self):
+        return np.array([self.x1, self.x2, self.x3])
+
+    def ready(self):
+        """True when the law exists; outputs asked for during initialisation build it once
+        per set of parameter and input values."""
+        if not self.initialised and not self.fault and self._configured_for != self.settings():
+            self._configured_for = self.settings()
+            if self.configure():
+                self.law = None
+        return self.law is not None
+
+    def held_output(self, k):
+        return float(self.held[k]) if self.ready() else math.nan
+
+    def state_output(self, i, error=False):
+        if not self.ready():
+            return math.nan
+        return float(self.measured()[i] - self.z[i]) if error else float(self.z[i])
+
+    # --- stepping --------------------------------------------------------------------------
+    @staticmethod
+    def control(law, t, z, e):
+        u1, u2, extra = law.control(t, z, e)
+        return np.array([u1, u2, *(extra[name] for name in law.OUTPUTS)], float)
+
+    def advance(self, t, h):
+        law, x, max_step = self.law, self.measured(), self.max_internal_step
+
+        def integrate(e, u):
+            return rk4_over(lambda tau, z: law.derivatives(tau, z, e, u), t, self.z, h, max_step)
+
+        if self.input_sample_lead == 0.0:
+            e = x - self.z[:3]
+            held = self.control(law, t, self.z, e)
+            z = integrate(e, held[:2])
+        else:               # x was measured at t + h: compare with the reference there
+            e = x - rk4_over(law.ref.derivatives, t, self.z[:3].copy(), h, max_step)
+            z = integrate(e, self.held[:2])
+            held = self.control(law, t + h, z, e)
+        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(held))):
+            return "the controller state became non-finite"
+        self.z, self.held = z, held
+        return ""
+
+    def state_restored(self):
+        if self.initialised and not self.fault and self.law is None:
+            self.law = self.LAW(self.PARAMS(**{f.name: getattr(self, f.name)
+                                               for f in fields(self.PARAMS)}))

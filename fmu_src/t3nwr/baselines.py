@@ -1,0 +1,201 @@
+"""The baselines of the paper's Table 2 as sampled-data controllers: a sliding-mode controller
+(SMC, after Cen and Singh [7]) and a type-3 fuzzy controller without the observer (T3-FLC
+[40]); the predictive controller [39] is in mpc.py.  docs/baselines.md gives the designs,
+their gains and how the gains were tuned.
+
+Every baseline samples the tracking error e_k = x(t_k) - xd(t_k) at a control step, computes
+u_k from it and holds u_k until the next sample (zero-order hold).  Between samples its
+continuous states (the reference xd of eq. 54, integrators, adaptive weights) are integrated
+with e_k and u_k held, so measurement and reference stay at the same instant (SCENARIO.md,
+defect 7).  Like the proposed controller, a baseline knows the chained structure
+x1' = u1, x2' = u2, x3' = f + x2 u1 + phi and the reference model of eq. 54 (with its f), not
+the plant's own f and not phi.
+
+A law provides: n_state, initial_state(xd0) -> z with z[:3] = xd;
+control(t, z, e) -> (u1, u2, outputs); derivatives(t, z, e, u) -> dz.
+
+The x3 channel: near the reference, x3e' ~ g_d x2e + phi with g_d = u1d + df/dx2(xd), whose
+sign changes along the paper's path (SCENARIO.md, defect 1).  Both baselines make x2e the
+virtual control of x3e through a surface that divides x3e by g_d, as the proposed one does.
+"""
+from dataclasses import dataclass, field, fields
+import math
+
+import numpy as np
+
+from .fuzzy import T3FLS
+from .model import Reference
+
+
+def gain(default, unit, doc, check="positive"):
+    """A parameter field: its unit and description go into the FMU's model description;
+    check is 'positive', 'nonnegative' or None."""
+    return field(default=default, metadata={"unit": unit, "doc": doc, "check": check})
+
+
+def validate(params):
+    """Raise ValueError naming the first bad parameter of a baseline's dataclass."""
+    for f in fields(params):
+        v = getattr(params, f.name)
+        if isinstance(v, bool):
+            continue
+        if not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ValueError(f"parameter {f.name} = {v!r} is not a finite number")
+        check = f.metadata.get("check")
+        if check == "positive" and v <= 0:
+            raise ValueError(f"parameter {f.name} = {v} must be > 0")
+        if check == "nonnegative" and v < 0:
+            raise ValueError(f"parameter {f.name} = {v} must be >= 0")
+    return params
+
+
+def sat(z):
+    """The boundary-layer saturation of a sliding-mode switching term."""
+    return max(-1.0, min(1.0, z))
+
+
+@dataclass
+class Channel:
+    """The reference inputs and the x3 channel's gain along the reference at (t, xd)."""
+    u1d: float
+    du1d: float
+    u2d: float
+    du2d: float
+    fx1: float          # df/dx1 at xd (reference model)
+    fx2: float          # df/dx2 at xd
+    g: float            # g_d = u1d + df/dx2(xd), kept at least min_gain away from 0
+    dg: float           # g_d'
+
+
+def channel(ref, t, xd, min_gain):
+    (u1d, du1d, _), (u2d, du2d, _) = ref.inputs(t)
+    fx1, fx2 = ref.model.grad(xd[0], xd[1])
+    g = u1d + fx2
+    g = math.copysign(max(abs(g), min_gain), g)
+    dg = du1d + ref.model.grad_x2_rate(xd[0], u1d)
+    return Channel(u1d, du1d, u2d, du2d, fx1, fx2, g, dg)
+
+
+def e3_rate_model(e, xd, u1, c):
+    """x3e' from the known structure and the reference model's first-order expansion
+    (eq. 28 without phi): x2 u1 - x2d u1d + df/dx1 e1 + df/dx2 e2."""
+    return (xd[1] + e[1]) * u1 - xd[1] * c.u1d + c.fx1 * e[0] + c.fx2 * e[1]
+
+
+def reference_rates(ref, t, xd):
+    (u1d, _, _), (u2d, _, _) = ref.inputs(t)
+    return u1d, u2d, ref.model.f(xd[0], xd[1]) + xd[1] * u1d                # eq. 54
+
+
+# --- SMC ------------------------------------------------------------------------------------
+@dataclass
+class SMCParams:
+    x1_gain: float = gain(5.0, "1/s", "x1 channel: linear gain k1 on the surface s1 = x1e")
+    x1_switching_gain: float = gain(0.5, "1/s", "x1 channel: switching gain K1")
+    x1_boundary_layer: float = gain(0.05, "1", "x1 channel: boundary layer of sat(s1/phi1)")
+    surface_gain: float = gain(10.0, "1/s", "x3 surface gain lambda: s2 = x2e + (lambda x3e "
+                               "+ lambda_i int x3e) / g_d")
+    surface_integral_gain: float = gain(25.0, "1/s2", "x3 surface integral gain lambda_i",
+                                        "nonnegative")
+    reaching_gain: float = gain(10.0, "1/s", "linear reaching gain k2 on s2")
+    switching_gain: float = gain(1.0, "1/s", "switching gain K2 on s2")
+    boundary_layer: float = gain(0.05, "1", "boundary layer of sat(s2/phi2)")
+    min_channel_gain: float = gain(1.0, "1/s", "smallest |g_d| the surface divides by")
+
+
+class SMCController:
+    """Conventional sliding-mode tracking control of the chained form (no estimator, no
+    observer): linear surfaces, linear plus boundary-layer switching reaching laws.
+
+        x1 channel:  s1 = x1e,  u1 = u1d - k1 s1 - K1 sat(s1 / phi1)
+        x2/x3 channel: s2 = x2e + (lambda x3e + lambda_i I) / g_d,  I' = x3e,
+            u2 = u2d - (lambda x3e'_model + lambda_i x3e) / g_d
+                 + (lambda x3e + lambda_i I) g_d' / g_d^2 - k2 s2 - K2 sat(s2 / phi2)
+    On s2 = 0, x3e' ~ -lambda x3e - lambda_i I + phi: the integral rejects the slow phi that
+    a plain linear surface would leave as an offset phi / lambda.  The switching gain covers
+    the matched part lambda phi / g_d of s2'.
+    """
+
+    OUTPUTS = {"s1": ("1", "x1 sliding surface s1 = x1e"),
+               "s2": ("1", "x2/x3 sliding surface s2")}
+
+    def __init__(self, params=None, reference=None):
+        self.p = validate(params or SMCParams())
+        self.ref = reference or Reference()
+        self.n_state = 4            # xd, the integral of x3e
+
+    def initial_state(self, xd0):
+        return np.array([*xd0, 0.0])
+
+    def control(self, t, z, e):
+        p, xd, integral = self.p, z[:3], z[3]
+        c = channel(self.ref, t, xd, p.min_channel_gain)
+        s1 = e[0]
+        u1 = c.u1d - p.x1_gain * s1 - p.x1_switching_gain * sat(s1 / p.x1_boundary_layer)
+        lam, lam_i = p.surface_gain, p.surface_integral_gain
+        s2 = e[1] + (lam * e[2] + lam_i * integral) / c.g
+        e3_dot = e3_rate_model(e, xd, u1, c)
+        u2 = (c.u2d - (lam * e3_dot + lam_i * e[2]) / c.g
+              + (lam * e[2] + lam_i * integral) * c.dg / c.g ** 2
+              - p.reaching_gain * s2 - p.switching_gain * sat(s2 / p.boundary_layer))
+        return u1, u2, {"s1": s1, "s2": s2}
+
+    def derivatives(self, t, z, e, u):
+        return np.array([*reference_rates(self.ref, t, z[:3]), e[2]])
+
+
+# --- T3-FLC ---------------------------------------------------------------------------------
+@dataclass
+class T3FLCParams:
+    x1_gain: float = gain(5.0, "1/s", "x1 channel: u1 = u1d - k1 x1e")
+    surface_gain: float = gain(10.0, "1/s", "x3 surface gain lambda: sigma = x3e + g_d x2e / lambda")
+    reaching_gain: float = gain(10.0, "1/s", "linear reaching gain k2 on sigma")
+    learning_rate: float = gain(50.0, "1/s", "adaptation rate gamma of the T3-FLS weights",
+                                "nonnegative")
+    fuzzy_parameter_bound: float = gain(100.0, "1/s", "bound of each T3-FLS weight (projection)")
+    min_channel_gain: float = gain(1.0, "1/s", "smallest |g_d| the surface divides by")
+
+
+class T3FLCController:
+    """Direct adaptive type-3 fuzzy control, no observer: the package's T3-FLS (fuzzy.py)
+    learns the x3 channel's unknown part Delta = x3e' - x3e'_model (phi and the plant's
+    departure from the reference model) online, by the Lyapunov rule of
+    V = sigma^2 / 2 + |theta - theta*|^2 / (2 gamma), on the surface
+        sigma = x3e + g_d x2e / lambda      (sigma = 0: x2e = -lambda x3e / g_d)
+        u2 = u2d - lambda (x3e'_model + T3(x; theta) + g_d' x2e / lambda + k2 sigma) / g_d
+        theta' = gamma sigma Omega(x)       (projected onto |theta_i| <= bound)
+    so that sigma' = -k2 sigma + Delta - T3 and V' = -k2 sigma^2 + approximation error.
+    """
+
+    OUTPUTS = {"sigma": ("1", "x2/x3 sliding surface sigma = x3e + g_d x2e / lambda"),
+               "fuzzy_term": ("1/s", "the T3-FLS estimate of the unknown part of x3e'")}
+
+    def __init__(self, params=None, fuzzy=None, reference=None):
+        self.p = validate(params or T3FLCParams())
+        self.fls = fuzzy or T3FLS()
+        self.ref = reference or Reference()
+        self.n_state = 3 + self.fls.n_params
+
+    def initial_state(self, xd0):
+        return np.concatenate([np.asarray(xd0, float), np.zeros(self.fls.n_params)])
+
+    def _surface(self, t, z, e):
+        c = channel(self.ref, t, z[:3], self.p.min_channel_gain)
+        return c, e[2] + c.g * e[1] / self.p.surface_gain
+
+    def control(self, t, z, e):
+        p, xd = self.p, z[:3]
+        c, sigma = self._surface(t, z, e)
+        u1 = c.u1d - p.x1_gain * e[0]
+        fuzzy_term = self.fls.output(z[3:], xd + e)[0]
+        u2 = c.u2d - p.surface_gain * (e3_rate_model(e, xd, u1, c) + fuzzy_term
+                                       + c.dg * e[1] / p.surface_gain
+                                       + p.reaching_gain * sigma) / c.g
+        return u1, u2, {"sigma": sigma, "fuzzy_term": fuzzy_term}
+
+    def derivatives(self, t, z, e, u):
+        p, theta = self.p, z[3:]
+        _, sigma = self._surface(t, z, e)
+        d_theta = p.learning_rate * sigma * self.fls.omega(z[:3] + e)
+        d_theta[(np.abs(theta) >= p.fuzzy_parameter_bound) & (d_theta * theta > 0)] = 0.0
+        return np.concatenate([reference_rates(self.ref, t, z[:3]), d_theta])
