@@ -11,6 +11,7 @@ bundled sources match fmu_src/ (a hash kept in its resources) is not rebuilt.
 import argparse
 import hashlib
 import importlib
+import os
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
@@ -105,14 +106,18 @@ def build_one(script, out_dir, digest):
                                    # host's heap (docs/fmi-notes.md): do not advertise it
                                    canSerializeFMUstate=False)
         target = Path(out_dir) / raw.name
+        # written beside the target and moved into place: a process that reads the FMU, or
+        # builds it at the same time, never sees a half-written file
+        partial = target.with_name(f".{target.name}.{os.getpid()}.partial")
         units, depends = slave_info(script)
-        with zipfile.ZipFile(raw) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
+        with zipfile.ZipFile(raw) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
             for item in src.infolist():
                 data = src.read(item.filename)
                 if item.filename == "modelDescription.xml":
                     data = complete_model_description(data, units, depends)
                 dst.writestr(item.filename, data)
             dst.writestr(HASH_ENTRY, digest)
+        os.replace(partial, target)
     return target
 
 

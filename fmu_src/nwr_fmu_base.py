@@ -10,11 +10,19 @@
 """
 import copy
 import math
+import sys
 
 import numpy as np
 from pythonfmu import (DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave,
                        Fmi2Variability, Real)
 from pythonfmu.enums import Fmi2Status
+
+# pythonfmu 0.7's fmi2Instantiate releases one reference to the slave module's globals that it
+# does not own (docs/fmi-notes.md).  A script module whose functions hold no reference to its
+# globals (a class that only names a law and its parameters) then has them freed, and the next
+# instantiation in the process crashes.  A reference kept here when the class is defined, and
+# one more for each instance, for the life of the process, pay for the ones taken.
+_SLAVE_GLOBALS = []
 
 _VARIABILITY = {Fmi2Causality.parameter: Fmi2Variability.fixed,
                 Fmi2Causality.input: Fmi2Variability.continuous,
@@ -30,8 +38,13 @@ class NWRSlave(Fmi2Slave):
     STATE_ARRAYS = ()          # names of numpy-array attributes that belong to the FMU state
     STATE_ATTRS = ()           # other attributes of the FMU state (copied deeply)
 
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        _SLAVE_GLOBALS.append(vars(sys.modules[cls.__module__]))
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        _SLAVE_GLOBALS.append(vars(sys.modules[type(self).__module__]))
         self.units = {}
         self.depends = {}      # output -> the inputs it depends on directly (ModelStructure)
         self.inputs = []
@@ -57,6 +70,25 @@ class NWRSlave(Fmi2Slave):
             self.inputs.append(name)
         if causality == Fmi2Causality.output:
             self.depends[name] = list(depends_on)
+
+    def add_reference_parameters(self):
+        """The controllers' reference (t3nwr.model.Reference): a sine added to u1d."""
+        self.u1d_sine_amplitude, self.u1d_sine_frequency = 0.0, 1.0
+        self.add_real("u1d_sine_amplitude", Fmi2Causality.parameter, "1/s",
+                      "amplitude A of a sine added to u1d = 1 - exp(-2 t) + A sin(w t) (0: the paper)")
+        self.add_real("u1d_sine_frequency", Fmi2Causality.parameter, "rad/s",
+                      "frequency w of the sine added to u1d")
+
+    def reference(self):
+        """The reference of the parameters; raises ValueError naming a bad one."""
+        from t3nwr.model import Reference
+
+        a, w = self.u1d_sine_amplitude, self.u1d_sine_frequency
+        if not math.isfinite(a):
+            raise ValueError(f"parameter u1d_sine_amplitude = {a!r} is not finite")
+        if not (math.isfinite(w) and w > 0):
+            raise ValueError(f"parameter u1d_sine_frequency = {w!r} must be finite and > 0")
+        return Reference(u1_sine_amplitude=a, u1_sine_frequency=w)
 
     def add_parameter(self, name, kind, description):
         """A fixed Boolean or Integer parameter (kind: pythonfmu's Boolean or Integer)."""

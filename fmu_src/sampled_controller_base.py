@@ -45,6 +45,7 @@ class SampledController(NWRSlave):
         for i, name in enumerate(("x1d_start", "x2d_start", "x3d_start")):
             setattr(self, name, InitialState().xd[i])
             self.add_real(name, P, "1", f"reference x{i + 1}d(0)")
+        self.add_reference_parameters()
         self.max_internal_step = 1e-3
         self.add_real("max_internal_step", P, "s", "largest RK4 substep inside a doStep")
         self.input_sample_lead = 0.0
@@ -72,7 +73,7 @@ class SampledController(NWRSlave):
     def configure(self):
         values = {f.name: getattr(self, f.name) for f in fields(self.PARAMS)}
         try:
-            law = self.LAW(self.PARAMS(**values))
+            law = self.LAW(self.PARAMS(**values), reference=self.reference())
         except ValueError as exc:
             self.law = None
             return f"bad parameter: {exc}"
@@ -85,8 +86,11 @@ class SampledController(NWRSlave):
         if self.input_sample_lead not in (0.0, 1.0):
             return f"bad parameter: input_sample_lead = {self.input_sample_lead} must be 0 or 1"
         z = law.initial_state((self.x1d_start, self.x2d_start, self.x3d_start))
-        with np.errstate(all="ignore"):
-            held = self.control(law, self.time, z, self.measured() - z[:3])
+        try:            # the outputs before the first step; bad inputs make them NaN
+            with np.errstate(all="ignore"):
+                held = self.control(law, self.time, z, self.measured() - z[:3])
+        except Exception:       # noqa: BLE001 -- an escape here would be fmi2Fatal
+            held = np.full(len(self.held_names), np.nan)
         self.law, self.z, self.held = law, z, held
         return ""
 
@@ -143,4 +147,5 @@ class SampledController(NWRSlave):
     def state_restored(self):
         if self.initialised and not self.fault and self.law is None:
             self.law = self.LAW(self.PARAMS(**{f.name: getattr(self, f.name)
-                                               for f in fields(self.PARAMS)}))
+                                               for f in fields(self.PARAMS)}),
+                                reference=self.reference())

@@ -107,6 +107,7 @@ class T3Controller(NWRSlave):
             setattr(self, name, float(init.xd[field] if isinstance(field, int)
                                       else getattr(init, field)))
             self.add_real(name, P, unit, doc)
+        self.add_reference_parameters()
         self.max_internal_step = 1e-3
         self.add_real("max_internal_step", P, "s", "largest RK4 substep inside a doStep")
         self.input_sample_lead = 0.0
@@ -130,7 +131,7 @@ class T3Controller(NWRSlave):
     def configure(self):
         """Validate the parameters, build the law and the initial state."""
         try:
-            law = ControlLaw(self.params())
+            law = ControlLaw(self.params(), reference=self.reference())
             init = self.initial_values()
         except ValueError as exc:
             self.law = None
@@ -209,4 +210,5 @@ class T3Controller(NWRSlave):
 
     def state_restored(self):
         self._cache = (None, None)
-        self.law = ControlLaw(self.params()) if self.initialised and not self.fault else None
+        self.law = (ControlLaw(self.params(), reference=self.reference())
+                    if self.initialised and not self.fault else None)

@@ -50,6 +50,7 @@ class FmuInstance:
 
     def __init__(self, name, path, log, echo=sys.stderr):
         self.name, self.path, self.log = name, path, log
+        self.step_s, self.steps = 0.0, 0      # wall time in fmi2DoStep, and its count
         try:
             self.md = read_model_description(str(path))
         except Exception as exc:        # noqa: BLE001 -- fmpy raises many kinds here
@@ -285,8 +286,11 @@ class Master:
                 self.set_inputs(name)
             fmu = self.fmus[name]
             fmu.time = t
+            start = time.perf_counter()
             fmu.call("fmi2DoStep", fmu.slave.doStep, currentCommunicationPoint=t,
                      communicationStepSize=h)
+            fmu.step_s += time.perf_counter() - start
+            fmu.steps += 1
         for fmu in self.fmus.values():
             fmu.time = t + h
         self.propagate()
@@ -336,9 +340,11 @@ def steps_for(stop, step):
     return n
 
 
-def simulate_system(system, algorithm="gauss-seidel", stop=20.0, step=1e-3, settings=None):
+def simulate_system(system, algorithm="gauss-seidel", stop=20.0, step=1e-3, settings=None,
+                    step_us=None):
     """Run a system to the end in memory: (time array, {column: array}, wall_s).  A
-    CosimError propagates after the FMUs are freed."""
+    CosimError propagates after the FMUs are freed.  A dict passed as step_us receives
+    each FMU's mean fmi2DoStep time in microseconds."""
     import numpy as np
 
     master = Master(system, algorithm, echo=None)
@@ -347,6 +353,9 @@ def simulate_system(system, algorithm="gauss-seidel", stop=20.0, step=1e-3, sett
         master.initialise(stop, {**system.parameters, **(settings or {})})
         master.run(stop, step, lambda t, values: rows.append([t, *values]))
     finally:
+        if step_us is not None:
+            step_us.update({name: 1e6 * fmu.step_s / max(fmu.steps, 1)
+                            for name, fmu in master.fmus.items()})
         master.free()
     data = np.array(rows)
     return data[:, 0], {c: data[:, i + 1] for i, c in enumerate(master.columns)}, master.wall_s

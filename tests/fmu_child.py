@@ -210,11 +210,13 @@ def case_initial_outputs(dist):
 
 def case_loop(dist, ordering, stop, *plant_settings):
     """The closed loop by a master written here: 'jacobi', 'controller-first' or
-    'plant-first' Gauss-Seidel.  Returns the RMSE and the largest |e| from 10 s on, with
+    'plant-first' Gauss-Seidel; plant_settings are name=value, and controller=MODEL picks
+    the controller FMU.  Returns the RMSE and the largest |e| from 10 s on, with
     e = plant x - controller xd (not the controller's own e outputs)."""
     stop, h = float(stop), 1e-3
     settings = dict(item.split("=") for item in plant_settings)
-    c, p = Fmu(dist / "T3Controller.fmu", "c", []), Fmu(dist / "NWRPlant.fmu", "p", [])
+    model = settings.pop("controller", "T3Controller")     # controller=SMCController: a baseline
+    c, p = Fmu(dist / f"{model}.fmu", "c", []), Fmu(dist / "NWRPlant.fmu", "p", [])
     c.init(input_sample_lead=1.0 if ordering == "plant-first" else 0.0)
     p.init(**{k: float(v) for k, v in settings.items()})
     xs, us = ["x1", "x2", "x3"], ["u1", "u2"]
@@ -370,7 +372,31 @@ def case_sensor_actuator(dist):
     return out
 
 
-CASES = {"sensor_actuator": case_sensor_actuator, "sequences": case_sequences, "rollback": case_rollback, "reset": case_reset, "two_instances": case_two_instances,
+def case_instances(dist, *models):
+    """Each FMU instantiated, stepped and freed three times in one process, then two of its
+    instances alive at once: returns, per model, the u or x it output after each step."""
+    out = {}
+    for model in models:
+        values = []
+        fmus = [Fmu(dist / f"{model}.fmu", f"{model}{i}", []) for i in range(2)]
+        for i in range(3):
+            f = Fmu(dist / f"{model}.fmu", f"{model}-{i}", [])
+            f.init()
+            values.append([f.step(0.0, 1e-3), *f.get(*first_outputs(f))])
+            f.free()
+        for f in fmus:
+            f.init()
+            values.append([f.step(0.0, 1e-3), *f.get(*first_outputs(f))])
+            f.free()
+        out[model] = values
+    return out
+
+
+def first_outputs(f):
+    return [v.name for v in f.md.modelVariables if v.causality == "output"][:2]
+
+
+CASES = {"sensor_actuator": case_sensor_actuator, "instances": case_instances, "sequences": case_sequences, "rollback": case_rollback, "reset": case_reset, "two_instances": case_two_instances,
          "bad_inputs": case_bad_inputs, "initial_outputs": case_initial_outputs,
          "loop": case_loop}
 

@@ -5,12 +5,14 @@ cleanly, and a reset instance behaves like a fresh one."""
 import copy
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from conftest import run_child, xfail_if_aborted
+from t3nwr.baselines import SMCParams, T3FLCParams
+from t3nwr.mpc import MPCParams
 
 NAN, INF = math.nan, math.inf
 
@@ -21,6 +23,13 @@ class Spec:
     good: list                   # (parameter, value) that is valid
     bad: list                    # (parameter, value) that configure() refuses
     outputs: list
+    defaults: dict = None        # parameter -> default, where default_of's table is not it
+
+
+def baseline_defaults(params):
+    """A baseline controller's parameter defaults, with those of the shared wrapper."""
+    return {**{f.name: f.default for f in fields(params)}, "x1d_start": 2.0,
+            "input_sample_lead": 0.0, "u1d_sine_amplitude": 0.0, "u1d_sine_frequency": 1.0}
 
 
 SPECS = {
@@ -31,6 +40,21 @@ SPECS = {
                      [("max_internal_step", 0.0), ("f_linear", INF)], ["x1", "x2", "x3"]),
     "Sensor": Spec({"x1": 2.5, "x2": 0.5, "x3": 0.5}, [("noise_std", 0.01), ("delay", 2e-3)],
                    [("noise_std", -1.0), ("input_sample_lead", 0.5)], ["y1", "y2", "y3"]),
+    "SMCController": Spec({"x1": 2.5, "x2": 0.5, "x3": 0.5},
+                          [("surface_gain", 5.0), ("x1d_start", 2.2)],
+                          [("boundary_layer", 0.0), ("reaching_gain", NAN),
+                           ("input_sample_lead", 0.5)], ["u1", "u2", "x3d", "e3", "s2"],
+                          baseline_defaults(SMCParams)),
+    "MPCController": Spec({"x1": 2.5, "x2": 0.5, "x3": 0.5},
+                          [("weight_x3e", 50.0), ("u1_limit", 10.0)],
+                          [("prediction_step", 0.0), ("u2_limit", -1.0),
+                           ("u1d_sine_frequency", 0.0)], ["u1", "u2", "x3d", "e3", "qp_status"],
+                          baseline_defaults(MPCParams)),
+    "T3FLCController": Spec({"x1": 2.5, "x2": 0.5, "x3": 0.5},
+                            [("learning_rate", 10.0), ("u1d_sine_amplitude", 0.5)],
+                            [("x1_gain", -1.0), ("fuzzy_parameter_bound", INF)],
+                            ["u1", "u2", "x3d", "e3", "fuzzy_term"],
+                            baseline_defaults(T3FLCParams)),
     "Actuator": Spec({"u1_command": 3.0, "u2_command": -2.0},
                      [("u1_limit", 2.0), ("u2_time_constant", 0.01)],
                      [("u1_time_constant", -1.0), ("u2_limit", NAN)], ["u1", "u2"]),
@@ -91,6 +115,8 @@ class Model:
 
 
 def default_of(spec, name):
+    if spec.defaults is not None:
+        return spec.defaults[name]
     return {"k": 10.0, "learning_rate": 5.0, "a0": 3.0, "rho1": 3.0, "input_sample_lead": 0.0,
             "disturbance_scale": 1.0, "x1_start": 2.5, "max_internal_step": 2.5e-4,
             "f_linear": -1.0, "noise_std": 0.0, "delay": 0.0, "u1_limit": 0.0,

@@ -23,7 +23,7 @@ PLANT_IO = {"input": {"u1", "u2"}, "output": {"x1", "x2", "x3"},
             "parameter": {"x1_start", "x2_start", "x3_start", "disturbance_scale"}}
 
 
-@pytest.mark.parametrize("model", ["T3Controller", "NWRPlant"])
+@pytest.mark.parametrize("model", list(build_fmu.FMUS.values()))
 def test_fmpy_validate_finds_no_problem(dist, model):
     path = dist / f"{model}.fmu"
     assert validate_fmu(str(path)) == []

@@ -65,11 +65,14 @@ class Plant:
 
 @dataclass
 class Reference:
-    """Reference inputs (eq. 56) u1d = 1 - exp(-c1 t), u2d = 1 - exp(-c2 t), and the reference
+    """Reference inputs (eq. 56) u1d = 1 - exp(-c1 t) + A sin(w t), u2d = 1 - exp(-c2 t)
+    (A = 0 in the paper; the sine makes a harder case, docs/baselines.md), and the reference
     model x1d' = u1d, x2d' = u2d, x3d' = f(xd) + x2d u1d (eq. 54)."""
     model: ChainedModel = None
     rate1: float = 2.0
     rate2: float = 4.0
+    u1_sine_amplitude: float = 0.0
+    u1_sine_frequency: float = 1.0
 
     def __post_init__(self):
         self.model = self.model or ChainedModel()
@@ -77,7 +80,10 @@ class Reference:
     def inputs(self, t):
         """(u1d, u1d', u1d''), (u2d, u2d', u2d'')."""
         e1, e2 = math.exp(-self.rate1 * t), math.exp(-self.rate2 * t)
-        return ((1.0 - e1, self.rate1 * e1, -self.rate1 ** 2 * e1),
+        a, w = self.u1_sine_amplitude, self.u1_sine_frequency
+        sin, cos = (math.sin(w * t), math.cos(w * t)) if a else (0.0, 0.0)
+        return ((1.0 - e1 + a * sin, self.rate1 * e1 + a * w * cos,
+                 -self.rate1 ** 2 * e1 - a * w * w * sin),
                 (1.0 - e2, self.rate2 * e2, -self.rate2 ** 2 * e2))
 
     def kinematics_ahead(self, t, x1d, x2d, tau):
@@ -87,7 +93,11 @@ class Reference:
         out = []
         for x0, c in ((x1d, self.rate1), (x2d, self.rate2)):
             decay = np.exp(-c * (t + tau))
-            out.append((x0 + tau - (math.exp(-c * t) - decay) / c, 1.0 - decay))
+            out.append([x0 + tau - (math.exp(-c * t) - decay) / c, 1.0 - decay])
+        a, w = self.u1_sine_amplitude, self.u1_sine_frequency
+        if a:
+            out[0][0] = out[0][0] + a * (math.cos(w * t) - np.cos(w * (t + tau))) / w
+            out[0][1] = out[0][1] + a * np.sin(w * (t + tau))
         (x1, u1), (x2, u2) = out
         return x1, x2, u1, u2
 

@@ -54,8 +54,8 @@ class MPCController:
     """LTV-MPC with integral action; z = [x1d, x2d, x3d, I]."""
 
     OUTPUTS = {"qp_iterations": ("1", "OSQP iterations of the last solve"),
-               "qp_status": ("1", "last solve: 1 solved, 2 solved inaccurate, 0 failed"),
-               "predicted_cost": ("1", "optimal cost of the last solve")}
+               "qp_status": ("1", "last solve: 1 solved, 2 solved inaccurate, 0 failed "
+                             "(u = ud then)")}
 
     def __init__(self, params=None, reference=None):
         self.p = validate(params or MPCParams())
@@ -107,7 +107,7 @@ class MPCController:
 
     # --- one solve ---------------------------------------------------------------------------
     def _blocks(self, t, xd):
-        """[-Ad_j | I | -Bd_j] for every interval j, as an (N, 4, 10) array, and ud_j."""
+        """[-Ad_j | I | -Bd_j] for every interval j, as an (N, 4, 10) array."""
         p, N, T = self.p, self.N, self.p.prediction_step
         mid = (np.arange(N) + 0.5) * T
         x1, x2, u1, _ = self.ref.kinematics_ahead(t, xd[0], xd[1], mid)
@@ -147,8 +147,7 @@ class MPCController:
             w, status = np.zeros(NU), 0.0
         u1 = float(np.clip(ud[0] + w[0], -p.u1_limit, p.u1_limit))
         u2 = float(np.clip(ud[1] + w[1], -p.u2_limit, p.u2_limit))
-        return u1, u2, {"qp_iterations": float(result.info.iter), "qp_status": status,
-                        "predicted_cost": float(result.info.obj_val) if status else float("nan")}
+        return u1, u2, {"qp_iterations": float(result.info.iter), "qp_status": status}
 
     def derivatives(self, t, z, e, u):
         return np.array([*reference_rates(self.ref, t, z[:3]), e[2]])
