@@ -20,8 +20,9 @@ from pythonfmu.enums import Fmi2Status
 # pythonfmu 0.7's fmi2Instantiate releases one reference to the slave module's globals that it
 # does not own (docs/fmi-notes.md).  A script module whose functions hold no reference to its
 # globals (a class that only names a law and its parameters) then has them freed, and the next
-# instantiation in the process crashes.  A reference kept here when the class is defined, and
-# one more for each instance, for the life of the process, pay for the ones taken.
+# instantiation in the process crashes.  A reference kept here, for the life of the process,
+# when the class is defined pays for the one taken (measured: one per process, not per
+# instance or reset).
 _SLAVE_GLOBALS = []
 
 _VARIABILITY = {Fmi2Causality.parameter: Fmi2Variability.fixed,
@@ -44,7 +45,6 @@ class NWRSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        _SLAVE_GLOBALS.append(vars(sys.modules[type(self).__module__]))
         self.units = {}
         self.depends = {}      # output -> the inputs it depends on directly (ModelStructure)
         self.inputs = []

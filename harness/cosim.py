@@ -1,7 +1,8 @@
 """Co-simulate the paper's case study and print the RMSE table beside the paper's Table 2.
 
     python harness/cosim.py [--engine fmpy|reference] [--master gauss-seidel|jacobi]
-                            [--config FILE.toml] [--stop S] [--step H] [--out DIR]
+                            [--config FILE.toml] [--controller MODEL] [--stop S] [--step H]
+                            [--out DIR]
                             [--set fmu.var=value ...] [--no-plots]
 
 engine fmpy (default): the controller and plant FMUs (built into dist/ when missing or stale)
@@ -18,7 +19,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from harness import plots, reference_engine  # noqa: E402
-from harness.config import PAPER_CONFIG, load_config  # noqa: E402
+from harness.config import DIST, PAPER_CONFIG, load_config  # noqa: E402
 from harness.master import MASTERS, CosimError, Master, steps_for  # noqa: E402
 from harness.results import ResultWriter, rmse_table  # noqa: E402
 from t3nwr.simulate import PAPER_TABLE2  # noqa: E402
@@ -108,10 +109,25 @@ def run_reference(args, settings, info):
                     "ended": ended}
 
 
+def controller_fmu(model, system):
+    """The FMU of a controller of this project by model name, in place of the system's."""
+    import build_fmu
+
+    names = [m for m in build_fmu.FMUS.values() if m.endswith("Controller")]
+    if model not in names:
+        raise CosimError(f"--controller {model!r}: not one of {', '.join(names)}")
+    if "controller" not in system.fmus:
+        raise CosimError("--controller: the system has no FMU named 'controller' to replace")
+    build_fmu.build_all(DIST, report_current=False)
+    return DIST / f"{model}.fmu"
+
+
 def run_fmpy(args, settings, info):
     try:
         steps_for(args.stop, args.step)
         system = load_config(args.config)
+        if args.controller:
+            system.fmus["controller"] = controller_fmu(args.controller, system)
         master = Master(system, args.master)
     except CosimError as exc:
         raise SystemExit(f"error: {exc}") from None
@@ -145,6 +161,9 @@ def main(argv=None):
                     help="co-simulation master of the fmpy engine (default gauss-seidel)")
     ap.add_argument("--config", default=str(PAPER_CONFIG),
                     help="system file: FMUs, connections, order, parameters (default: the paper's loop)")
+    ap.add_argument("--controller", metavar="MODEL",
+                    help="swap in another controller FMU of the project by name: "
+                         "T3Controller (default), SMCController, MPCController, T3FLCController")
     ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
     ap.add_argument("--step", type=float, default=1e-3, help="communication step [s] (default 1e-3)")
     ap.add_argument("--out", default="out", help="output folder (default out/)")
@@ -158,6 +177,8 @@ def main(argv=None):
     if not (args.stop > 0 and math.isfinite(args.stop)):
         ap.error(f"--stop {args.stop}: must be a positive finite number")
     settings = parse_set(args.set)
+    if args.controller and args.engine != "fmpy":
+        ap.error("--controller needs --engine fmpy (the reference engine runs T3Controller)")
     # Ctrl-C before the run starts just ends the program, even where SIGINT was inherited
     # as ignored; during the run catch_ctrl_c() takes over and the files get finished.
     signal.signal(signal.SIGINT, signal.default_int_handler)

@@ -40,7 +40,7 @@ FIRST_CUT = {
 def grid(controller):
     names, centres = zip(*FIRST_CUT[controller][1].items())
     for factors in itertools.product(SPREAD, repeat=len(names)):
-        yield {name: c * f for name, c, f in zip(names, centres, factors)}
+        yield {name: round(c * f, 12) for name, c, f in zip(names, centres, factors)}
 
 
 def objective(row):

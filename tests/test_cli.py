@@ -202,3 +202,16 @@ def test_killed_run_leaves_readable_partial_results(tmp_path):
     # one flush behind, never ahead
     assert m["rows"] <= len(body)
     assert m["rows"] == 0 or m["last_time"] == times[m["rows"] - 1]
+
+
+def test_controller_is_swapped_in_by_name(tmp_path):
+    r = cosim("--controller", "SMCController", "--stop", "0.5", "--out", str(tmp_path),
+              "--no-plots")
+    assert r.returncode == 0, r.stderr
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["fmus"]["controller"].endswith("SMCController.fmu")
+    with open(tmp_path / "results.csv") as fh:
+        header = next(csv.reader(fh))
+    assert "controller.s2" in header and "controller.psi1" not in header
+    bad = cosim("--controller", "PIDController", "--stop", "0.5", "--out", str(tmp_path / "b"))
+    assert bad.returncode != 0 and "not one of T3Controller" in bad.stderr

@@ -117,7 +117,7 @@ class Model:
 def default_of(spec, name):
     if spec.defaults is not None:
         return spec.defaults[name]
-    return {"k": 10.0, "learning_rate": 5.0, "a0": 3.0, "rho1": 3.0, "input_sample_lead": 0.0,
+    return {"k": 10.0, "learning_rate": 12.5, "a0": 3.0, "rho1": 3.0, "input_sample_lead": 0.0,
             "disturbance_scale": 1.0, "x1_start": 2.5, "max_internal_step": 2.5e-4,
             "f_linear": -1.0, "noise_std": 0.0, "delay": 0.0, "u1_limit": 0.0,
             "u2_limit": 0.0, "u1_time_constant": 0.0, "u2_time_constant": 0.0}[name]

@@ -1,7 +1,7 @@
 """The baselines of the paper's Table 2 as sampled-data controllers: a sliding-mode controller
 (SMC, after Cen and Singh [7]) and a type-3 fuzzy controller without the observer (T3-FLC
 [40]); the predictive controller [39] is in mpc.py.  docs/baselines.md gives the designs,
-their gains and how the gains were tuned.
+their gains and how the gains were tuned (the defaults are the result of harness/tune.py).
 
 Every baseline samples the tracking error e_k = x(t_k) - xd(t_k) at a control step, computes
 u_k from it and holds u_k until the next sample (zero-order hold).  Between samples its
@@ -93,11 +93,11 @@ class SMCParams:
     x1_gain: float = gain(5.0, "1/s", "x1 channel: linear gain k1 on the surface s1 = x1e")
     x1_switching_gain: float = gain(0.5, "1/s", "x1 channel: switching gain K1")
     x1_boundary_layer: float = gain(0.05, "1", "x1 channel: boundary layer of sat(s1/phi1)")
-    surface_gain: float = gain(10.0, "1/s", "x3 surface gain lambda: s2 = x2e + (lambda x3e "
+    surface_gain: float = gain(25.0, "1/s", "x3 surface gain lambda: s2 = x2e + (lambda x3e "
                                "+ lambda_i int x3e) / g_d")
     surface_integral_gain: float = gain(25.0, "1/s2", "x3 surface integral gain lambda_i",
                                         "nonnegative")
-    reaching_gain: float = gain(10.0, "1/s", "linear reaching gain k2 on s2")
+    reaching_gain: float = gain(25.0, "1/s", "linear reaching gain k2 on s2")
     switching_gain: float = gain(1.0, "1/s", "switching gain K2 on s2")
     boundary_layer: float = gain(0.05, "1", "boundary layer of sat(s2/phi2)")
     min_channel_gain: float = gain(1.0, "1/s", "smallest |g_d| the surface divides by")
@@ -149,8 +149,8 @@ class SMCController:
 class T3FLCParams:
     x1_gain: float = gain(5.0, "1/s", "x1 channel: u1 = u1d - k1 x1e")
     surface_gain: float = gain(10.0, "1/s", "x3 surface gain lambda: sigma = x3e + g_d x2e / lambda")
-    reaching_gain: float = gain(10.0, "1/s", "linear reaching gain k2 on sigma")
-    learning_rate: float = gain(50.0, "1/s", "adaptation rate gamma of the T3-FLS weights",
+    reaching_gain: float = gain(25.0, "1/s", "linear reaching gain k2 on sigma")
+    learning_rate: float = gain(125.0, "1/s", "adaptation rate gamma of the T3-FLS weights",
                                 "nonnegative")
     fuzzy_parameter_bound: float = gain(100.0, "1/s", "bound of each T3-FLS weight (projection)")
     min_channel_gain: float = gain(1.0, "1/s", "smallest |g_d| the surface divides by")

@@ -48,10 +48,11 @@ class ControllerParams:
     x1_surface_gain: float = 5.0
     x1_reaching_gain: float = 4.0
     x1_power: float = 0.6
-    # T3-FLS learning (eq. 24) as a continuous rate: theta' = learning_rate * Omega * (y - f_hat)
-    learning_rate: float = 5.0
+    # T3-FLS learning (eq. 24) as a continuous rate: theta' = learning_rate * Omega * (y - f_hat);
+    # this and phi_filter_time by harness/tune.py (docs/baselines.md)
+    learning_rate: float = 12.5
     # Time constant of the filter that estimates phi_hat' for the x3e'' model [s]
-    phi_filter_time: float = 0.05
+    phi_filter_time: float = 0.02
     # Guard radius of the sign-preserving powers (powers.py)
     power_guard: float = DEFAULT_GUARD
     # The paper's "+ s" in psi3 (eq. 41); 0 removes it (SCENARIO.md, defect 3)

@@ -17,7 +17,8 @@ The QP over X_0..X_N (4 states each) and W_0..W_{N-1} (2 inputs each):
     min  sum_j X_j' Q X_j + W_j' R W_j + X_N' (q_N Q) X_N
     s.t. X_0 = (e, I),  X_{j+1} = Ad_j X_j + Bd_j W_j,  -u_limit - ud_j <= W_j <= u_limit - ud_j
 Only the dynamics' values and the bounds change from one solve to the next, so the solver is
-set up once and updated in place (the same sparsity pattern), and warm-started.
+set up once and updated in place (the same sparsity pattern), and warm-started.  The
+default weights are the result of harness/tune.py (docs/baselines.md).
 """
 from dataclasses import dataclass
 
@@ -38,8 +39,8 @@ class MPCParams:
     prediction_step: float = gain(0.02, "s", "length T of a prediction interval")
     weight_x1e: float = gain(10.0, "1", "state weight on x1e", "nonnegative")
     weight_x2e: float = gain(10.0, "1", "state weight on x2e", "nonnegative")
-    weight_x3e: float = gain(100.0, "1", "state weight on x3e", "nonnegative")
-    weight_integral: float = gain(100.0, "1/s2", "state weight on the integral of x3e",
+    weight_x3e: float = gain(40.0, "1", "state weight on x3e", "nonnegative")
+    weight_integral: float = gain(250.0, "1/s2", "state weight on the integral of x3e",
                                   "nonnegative")
     weight_u1: float = gain(1.0, "s2", "input weight on u1 - u1d")
     weight_u2: float = gain(1.0, "s2", "input weight on u2 - u2d")
