@@ -71,13 +71,34 @@ class NWRSlave(Fmi2Slave):
         if causality == Fmi2Causality.output:
             self.depends[name] = list(depends_on)
 
-    def add_reference_parameters(self):
-        """The controllers' reference (t3nwr.model.Reference): a sine added to u1d."""
+    # --- what every controller FMU has ---------------------------------------------------
+    def add_controller_variables(self, x_start):
+        """The reference's parameters, the internal step, the input sample lead and the
+        measured inputs x1, x2, x3 (start values x_start)."""
+        P = Fmi2Causality.parameter
         self.u1d_sine_amplitude, self.u1d_sine_frequency = 0.0, 1.0
-        self.add_real("u1d_sine_amplitude", Fmi2Causality.parameter, "1/s",
+        self.add_real("u1d_sine_amplitude", P, "1/s",
                       "amplitude A of a sine added to u1d = 1 - exp(-2 t) + A sin(w t) (0: the paper)")
-        self.add_real("u1d_sine_frequency", Fmi2Causality.parameter, "rad/s",
-                      "frequency w of the sine added to u1d")
+        self.add_real("u1d_sine_frequency", P, "rad/s", "frequency w of the sine added to u1d")
+        self.max_internal_step = 1e-3
+        self.add_real("max_internal_step", P, "s", "largest RK4 substep inside a doStep")
+        self.input_sample_lead = 0.0
+        self.add_real("input_sample_lead", P, "1",
+                      "when the x set before doStep(t, h) was measured: 0 at t, 1 at t + h")
+        for i, name in enumerate(("x1", "x2", "x3")):
+            setattr(self, name, x_start[i])
+            self.add_real(name, Fmi2Causality.input, "1", f"measured plant state {name}")
+
+    def controller_variables_problem(self):
+        """'' or what is wrong with the step and sample-lead parameters."""
+        for name in ("max_internal_step", "input_sample_lead"):
+            if not math.isfinite(getattr(self, name)):
+                return f"bad parameter: {name} = {getattr(self, name)!r} is not finite"
+        if self.max_internal_step <= 0:
+            return f"bad parameter: max_internal_step = {self.max_internal_step} must be > 0"
+        if self.input_sample_lead not in (0.0, 1.0):
+            return f"bad parameter: input_sample_lead = {self.input_sample_lead} must be 0 or 1"
+        return ""
 
     def reference(self):
         """The reference of the parameters; raises ValueError naming a bad one."""

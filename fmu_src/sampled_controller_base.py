@@ -22,7 +22,7 @@ from nwr_fmu_base import NWRSlave
 from t3nwr.controller import InitialState
 from t3nwr.simulate import PAPER_X0, rk4_over
 
-P, IN, OUT = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
+P, OUT = Fmi2Causality.parameter, Fmi2Causality.output
 INPUTS = ("x1", "x2", "x3")
 
 
@@ -45,15 +45,7 @@ class SampledController(NWRSlave):
         for i, name in enumerate(("x1d_start", "x2d_start", "x3d_start")):
             setattr(self, name, InitialState().xd[i])
             self.add_real(name, P, "1", f"reference x{i + 1}d(0)")
-        self.add_reference_parameters()
-        self.max_internal_step = 1e-3
-        self.add_real("max_internal_step", P, "s", "largest RK4 substep inside a doStep")
-        self.input_sample_lead = 0.0
-        self.add_real("input_sample_lead", P, "1",
-                      "when the x set before doStep(t, h) was measured: 0 at t, 1 at t + h")
-        for i, name in enumerate(INPUTS):
-            setattr(self, name, PAPER_X0[i])
-            self.add_real(name, IN, "1", f"measured plant state {name}")
+        self.add_controller_variables(PAPER_X0)
         held = [("u1", "1/s", "control input u1 for the plant (held over a step)"),
                 ("u2", "1/s", "control input u2 for the plant (held over a step)")]
         held += [(name, unit, doc) for name, (unit, doc) in self.LAW.OUTPUTS.items()]
@@ -77,14 +69,12 @@ class SampledController(NWRSlave):
         except ValueError as exc:
             self.law = None
             return f"bad parameter: {exc}"
-        for name in ("x1d_start", "x2d_start", "x3d_start", "max_internal_step",
-                     "input_sample_lead"):
+        for name in ("x1d_start", "x2d_start", "x3d_start"):
             if not math.isfinite(getattr(self, name)):
                 return f"bad parameter: {name} = {getattr(self, name)!r} is not finite"
-        if self.max_internal_step <= 0:
-            return f"bad parameter: max_internal_step = {self.max_internal_step} must be > 0"
-        if self.input_sample_lead not in (0.0, 1.0):
-            return f"bad parameter: input_sample_lead = {self.input_sample_lead} must be 0 or 1"
+        problem = self.controller_variables_problem()
+        if problem:
+            return problem
         z = law.initial_state((self.x1d_start, self.x2d_start, self.x3d_start))
         try:            # the outputs before the first step; bad inputs make them NaN
             with np.errstate(all="ignore"):

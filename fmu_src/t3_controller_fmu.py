@@ -20,7 +20,7 @@ from t3nwr.control import ControllerParams
 from t3nwr.controller import InitialState, T3Controller as ControlLaw
 from t3nwr.simulate import PAPER_X0, rk4_over
 
-P, IN, OUT = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
+P, OUT = Fmi2Causality.parameter, Fmi2Causality.output
 
 PARAMETERS = {   # name: (unit, description); defaults are ControllerParams'
     "k": ("1", "observer gain k (eqs. 33-35, Table 1)"),
@@ -107,15 +107,7 @@ class T3Controller(NWRSlave):
             setattr(self, name, float(init.xd[field] if isinstance(field, int)
                                       else getattr(init, field)))
             self.add_real(name, P, unit, doc)
-        self.add_reference_parameters()
-        self.max_internal_step = 1e-3
-        self.add_real("max_internal_step", P, "s", "largest RK4 substep inside a doStep")
-        self.input_sample_lead = 0.0
-        self.add_real("input_sample_lead", P, "1",
-                      "when the x set before doStep(t, h) was measured: 0 at t, 1 at t + h")
-        for i, name in enumerate(("x1", "x2", "x3")):
-            setattr(self, name, PAPER_X0[i])
-            self.add_real(name, IN, "1", f"measured plant state {name}")
+        self.add_controller_variables(PAPER_X0)
         for name, (unit, doc) in OUTPUTS.items():
             self.add_real(name, OUT, unit, doc, getter=lambda name=name: self.output(name),
                           depends_on=() if name in STATE_OUTPUTS else ("x1", "x2", "x3"))
@@ -136,13 +128,9 @@ class T3Controller(NWRSlave):
         except ValueError as exc:
             self.law = None
             return f"bad parameter: {exc}"
-        for name in ("max_internal_step", "input_sample_lead"):
-            if not math.isfinite(getattr(self, name)):
-                return f"bad parameter: {name} = {getattr(self, name)!r} is not finite"
-        if self.max_internal_step <= 0:
-            return f"bad parameter: max_internal_step = {self.max_internal_step} must be > 0"
-        if self.input_sample_lead not in (0.0, 1.0):
-            return f"bad parameter: input_sample_lead = {self.input_sample_lead} must be 0 or 1"
+        problem = self.controller_variables_problem()
+        if problem:
+            return problem
         self.law, self.z = law, law.initial_state(init, self.measured())
         self._cache, self.filter_started = (None, None), False
         return ""

@@ -37,9 +37,12 @@ PAPER_ROW = {"T3Controller": "proposed", "T3FLCController": "T3-FLC [40]",
              "SMCController": "SMC [7]", "MPCController": "predictive [39]"}
 CASES = {
     "disturbance x2": {("plant", "disturbance_scale"): 2.0},
-    "f coefficients +30 %": {("plant", "f_linear"): -1.3, ("plant", "f_coupling"): 3.9},
-    "f coefficients -30 %": {("plant", "f_linear"): -0.7, ("plant", "f_coupling"): 2.1},
+    "f linear coefficient -1.3 (+30 %)": {("plant", "f_linear"): -1.3},
+    "f linear coefficient -0.7 (-30 %)": {("plant", "f_linear"): -0.7},
     "u1d + 0.5 sin t": {("controller", "u1d_sine_amplitude"): 0.5},
+    # no controller can track this one: the reference, made with the nominal f, then needs
+    # x2e ~ -0.3 x2d / 1.3 for x3 to follow (docs/baselines.md)
+    "f coupling coefficient 3.9 (+30 %), reference infeasible": {("plant", "f_coupling"): 3.9},
 }
 
 
@@ -143,7 +146,7 @@ def plot(rows, path):
             ax.plot(t, r["trajectory"]["e"][i], linewidth=0.9, label=r["controller"])
     for i, ax in enumerate(axes):
         ax.set_ylabel(f"x{i + 1}e [-]")
-        ax.set_yscale("symlog", linthresh=1e-2)
+        ax.set_yscale("symlog", linthresh=1e-3)
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=8, ncol=2)
     axes[0].set_title("Tracking errors x_i - x_id of every controller, paper scenario")

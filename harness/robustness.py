@@ -98,16 +98,18 @@ def resolve(settings, nominal):
 
 
 def run_grid(stop=20.0):
+    """Every controller's nominal run first (the saturation rows need its peaks), then all
+    other runs, the two workers kept busy throughout; rows in controller, condition order."""
     build_fmu.build_all(DIST, report_current=False)
-    rows = []
+    names = controllers()
     pool = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn"))
     with pool:
-        for controller in controllers():
-            nominal = pool.submit(run_case, (controller, "nominal", {}, stop)).result()
-            jobs = [(controller, name, resolve(s, nominal), stop)
-                    for name, s in CONDITIONS.items() if name != "nominal"]
-            rows += [nominal] + list(pool.map(run_case, jobs))
-    return rows
+        nominal = dict(zip(names, pool.map(run_case, [(c, "nominal", {}, stop) for c in names])))
+        jobs = [(c, name, resolve(s, nominal[c]), stop)
+                for c in names for name, s in CONDITIONS.items() if name != "nominal"]
+        rows = dict(zip(((c, name) for c, name, _, _ in jobs), pool.map(run_case, jobs)))
+    return [row for c in names for row in [nominal[c]] + [rows[(c, name)] for name in CONDITIONS
+                                                           if name != "nominal"]]
 
 
 def table(rows):

@@ -109,7 +109,7 @@ class MPCController:
     # --- one solve ---------------------------------------------------------------------------
     def _blocks(self, t, xd):
         """[-Ad_j | I | -Bd_j] for every interval j, as an (N, 4, 10) array."""
-        p, N, T = self.p, self.N, self.p.prediction_step
+        N, T = self.N, self.p.prediction_step
         mid = (np.arange(N) + 0.5) * T
         x1, x2, u1, _ = self.ref.kinematics_ahead(t, xd[0], xd[1], mid)
         fx1, fx2 = self.ref.model.grad(x1, x2)
