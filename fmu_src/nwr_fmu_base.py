@@ -9,6 +9,7 @@
   plain lists of floats: JSON-serialisable and restored bit for bit.
 """
 import copy
+import ctypes
 import math
 import sys
 
@@ -18,12 +19,13 @@ from pythonfmu import (DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave,
 from pythonfmu.enums import Fmi2Status
 
 # pythonfmu 0.7's fmi2Instantiate releases one reference to the slave module's globals that it
-# does not own (docs/fmi-notes.md).  A script module whose functions hold no reference to its
-# globals (a class that only names a law and its parameters) then has them freed, and the next
-# instantiation in the process crashes.  A reference kept here, for the life of the process,
-# when the class is defined pays for the one taken (measured: one per process, not per
-# instance or reset).
-_SLAVE_GLOBALS = []
+# does not own, once per process (docs/fmi-notes.md).  Unpaid, that frees the globals one
+# release too early: at the second instantiation when no function holds them, or at
+# interpreter exit, where the last holder then releases freed memory.  Each slave class
+# takes, when it is defined, one reference that is never released, to pay for it.
+def _pay_for_released_globals(module_globals):
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(module_globals))
+
 
 _VARIABILITY = {Fmi2Causality.parameter: Fmi2Variability.fixed,
                 Fmi2Causality.input: Fmi2Variability.continuous,
@@ -41,7 +43,7 @@ class NWRSlave(Fmi2Slave):
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        _SLAVE_GLOBALS.append(vars(sys.modules[cls.__module__]))
+        _pay_for_released_globals(vars(sys.modules[cls.__module__]))
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import build_fmu  # noqa: E402
 from harness.config import DIST, load_config  # noqa: E402
-from harness.master import MASTERS, CosimError, simulate_system  # noqa: E402
+from harness.master import MASTERS, CosimError, run_and_exit, simulate_system  # noqa: E402
 from harness.robustness import controllers, true_errors  # noqa: E402
 from t3nwr.simulate import PAPER_TABLE2  # noqa: E402
 
@@ -204,4 +204,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_and_exit(main)

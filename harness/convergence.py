@@ -12,7 +12,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from harness.config import load_config  # noqa: E402
-from harness.master import MASTERS, simulate_system  # noqa: E402
+from harness.master import MASTERS, run_and_exit, simulate_system  # noqa: E402
 from t3nwr.simulate import simulate  # noqa: E402
 
 STEPS = (8e-3, 4e-3, 2e-3, 1e-3, 5e-4)
@@ -64,4 +64,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    run_and_exit(main)

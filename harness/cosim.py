@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from harness import plots, reference_engine  # noqa: E402
 from harness.config import DIST, PAPER_CONFIG, load_config  # noqa: E402
-from harness.master import MASTERS, CosimError, Master, steps_for  # noqa: E402
+from harness.master import MASTERS, CosimError, Master, run_and_exit, steps_for  # noqa: E402
 from harness.results import ResultWriter, rmse_table  # noqa: E402
 from t3nwr.simulate import PAPER_TABLE2  # noqa: E402
 
@@ -206,4 +206,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_and_exit(main)

@@ -333,6 +333,33 @@ class Master:
         self.fmus = {}
 
 
+def run_and_exit(main):
+    """Run a command's main() and end the process with its exit code, without the C exit
+    handlers: there pythonfmu 0.7's native layer releases its interpreter state twice, a
+    write to freed heap memory that now and then aborts a process that loaded one of its
+    FMUs ('corrupted double-linked list'; docs/fmi-notes.md).  Python's own clean-up is
+    skipped too, so main() must have closed its files and pools."""
+    import os
+    import traceback
+
+    try:
+        code = main()
+    except SystemExit as exc:
+        code = exc.code
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        code = 130
+    except BaseException:       # noqa: BLE001 -- reported, then the same exit as Python's
+        traceback.print_exc()
+        code = 1
+    if isinstance(code, str):
+        print(code, file=sys.stderr)
+        code = 1
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code or 0)
+
+
 def steps_for(stop, step):
     n = int(round(stop / step))
     if n < 1 or not math.isclose(n * step, stop, rel_tol=1e-9, abs_tol=1e-12):

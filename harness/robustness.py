@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import build_fmu  # noqa: E402
 from harness.config import DIST, ROOT, load_config  # noqa: E402
-from harness.master import CosimError, simulate_system  # noqa: E402
+from harness.master import CosimError, run_and_exit, simulate_system  # noqa: E402
 
 CONFIG = ROOT / "harness" / "configs" / "sensor_actuator.toml"
 BOUND, T_LATE = 0.1, 10.0
@@ -173,4 +173,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    run_and_exit(main)

@@ -23,6 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import build_fmu  # noqa: E402
 from harness.compare import BOUND, pool, run_case  # noqa: E402
 from harness.config import DIST  # noqa: E402
+from harness.master import run_and_exit  # noqa: E402
 from t3nwr.baselines import SMCParams, T3FLCParams  # noqa: E402
 from t3nwr.control import ControllerParams  # noqa: E402
 from t3nwr.mpc import MPCParams  # noqa: E402
@@ -114,4 +115,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_and_exit(main)

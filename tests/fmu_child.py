@@ -5,6 +5,7 @@ exit included, fails the test instead of killing pytest.
     python tests/fmu_child.py CASE DIST_DIR [ARGS...]
 """
 import json
+import os
 import math
 import sys
 from pathlib import Path
@@ -402,4 +403,9 @@ CASES = {"sensor_actuator": case_sensor_actuator, "instances": case_instances, "
 
 if __name__ == "__main__":
     case, dist, *rest = sys.argv[1:]
-    print(json.dumps(CASES[case](Path(dist), *rest)))
+    print(json.dumps(CASES[case](Path(dist), *rest)), flush=True)
+    # Leave without the C exit handlers: pythonfmu 0.7's native layer releases its
+    # interpreter state twice there, a write to freed heap memory that aborted this host now
+    # and then ('corrupted double-linked list', docs/fmi-notes.md).  A host of FMUs built
+    # with it has to do the same, or see that abort after its work is done.
+    os._exit(0)

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field, fields
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from conftest import run_child, xfail_if_aborted
+from conftest import run_child
 from t3nwr.baselines import SMCParams, T3FLCParams
 from t3nwr.mpc import MPCParams
 
@@ -168,7 +168,6 @@ def probe(spec):
 @pytest.mark.parametrize("model", list(SPECS))
 def test_random_call_sequences_follow_the_behaviour_table(model, tmp_path_factory, dist):
     spec = SPECS[model]
-    aborts = []
 
     @settings(max_examples=4, deadline=None, derandomize=True,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
@@ -178,7 +177,7 @@ def test_random_call_sequences_follow_the_behaviour_table(model, tmp_path_factor
         path = tmp_path_factory.mktemp("ops") / "ops.json"
         path.write_text(json.dumps({"sequences": [ops for ops, _ in prepared],
                                     "probe": probe(spec), "outputs": spec.outputs}))
-        results = run_child("sequences", dist, model, path, exit_aborts=aborts)
+        results = run_child("sequences", dist, model, path)
         for (ops, allowed), result in zip(prepared, results):
             for op, ok, status in zip(ops, allowed, result["statuses"]):
                 assert status in ok, (model, op, status, ok, ops)
@@ -186,4 +185,3 @@ def test_random_call_sequences_follow_the_behaviour_table(model, tmp_path_factor
             assert result["nonfinite_after_ok_step"] == 0, (model, ops)   # finite or discarded
             assert result["probe_statuses"] == [0] * len(result["probe_statuses"])
     check()
-    xfail_if_aborted(aborts)

@@ -10,7 +10,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 import build_fmu
-from conftest import ROOT, run_child, xfail_if_aborted
+from conftest import ROOT, run_child
 
 CONTROLLER_IO = {"input": {"x1", "x2", "x3"},
                  "output": {"u1", "u2", "x1d", "x2d", "x3d", "e1", "e2", "e3", "s", "psi1",
@@ -87,10 +87,8 @@ def test_rolled_back_step_is_bit_identical(dist):
 
 
 def test_reset_instance_behaves_like_a_fresh_one(dist):
-    aborts = []
-    r = run_child("reset", dist, exit_aborts=aborts)
+    r = run_child("reset", dist)
     assert r["moved"] and r["same_after_reset"]
-    xfail_if_aborted(aborts)
 
 
 def test_two_instances_and_two_fmus_in_one_process(dist):
@@ -111,12 +109,10 @@ def test_outputs_are_valid_after_exit_initialization(dist):
 
 @pytest.fixture(scope="module")
 def bad_inputs(dist):
-    aborts = []
-    return run_child("bad_inputs", dist, exit_aborts=aborts), aborts
+    return run_child("bad_inputs", dist)
 
 
 def test_every_bad_input_is_discarded_with_an_error_log(bad_inputs):
-    bad_inputs, aborts = bad_inputs
     assert len(bad_inputs) == 12
     for label, r in bad_inputs.items():
         assert r["status"] == 2, (label, "expected fmi2Discard")
@@ -124,17 +120,14 @@ def test_every_bad_input_is_discarded_with_an_error_log(bad_inputs):
         assert errors, (label, "no error-level log message")
         named = label.split()[2]          # the parameter, input or 'h'
         assert any(named in m and "t = 0 s" in m for m in errors), (label, errors)
-    xfail_if_aborted(aborts)
 
 
 def test_bad_input_instances_recover(bad_inputs):
-    bad_inputs, aborts = bad_inputs
     for label, r in bad_inputs.items():
         if "again" in r:           # a bad parameter keeps discarding until reset
             assert r["again"] == 2, label
         if "after_fix" in r:
             assert r["after_fix"] == 0, label
-    xfail_if_aborted(aborts)
 
 
 @pytest.mark.parametrize("ordering", ["jacobi", "controller-first", "plant-first"])

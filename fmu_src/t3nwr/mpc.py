@@ -141,7 +141,7 @@ class MPCController:
         self._l[:NX] = self._u[:NX] = x0
         self._l[self._n_eq:], self._u[self._n_eq:] = -limit - ud, limit - ud
         self.solver.update(Ax=self._matrix_data(t, xd), l=self._l, u=self._u)
-        result = self.solver.solve()
+        result = self.solver.solve(raise_error=False)      # a failed solve: u = ud
         status = QP_STATUS.get(result.info.status, 0.0)
         w = result.x[self._w(0): self._w(0) + NU] if status else np.zeros(NU)
         if not np.all(np.isfinite(w)):
