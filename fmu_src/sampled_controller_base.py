@@ -7,8 +7,11 @@ measured, computes u_k, and integrates its own states over [t, t + h] with e_k a
 applied u held.  `input_sample_lead` says when x was measured:
   0 (at t: Jacobi, controller-first Gauss-Seidel, the FMI convention): u_k is computed at t
     from e(t) and is the output after the step, for the plant's step over [t, t + h];
-  1 (at t + h: a master that steps the plant first): the step integrates with the u already
-    applied over [t, t + h], then computes u at t + h from e(t + h), for the next interval.
+  1 (at t + h: a master that steps the plant first): the step integrates with the error
+    sampled at t (in the previous step) and the u already applied over [t, t + h], then
+    samples e(t + h) and computes u at t + h from it, for the next interval.
+Either way the law's states see, over each interval, the error sampled at its start: the same
+discrete controller, shifted by the lead.
 So the outputs u1, u2 are a zero-order hold: they change at doStep only, and do not depend
 directly on the inputs.  Before the first step they hold the law at the start time.
 """
@@ -31,7 +34,7 @@ class SampledController(NWRSlave):
 
     LAW = None        # the law's class: LAW(params) with OUTPUTS, n_state, ref, control, ...
     PARAMS = None     # its parameter dataclass (fields made with t3nwr.baselines.gain)
-    STATE_ARRAYS = ("z", "held")
+    STATE_ARRAYS = ("z", "held", "sample")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -58,7 +61,7 @@ class SampledController(NWRSlave):
             self.add_real(f"e{i + 1}", OUT, "1", f"tracking error x{i + 1} - x{i + 1}d",
                           getter=lambda i=i: self.state_output(i, error=True),
                           depends_on=(INPUTS[i],))
-        self.law, self.z, self.held = None, None, None
+        self.law, self.z, self.held, self.sample = None, None, None, None
         self._configured_for = None
 
     # --- set-up ----------------------------------------------------------------------------
@@ -76,12 +79,13 @@ class SampledController(NWRSlave):
         if problem:
             return problem
         z = law.initial_state((self.x1d_start, self.x2d_start, self.x3d_start))
+        sample = self.measured() - z[:3]
         try:            # the outputs before the first step; bad inputs make them NaN
             with np.errstate(all="ignore"):
-                held = self.control(law, self.time, z, self.measured() - z[:3])
+                held = self.control(law, self.time, z, sample)
         except Exception:       # noqa: BLE001 -- an escape here would be fmi2Fatal
             held = np.full(len(self.held_names), np.nan)
-        self.law, self.z, self.held = law, z, held
+        self.law, self.z, self.held, self.sample = law, z, held, sample
         return ""
 
     def settings(self):
@@ -122,16 +126,16 @@ class SampledController(NWRSlave):
             return rk4_over(lambda tau, z: law.derivatives(tau, z, e, u), t, self.z, h, max_step)
 
         if self.input_sample_lead == 0.0:
-            e = x - self.z[:3]
-            held = self.control(law, t, self.z, e)
-            z = integrate(e, held[:2])
+            sample = x - self.z[:3]
+            held = self.control(law, t, self.z, sample)
+            z = integrate(sample, held[:2])
         else:               # x was measured at t + h: compare with the reference there
-            e = x - rk4_over(law.ref.derivatives, t, self.z[:3].copy(), h, max_step)
-            z = integrate(e, self.held[:2])
-            held = self.control(law, t + h, z, e)
+            z = integrate(self.sample, self.held[:2])
+            sample = x - z[:3]
+            held = self.control(law, t + h, z, sample)
         if not (np.all(np.isfinite(z)) and np.all(np.isfinite(held))):
             return "the controller state became non-finite"
-        self.z, self.held = z, held
+        self.z, self.held, self.sample = z, held, sample
         return ""
 
     def state_restored(self):

@@ -14,8 +14,9 @@ the plant's own f and not phi.
 A law provides: n_state, initial_state(xd0) -> z with z[:3] = xd;
 control(t, z, e) -> (u1, u2, outputs); derivatives(t, z, e, u) -> dz.
 
-The x3 channel: near the reference, x3e' ~ g_d x2e + phi with g_d = u1d + df/dx2(xd), whose
-sign changes along the paper's path (SCENARIO.md, defect 1).  Both baselines make x2e the
+The x3 channel: near the reference, x3e' ~ g_d x2e + phi with g_d = u1d + df/dx2(xd).  Along
+the paper's path g_d <= -8, but its sign changes on a reference through x1d = 1.155, where the
+printed surface's assumption fails (SCENARIO.md, defect 1).  Both baselines make x2e the
 virtual control of x3e through a surface that divides x3e by g_d, as the proposed one does.
 """
 from dataclasses import dataclass, field, fields
@@ -71,8 +72,9 @@ def channel(ref, t, xd, min_gain):
     (u1d, du1d, _), (u2d, du2d, _) = ref.inputs(t)
     fx1, fx2 = ref.model.grad(xd[0], xd[1])
     g = u1d + fx2
-    g = math.copysign(max(abs(g), min_gain), g)
     dg = du1d + ref.model.grad_x2_rate(xd[0], u1d)
+    if abs(g) < min_gain:           # held at the floor, where it does not move
+        g, dg = math.copysign(min_gain, g), 0.0
     return Channel(u1d, du1d, u2d, du2d, fx1, fx2, g, dg)
 
 
@@ -112,8 +114,9 @@ class SMCController:
             u2 = u2d - (lambda x3e'_model + lambda_i x3e) / g_d
                  + (lambda x3e + lambda_i I) g_d' / g_d^2 - k2 s2 - K2 sat(s2 / phi2)
     On s2 = 0, x3e' ~ -lambda x3e - lambda_i I + phi: the integral rejects the slow phi that
-    a plain linear surface would leave as an offset phi / lambda.  The switching gain covers
-    the matched part lambda phi / g_d of s2'.
+    a plain linear surface would leave as an offset phi / lambda.  The matched part
+    lambda phi / g_d of s2' is up to 8 at the start, where |g_d| is smallest, and below the
+    switching gain K2 = 1 after about 3.5 s; until then the linear term k2 s2 rejects it.
     """
 
     OUTPUTS = {"s1": ("1", "x1 sliding surface s1 = x1e"),
