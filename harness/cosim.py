@@ -19,7 +19,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from harness import plots, reference_engine  # noqa: E402
-from harness.config import DIST, PAPER_CONFIG, load_config  # noqa: E402
+from harness.config import DIST, PAPER_CONFIG, build_own_fmus, load_config  # noqa: E402
 from harness.master import MASTERS, CosimError, Master, run_and_exit, steps_for  # noqa: E402
 from harness.results import ResultWriter, rmse_table  # noqa: E402
 from t3nwr.simulate import PAPER_TABLE2  # noqa: E402
@@ -118,8 +118,9 @@ def controller_fmu(model, system):
         raise CosimError(f"--controller {model!r}: not one of {', '.join(names)}")
     if "controller" not in system.fmus:
         raise CosimError("--controller: the system has no FMU named 'controller' to replace")
-    build_fmu.build_all(DIST, report_current=False)
-    return DIST / f"{model}.fmu"
+    path = DIST / f"{model}.fmu"
+    build_own_fmus([path], DIST)
+    return path
 
 
 def run_fmpy(args, settings, info):
