@@ -133,11 +133,14 @@ def plot(rows, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(9, 5))
-    for i, controller in enumerate(sorted({r["controller"] for r in rows})):
+    names = list(dict.fromkeys(r["controller"] for r in rows))
+    height = 0.8 / len(names)               # the bars of one condition share its row
+    fig, ax = plt.subplots(figsize=(9, 2 + 0.45 * len(CONDITIONS)))
+    for i, controller in enumerate(names):
         mine = [r for r in rows if r["controller"] == controller]
         values = [r.get("late_max_abs_e", np.nan) for r in mine]
-        ax.barh(np.arange(len(mine)) + 0.8 * i / 2, values, height=0.4, label=controller)
+        offset = (i - (len(names) - 1) / 2) * height
+        ax.barh(np.arange(len(mine)) + offset, values, height=height, label=controller)
         ax.set_yticks(np.arange(len(mine)), [r["condition"] for r in mine], fontsize=8)
     ax.axvline(BOUND, color="k", linestyle="--", label=f"bound {BOUND}")
     ax.set_xscale("log")
