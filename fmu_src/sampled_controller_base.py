@@ -32,7 +32,7 @@ INPUTS = ("x1", "x2", "x3")
 class SampledController(NWRSlave):
     """Base of the baseline controller FMUs; a subclass names LAW and PARAMS."""
 
-    LAW = None        # the law's class: LAW(params) with OUTPUTS, n_state, ref, control, ...
+    LAW = None        # the law's class: LAW(params) with OUTPUTS, ref, control, ...
     PARAMS = None     # its parameter dataclass (fields made with t3nwr.baselines.gain)
     STATE_ARRAYS = ("z", "held", "sample")
 

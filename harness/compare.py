@@ -29,10 +29,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import build_fmu  # noqa: E402
 from harness.config import DIST, load_config  # noqa: E402
 from harness.master import MASTERS, CosimError, run_and_exit, simulate_system  # noqa: E402
-from harness.robustness import controllers, true_errors  # noqa: E402
+from harness.robustness import controllers, tracking  # noqa: E402
 from t3nwr.simulate import PAPER_TABLE2  # noqa: E402
 
-BOUND, T_LATE = 0.2, 10.0      # the tracking bound for the baselines, after 10 s
+BOUND = 0.2      # the tracking bound for the baselines, after 10 s
 PAPER_ROW = {"T3Controller": "proposed", "T3FLCController": "T3-FLC [40]",
              "SMCController": "SMC [7]", "MPCController": "predictive [39]"}
 CASES = {
@@ -58,12 +58,8 @@ def run_case(job):
         t, cols, wall = simulate_system(system, master, stop, 1e-3, settings, step_us)
     except CosimError as exc:
         return {**row, "ended": f"error: {exc}", "tracks": False}
-    e = true_errors(cols)
-    late = t >= min(T_LATE, stop / 2)
-    late_max = float(np.abs(e[late]).max())
-    row.update(ended="completed", late_max_abs_e=late_max, tracks=bool(late_max < BOUND),
-               rmse=dict(zip(("x1e", "x2e", "x3e"), np.sqrt(np.mean(e ** 2, axis=0)).tolist())),
-               wall_s=wall, controller_step_us=step_us["controller"],
+    e, summary = tracking(t, cols, stop, BOUND)
+    row.update(ended="completed", **summary, wall_s=wall, controller_step_us=step_us["controller"],
                peak_u=[float(np.abs(cols[f"controller.u{i}"]).max()) for i in (1, 2)])
     if keep:
         row["trajectory"] = {"time": t[::10].tolist(), "e": e[::10].T.tolist()}

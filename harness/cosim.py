@@ -111,9 +111,9 @@ def run_reference(args, settings, info):
 
 def controller_fmu(model, system):
     """The FMU of a controller of this project by model name, in place of the system's."""
-    import build_fmu
+    from harness.robustness import controllers
 
-    names = [m for m in build_fmu.FMUS.values() if m.endswith("Controller")]
+    names = controllers()
     if model not in names:
         raise CosimError(f"--controller {model!r}: not one of {', '.join(names)}")
     if "controller" not in system.fmus:

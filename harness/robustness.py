@@ -64,6 +64,16 @@ def true_errors(cols):
     return np.stack([cols[f"plant.x{i}"] - cols[f"controller.x{i}d"] for i in (1, 2, 3)], axis=1)
 
 
+def tracking(t, cols, stop, bound):
+    """The true errors e, and RMSE, max |e_i| from 10 s on (from stop / 2 in shorter runs)
+    and whether that stays below bound."""
+    e = true_errors(cols)
+    late = t >= min(T_LATE, stop / 2)
+    late_max = float(np.abs(e[late]).max())
+    return e, {"rmse": dict(zip(("x1e", "x2e", "x3e"), np.sqrt(np.mean(e ** 2, axis=0)).tolist())),
+               "late_max_abs_e": late_max, "tracks": bool(late_max < bound)}
+
+
 def run_case(job):
     """(controller, condition, settings, stop) -> summary dict; runs in a worker process."""
     controller, condition, settings, stop = job
@@ -74,13 +84,10 @@ def run_case(job):
         t, cols, wall = simulate_system(system, "gauss-seidel", stop, 1e-3, settings)
     except CosimError as exc:
         return {**row, "ended": f"error: {exc}", "tracks": False}
-    e = true_errors(cols)
+    _, summary = tracking(t, cols, stop, BOUND)
     late = t >= min(T_LATE, stop / 2)
     x3d_rate = np.abs(np.gradient(cols["controller.x3d"], t))[late].max()
-    late_max = float(np.abs(e[late]).max())
-    return {**row, "ended": "completed",
-            "rmse": dict(zip(("x1e", "x2e", "x3e"), np.sqrt(np.mean(e ** 2, axis=0)).tolist())),
-            "late_max_abs_e": late_max, "tracks": bool(late_max < BOUND),
+    return {**row, "ended": "completed", **summary,
             "peak_u1": float(np.abs(cols["actuator.u1"]).max()),
             "peak_u2": float(np.abs(cols["actuator.u2"]).max()),
             "delay_times_x3d_rate": float(x3d_rate * settings.get(("sensor", "delay"), 0.0)),

@@ -11,7 +11,7 @@ defect 7).  Like the proposed controller, a baseline knows the chained structure
 x1' = u1, x2' = u2, x3' = f + x2 u1 + phi and the reference model of eq. 54 (with its f), not
 the plant's own f and not phi.
 
-A law provides: n_state, initial_state(xd0) -> z with z[:3] = xd;
+A law provides: initial_state(xd0) -> z with z[:3] = xd;
 control(t, z, e) -> (u1, u2, outputs); derivatives(t, z, e, u) -> dz.
 
 The x3 channel: near the reference, x3e' ~ g_d x2e + phi with g_d = u1d + df/dx2(xd).  Along
@@ -125,7 +125,6 @@ class SMCController:
     def __init__(self, params=None, reference=None):
         self.p = validate(params or SMCParams())
         self.ref = reference or Reference()
-        self.n_state = 4            # xd, the integral of x3e
 
     def initial_state(self, xd0):
         return np.array([*xd0, 0.0])
@@ -177,7 +176,6 @@ class T3FLCController:
         self.p = validate(params or T3FLCParams())
         self.fls = fuzzy or T3FLS()
         self.ref = reference or Reference()
-        self.n_state = 3 + self.fls.n_params
 
     def initial_state(self, xd0):
         return np.concatenate([np.asarray(xd0, float), np.zeros(self.fls.n_params)])

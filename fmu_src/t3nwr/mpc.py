@@ -63,7 +63,6 @@ class MPCController:
         if int(self.p.horizon) != self.p.horizon:
             raise ValueError(f"parameter horizon = {self.p.horizon} must be a whole number")
         self.ref = reference or Reference()
-        self.n_state = 4
         self.N = int(self.p.horizon)
         self._setup_solver()
 
