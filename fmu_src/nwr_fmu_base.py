@@ -56,6 +56,7 @@ class NWRSlave(Fmi2Slave):
         self.initialised = False
         self.terminated = False
         self.rejected = {}     # fixed parameters set after initialisation: name -> value
+        self._real_getters = self._real_setters = None     # {value reference: function}
 
     # --- variables -----------------------------------------------------------------------
     def add_real(self, name, causality, unit, description, getter=None, depends_on=()):
@@ -184,7 +185,19 @@ class NWRSlave(Fmi2Slave):
             return None if fill is None else [fill] * len(vrs)
 
     def get_real(self, vrs):
-        return self._guarded("fmi2GetReal", super().get_real, vrs, fill=math.nan)
+        return self._guarded("fmi2GetReal", self._get_reals, vrs, fill=math.nan)
+
+    def _get_reals(self, vrs):
+        """Fmi2Slave.get_real with the getters of the Reals looked up once: the master calls
+        this every step.  A reference that is not a Real's goes the stock way, which raises
+        the error that says so."""
+        if self._real_getters is None:
+            self._real_getters = {vr: v.getter for vr, v in self.vars.items() if isinstance(v, Real)}
+        getters = self._real_getters
+        try:
+            return [float(getters[vr]()) for vr in vrs]
+        except KeyError:
+            return super().get_real(vrs)
 
     def get_integer(self, vrs):
         return self._guarded("fmi2GetInteger", super().get_integer, vrs, fill=0)
@@ -199,7 +212,17 @@ class NWRSlave(Fmi2Slave):
         self._guarded("fmi2SetString", super().set_string, vrs, values)
 
     def set_real(self, vrs, values):
-        self._guarded("fmi2SetReal", super().set_real, vrs, values)
+        self._guarded("fmi2SetReal", self._set_reals, vrs, values)
+
+    def _set_reals(self, vrs, values):
+        """Fmi2Slave.set_real with the setters of the Reals looked up once."""
+        if self._real_setters is None:
+            self._real_setters = {vr: v.setter for vr, v in self.vars.items() if isinstance(v, Real)}
+        if not all(vr in self._real_setters for vr in vrs):
+            return super().set_real(vrs, values)
+        setters = self._real_setters
+        for vr, value in zip(vrs, values):
+            setters[vr](value)
 
     def set_integer(self, vrs, values):
         self._guarded("fmi2SetInteger", super().set_integer, vrs, values)

@@ -12,7 +12,7 @@ from pythonfmu import Fmi2Causality
 
 from nwr_fmu_base import NWRSlave
 from t3nwr.model import ChainedModel, Plant, paper_plus_sine
-from t3nwr.simulate import PAPER_X0, rk4_over
+from t3nwr.simulate import PAPER_X0
 
 P, IN, OUT = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
 
@@ -73,13 +73,8 @@ class NWRPlant(NWRSlave):
                                                  self.sine_frequency, self.sine_phase))
 
     def advance(self, t, h):
-        u1, u2, plant = self.u1, self.u2, self.plant
-
-        def rhs(tau, x):
-            return plant.derivatives(tau, x, u1, u2)
-
-        x = rk4_over(rhs, t, self.state, h, self.max_internal_step)
-        if not np.all(np.isfinite(x)):
+        x = self.plant.step(t, self.state, self.u1, self.u2, h, self.max_internal_step)
+        if not all(map(math.isfinite, x)):
             return "the plant state became non-finite"
         self.state = x
         return ""

@@ -18,7 +18,8 @@ from pythonfmu import Boolean, Fmi2Causality
 from nwr_fmu_base import NWRSlave
 from t3nwr.control import ControllerParams
 from t3nwr.controller import InitialState, T3Controller as ControlLaw
-from t3nwr.simulate import PAPER_X0, rk4_over
+from t3nwr.integrate import RK4
+from t3nwr.simulate import PAPER_X0
 
 P, OUT = Fmi2Causality.parameter, Fmi2Causality.output
 
@@ -132,8 +133,16 @@ class T3Controller(NWRSlave):
         if problem:
             return problem
         self.law, self.z = law, law.initial_state(init, self.measured())
-        self._cache, self.filter_started = (None, None), False
+        self.filter_started = False
+        self._make_buffers()
         return ""
+
+    def _make_buffers(self):
+        """What a step works in, made once: the step allocates nothing (harness/bench.py)."""
+        self._rk4 = RK4(len(self.z))
+        self._z_next = np.empty_like(self.z)
+        self._rates = np.empty_like(self.z)     # dz/dt where the outputs were evaluated
+        self._cache = (None, None)
 
     def initial_values(self):
         values = [getattr(self, name) for name in INITIAL]
@@ -161,42 +170,46 @@ class T3Controller(NWRSlave):
             self._configured_for = self.settings()
         if self.law is None:
             return math.nan
-        x = self.measured()
         if name in STATE_OUTPUTS:            # states and errors need no evaluation
             return float(self.z[STATE_OUTPUTS[name]])
         if name in ERROR_OUTPUTS:
             i = ERROR_OUTPUTS[name]
-            return float(x[i] - self.z[3 + i])
-        key = (self.time, tuple(x))
+            return getattr(self, f"x{i + 1}") - float(self.z[3 + i])
+        key = (self.time, self.x1, self.x2, self.x3)
         if self._cache[0] != key:
             with np.errstate(all="ignore"):
-                self._cache = (key, self.law.evaluate(self.time, self.z, x)[1])
+                self._cache = (key, dict(zip(ControlLaw.OUTPUTS, self.law.rates_into(
+                    self.time, self.z, self.sampled_measurement(), self._rates))))
         return float(self._cache[1][name])
+
+    def sampled_measurement(self):
+        """x as the first RK4 stage of a step sees it, xd(t) + (x - xd(t)) (t3nwr.controller
+        .T3Controller.sampled_step), so that the rates evaluated for the outputs are that
+        stage's to the bit and the step can reuse them."""
+        xd = self.z[3:6].tolist()
+        return (xd[0] + (self.x1 - xd[0]), xd[1] + (self.x2 - xd[1]), xd[2] + (self.x3 - xd[2]))
 
     # --- stepping --------------------------------------------------------------------------
     def advance(self, t, h):
-        x, law, max_step = self.measured(), self.law, self.max_internal_step
+        x = (self.x1, self.x2, self.x3)
         if not self.filter_started:     # the measurement filter starts at the first sample
-            self.z = self.z.copy()
             self.z[7:9] = x[:2]
             self.filter_started = True
-        # The sampled error: measurement and reference taken at the same instant
-        if self.input_sample_lead == 0.0:
-            xd_sample = self.z[3:6]
-        else:               # x was measured at t + h: compare with the reference there
-            xd_sample = rk4_over(law.ref.derivatives, t, self.z[3:6].copy(), h, max_step)
-        error = x - xd_sample
-
-        def rhs(tau, z):
-            return law.evaluate(tau, z, z[3:6] + error)[0]
-
-        z = rk4_over(rhs, t, self.z, h, max_step)
-        if not np.all(np.isfinite(z)):
+            self._cache = (None, None)
+        lead = self.input_sample_lead
+        # with lead 0 the first RK4 stage is where the outputs at t were evaluated
+        k1 = self._rates if self._cache[0] == (t, *x) and not lead else None
+        z = self.law.sampled_step(t, self.z, x, h, self.max_internal_step, lead,
+                                  self._z_next, self._rk4, k1)
+        if not np.isfinite(z).all():
             return "the controller state became non-finite"
-        self.z = z
+        self.z, self._z_next = z, self.z
+        self._cache = (None, None)
         return ""
 
     def state_restored(self):
-        self._cache = (None, None)
         self.law = (ControlLaw(self.params(), reference=self.reference())
                     if self.initialised and not self.fault else None)
+        if self.z is not None:
+            self._make_buffers()
+        self._cache = (None, None)

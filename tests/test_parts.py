@@ -21,7 +21,7 @@ def test_observer_estimates_unknown_part_of_x3_rate():
     def rhs(t, y):
         x3, eta = y
         s = eta - x3
-        return np.array([f_hat + residual(t) + x2 * u1, observer.eta_rate(s, f_hat, x2, u1, p)])
+        return np.array([f_hat + residual(t) + x2 * u1, observer.eta_rate(observer.disturbance_estimate(s, p), f_hat, x2, u1)])
 
     y, t, h = np.array([0.5, 0.6]), 0.0, 1e-3
     errs = []

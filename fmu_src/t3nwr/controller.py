@@ -25,6 +25,7 @@ from .control import ControllerParams, x1_law, x23_law, printed_x23_law
 from .fuzzy import T3FLS
 from .model import Reference
 from . import observer
+from .integrate import rk4_over
 
 N_FIXED = 9
 
@@ -64,37 +65,44 @@ class T3Controller:
 
     def evaluate(self, t, z, x):
         """Return (dz/dt, outputs dict) at time t for measured plant state x."""
+        dz = np.empty_like(z)
+        values = self.rates_into(t, z, x, dz)
+        return dz, dict(zip(self.OUTPUTS, values))
+
+    def rates_into(self, t, z, x, dz):
+        """Write dz/dt at time t for the measured plant state x (three floats) into dz and
+        return the OUTPUTS' values.  Plain floats and preallocated arrays: the FMU calls this
+        four times per RK4 step (harness/bench.py)."""
         p = self.p
-        u1, u2, eta = z[0], z[1], z[2]
-        xd = z[3:6]
-        theta = z[N_FIXED:]
+        u1, u2, eta, x1d, x2d, x3d, phi_lag, x1_hat, x2_hat = z[:N_FIXED].tolist()
         (u1d, du1d, _), (u2d, du2d, _) = self.ref.inputs(t)
-        measured = x
-        if p.measurement_filter_rate > 0:
-            x = np.array([z[7], z[8], x[2]])
-        e1, e2, e3 = x[0] - xd[0], x[1] - xd[1], x[2] - xd[2]
+        m1, m2, m3 = float(x[0]), float(x[1]), float(x[2])
+        y1, y2 = (x1_hat, x2_hat) if p.measurement_filter_rate > 0 else (m1, m2)
+        e1, e2, e3 = y1 - x1d, y2 - x2d, m3 - x3d
         w1, w2 = u1 - u1d, u2 - u2d
         model = self.ref.model
-        f_d = model.f(xd[0], xd[1])
-        fx1_d, fx2_d = model.grad(xd[0], xd[1])
+        f_d = model.f(x1d, x2d)
+        fx1_d, fx2_d = model.grad(x1d, x2d)
 
         # T3-FLS estimate of f (section 3) and the observer (eqs. 33-35)
+        theta = z[N_FIXED:]
         if p.use_fuzzy:
-            t3, om = self.fls.output(theta, x)
+            om = self.fls.regressor((y1, y2, m3))
+            t3 = float(theta.dot(om))                                          # eq. 17
         else:
             t3, om = 0.0, None
         prior = f_d + fx1_d * e1 + fx2_d * e2 if self.f_prior == "reference" else 0.0
         f_hat = prior + t3
-        s = eta - x[2]
+        s = eta - m3
         phi_hat = observer.disturbance_estimate(s, p)
-        d_eta = observer.eta_rate(s, f_hat, x[1], u1, p)
+        d_eta = observer.eta_rate(phi_hat, f_hat, y2, u1)
 
         v1 = x1_law(e1, w1, du1d, p)
         lumped = f_hat + (phi_hat if p.feedforward_observer else 0.0)
-        e3_dot = x[1] * u1 - xd[1] * u1d + lumped - f_d                      # eq. 28
+        e3_dot = y2 * u1 - x2d * u1d + lumped - f_d                            # eq. 28
         g_u = u1 + fx2_d
-        e3_ddot = g_u * w2 + (u2d + fx1_d) * w1 + x[1] * (v1 - du1d) + e2 * du1d
-        phi_rate = (phi_hat - z[6]) / p.phi_filter_time
+        e3_ddot = g_u * w2 + (u2d + fx1_d) * w1 + y2 * (v1 - du1d) + e2 * du1d
+        phi_rate = (phi_hat - phi_lag) / p.phi_filter_time
         if p.feedforward_observer:
             e3_ddot += phi_rate
         if p.printed_surface:
@@ -106,23 +114,36 @@ class T3Controller:
             g_d = math.copysign(max(abs(g_d), p.min_channel_gain), g_d)
             v2, psi = x23_law(e3 / g_d, e3_dot / g_d, e3_ddot / g_d, g_u / g_d, du2d, s, p)
 
-        dz = np.empty_like(z)
-        dz[0], dz[1], dz[2] = v1, v2, d_eta
-        dz[3:6] = (u1d, u2d, f_d + xd[1] * u1d)                               # eq. 54
-        dz[6] = phi_rate
-        if p.measurement_filter_rate > 0:      # the chained structure x1' = u1, x2' = u2 (eq. 53)
-            dz[7] = u1 + p.measurement_filter_rate * (measured[0] - z[7])
-            dz[8] = u2 + p.measurement_filter_rate * (measured[1] - z[8])
+        rate = p.measurement_filter_rate      # the chained structure x1' = u1, x2' = u2 (eq. 53)
+        dz[:N_FIXED] = (v1, v2, d_eta, u1d, u2d, f_d + x2d * u1d,               # eq. 54
+                        phi_rate, u1 + rate * (m1 - x1_hat) if rate > 0 else 0.0,
+                        u2 + rate * (m2 - x2_hat) if rate > 0 else 0.0)
+        d_theta = dz[N_FIXED:]
+        if om is None:
+            d_theta[:] = 0.0
         else:
-            dz[7] = dz[8] = 0.0
-        if om is not None:
-            d_theta = p.learning_rate * phi_hat * om                          # eq. 24
-            # projection: a weight at the bound does not grow past it (bounded T3-FLS)
-            d_theta[(np.abs(theta) >= p.fuzzy_parameter_bound) & (d_theta * theta > 0)] = 0.0
-            dz[N_FIXED:] = d_theta
-        else:
-            dz[N_FIXED:] = 0.0
-        out = {"u1": u1, "u2": u2, "x1d": xd[0], "x2d": xd[1], "x3d": xd[2],
-               "e1": measured[0] - xd[0], "e2": measured[1] - xd[1], "e3": e3, "s": s, "psi1": psi[0], "psi2": psi[1],
-               "psi3": psi[2], "f_hat": f_hat, "phi_hat": phi_hat, "v1": v1, "v2": v2}
-        return dz, out
+            np.multiply(om, p.learning_rate * phi_hat, out=d_theta)            # eq. 24
+            # projection: a weight at the bound does not grow past it (bounded T3-FLS); no
+            # weight can be there while the norm of theta is below the bound
+            if theta.dot(theta) >= p.fuzzy_parameter_bound ** 2:
+                d_theta[(np.abs(theta) >= p.fuzzy_parameter_bound) & (d_theta * theta > 0)] = 0.0
+        return (u1, u2, x1d, x2d, x3d, m1 - x1d, m2 - x2d, e3, s, psi[0], psi[1], psi[2],
+                f_hat, phi_hat, v1, v2)
+
+    def sampled_step(self, t, z, x, h, max_step, lead, out, integrator, k1=None):
+        """The FMU's doStep in the package (t3_controller_fmu.py): integrate z over [t, t + h]
+        into out with the tracking error sampled once, e = x - xd(t + lead h) for the measured
+        x (three floats), so that inside the step the measurement is taken as xd(tau) + e:
+        measurement and reference at the same instant while the reference moves (SCENARIO.md,
+        defect 7).  lead 0: x measured at t; 1: at t + h.  integrator: an RK4 of this size;
+        k1: dz/dt at (t, z, x) when the caller has it (lead 0 only)."""
+        x1d, x2d, x3d = z[3:6].tolist()
+        if lead:
+            x1d, x2d, x3d = rk4_over(self.ref.derivatives, t, z[3:6].copy(), h, max_step)
+        e1, e2, e3 = x[0] - x1d, x[1] - x2d, x[2] - x3d
+
+        def rates_into(tau, zz, dz):
+            xd = zz[3:6].tolist()
+            self.rates_into(tau, zz, (xd[0] + e1, xd[1] + e2, xd[2] + e3), dz)
+
+        return integrator.over(rates_into, t, z, h, max_step, out, None if lead else k1)

@@ -87,51 +87,106 @@ class T3FLS:
         self.n_rules = int(np.prod(self.shape))
         self.n_params = 4 * self.n_rules
         # Flat copies of all inputs' sets, so memberships of every input take one numpy pass.
-        self._c = np.concatenate(self.centres)
-        self._l = np.concatenate(self.left)
-        self._r = np.concatenate(self.right)
-        self._owner = np.repeat(np.arange(3), self.shape)
-        self._split = np.cumsum(self.shape)[:-1]
-        self._p = np.concatenate([self.p_up, self.p_lo])[:, None]   # (2 levels, 1)
+        self._workspace()
+
+    def _workspace(self):
+        """Constant matrices and buffers for regressor(), which allocates nothing: the
+        controller evaluates it four times per RK4 step (harness/bench.py measures it).
+
+        Rows of the membership and firing arrays run over (level, side): up at level 0, lo
+        at level 0, up at level 1, ...  Every step is an elementwise operation on arrays of
+        one shape or a product with a constant 0/1 matrix (exact: it adds zeros), because on
+        arrays this small numpy's broadcasting and keyword out= cost more than the arithmetic.
+        """
+        n_lev, n_rows = len(self.sigma), 2 * len(self.sigma)
+        owner = np.repeat(np.arange(3), self.shape)
+        centre = np.concatenate(self.centres)
+        n_sets = len(centre)
+        # [x, 1] -> d = x - C for every set, twice; divided by -left and by right, the larger
+        # of the two is r = |d| over the spread on d's side
+        pick = np.hstack([np.eye(3)[owner], -centre[:, None]])
+        self._distance = np.vstack([pick, pick])
+        self._spread = np.concatenate([-np.concatenate(self.left), np.concatenate(self.right)])
+        self._x = np.ones(4)                               # [clipped x, 1]
+        self._lo, self._hi = self.lo_bound.tolist(), self.hi_bound.tolist()
+        self._both = np.empty(2 * n_sets)
+        self._left_side, self._right_side = self._both[:n_sets], self._both[n_sets:]
+        self._ones_sets, self._ones_rows = np.ones(n_sets), np.ones((n_rows, n_sets))
+        self._p = np.column_stack([self.p_up, self.p_lo]).reshape(n_rows, 1)
+        self._z = np.empty((n_rows, n_sets))               # memberships
+        # z.T[gather] = [membership in input 1's set of each rule; input 2's; input 3's],
+        # one (rules, rows) block each: contiguous, so that their product is fast
+        sets = np.indices(self.shape).reshape(3, -1)       # rule -> set index per input
+        first = np.concatenate([[0], np.cumsum(self.shape)[:-1]])
+        self._gather = np.concatenate([first[i] + sets[i] for i in range(3)])
+        self._z_t = self._z.T
+        self._factors = np.empty((3 * self.n_rules, n_rows))
+        self._f1, self._f2, self._f3 = (self._factors[i * self.n_rules:(i + 1) * self.n_rules]
+                                        for i in range(3))
+        self._beta_t = np.empty((self.n_rules, n_rows))    # firing: (rule, row)
+        # row sums -> the sum of upper and lower firings of the row's level (eqs. 15, 16)
+        self._row_sums = np.empty(n_rows)
+        self._ones_rules = np.ones(self.n_rules)
+        self._level_sum = np.kron(np.eye(n_lev), np.ones((2, 2)))
+        self._per_level = np.empty(n_rows)
+        # sigma_i / sum(sigma) of eq. 14, for both rows of level i
+        self._weight = np.repeat(self.sigma / np.sum(self.sigma), 2)
+        self._coef = np.empty(n_rows)
+        # Omega = blocks @ beta: block rows [lo at sig_lo, lo at sig_up, up at sig_lo, up at
+        # sig_up] (eq. 19: theta is the same for all slices, so the slices of a side add up);
+        # blocks = pattern * coef, written as a product with a 0/1 matrix
+        n = self.n_slices
+        pattern = np.zeros((4, n_lev, 2))                  # (block, level, up/lo)
+        pattern[0, :n, 1] = pattern[1, n:, 1] = pattern[2, :n, 0] = pattern[3, n:, 0] = 1.0
+        pattern = pattern.reshape(4, n_rows)
+        self._scatter = np.zeros((4 * n_rows, n_rows))
+        for b in range(4):
+            self._scatter[b * n_rows + np.arange(n_rows), np.arange(n_rows)] = pattern[b]
+        self._blocks = np.empty(4 * n_rows)
+        self._blocks_2d = self._blocks.reshape(4, n_rows)
+        self._omega = np.empty(self.n_params)
+        self._omega_2d = self._omega.reshape(4, self.n_rules)
+
+    def _memberships_at(self, x4):
+        """Memberships of every set, at every row, into self._z; x4 = [x1, x2, x3, 1]."""
+        both = self._both
+        self._distance.dot(x4, both)
+        np.divide(both, self._spread, both)
+        r = np.maximum(self._left_side, self._right_side, out=self._left_side)
+        np.minimum(r, self._ones_sets, out=r)
+        z = np.power(r, self._p, self._z)                  # r ** p for every row at once
+        return np.subtract(self._ones_rows, z, z)
 
     def memberships(self, i, xi):
         """Upper and lower memberships of input i at every level: two arrays (levels, sets)."""
-        x = np.array(self.lo_bound, float)
-        x[i] = xi
-        up, lo = self._all_memberships(x)
-        return np.split(up, self._split, axis=1)[i], np.split(lo, self._split, axis=1)[i]
+        x4 = np.append(self.lo_bound, 1.0)
+        x4[i] = xi
+        z = self._memberships_at(x4)
+        cols = slice(sum(self.shape[:i]), sum(self.shape[:i + 1]))
+        return z[0::2, cols].copy(), z[1::2, cols].copy()
 
-    def _all_memberships(self, x):
-        d = x[self._owner] - self._c
-        r = np.abs(d) / np.where(d <= 0.0, self._l, self._r)
-        np.minimum(r, 1.0, out=r)
-        with np.errstate(divide="ignore"):
-            z = 1.0 - np.exp(self._p * np.log(r))        # r ** p for every level at once
-        n = len(self.sigma)
-        return z[:n], z[n:]
-
-    def firing(self, x):
-        """Rule firing (eqs. 9-12): beta_up, beta_lo, each (levels, n_rules)."""
-        x = np.clip(np.asarray(x, float), self.lo_bound, self.hi_bound)
-        up, lo = self._all_memberships(x)
-        n = len(self.sigma)
-        a, b = self._split
-        both = np.stack([up, lo])                           # (2, levels, sets)
-        prod = (both[:, :, :a, None, None] * both[:, :, None, a:b, None]
-                * both[:, :, None, None, b:])
-        prod = prod.reshape(2, n, -1)
-        return prod[0], prod[1]
+    def regressor(self, x):
+        """Omega(x) (eqs. 18, 20-23), theta^T Omega = type-reduced output (eqs. 14-16), in a
+        buffer of this T3-FLS that the next call overwrites."""
+        lo, hi = self._lo, self._hi
+        self._x[:3] = (min(max(x[0], lo[0]), hi[0]), min(max(x[1], lo[1]), hi[1]),
+                       min(max(x[2], lo[2]), hi[2]))
+        self._memberships_at(self._x)
+        # rule firing, the product over the inputs (eqs. 9-12), for every row
+        np.take(self._z_t, self._gather, 0, self._factors)
+        beta_t = np.multiply(self._f1, self._f2, self._beta_t)
+        np.multiply(beta_t, self._f3, beta_t)
+        # sigma_i / sum(sigma) / (sum of upper + lower firings at level i) (eqs. 14-16)
+        self._ones_rules.dot(beta_t, self._row_sums)
+        self._level_sum.dot(self._row_sums, self._per_level)
+        np.divide(self._weight, self._per_level, self._coef)
+        self._scatter.dot(self._coef, self._blocks)
+        self._blocks_2d.dot(beta_t.T, self._omega_2d)
+        return self._omega
 
     def omega(self, x):
-        """Regressor Omega (eqs. 18, 20-23) with theta^T Omega = type-reduced output (14-16)."""
-        up, lo = self.firing(x)
-        per_level = np.sum(up + lo, axis=1, keepdims=True)   # denominators of eqs. 15, 16
-        weight = (self.sigma / np.sum(self.sigma))[:, None]   # sigma_i / sum(sigma) of eq. 14
-        w_up = weight * up / per_level
-        w_lo = weight * lo / per_level
-        n = self.n_slices
-        # Sum the slices that share a side (eq. 19: theta is the same for all slices).
-        return np.concatenate([w_lo[:n].sum(0), w_lo[n:].sum(0), w_up[:n].sum(0), w_up[n:].sum(0)])
+        """Omega(x) as a new array."""
+        return self.regressor(x).copy()
 
     def output(self, theta, x):
         """f = theta^T Omega (eq. 17); returns (f, Omega)."""

@@ -57,10 +57,36 @@ class Plant:
 
     def derivatives(self, t, x, u1, u2):
         x1, x2, x3 = x
-        dx3 = self.model.f(x1, x2) + x2 * u1 + self.disturbance_scale * self.disturbance(t)
+        return np.array([u1, u2, self.x3_rate(x1, x2, x3, u1, self.disturbance(t))])
+
+    def x3_rate(self, x1, x2, x3, u1, phi):
+        """x3' of eq. 53 for the disturbance phi(t) before scaling."""
+        dx3 = self.model.f(x1, x2) + x2 * u1 + self.disturbance_scale * phi
         if self.unmodelled_amplitude:
             dx3 += self.unmodelled_amplitude * math.sin(x1 + x2) * math.tanh(x3 / 10.0)
-        return np.array([u1, u2, dx3])
+        return dx3
+
+    def step(self, t, x, u1, u2, h, max_step):
+        """x(t + h) with u held, by equal RK4 substeps of at most max_step, in plain floats:
+        the plant FMU's doStep (harness/bench.py).  Under the held u, x1 and x2 are linear in
+        time, which RK4 integrates exactly, so only x3 needs the four stages; the
+        disturbance is evaluated once per distinct stage time."""
+        n = max(1, math.ceil(h / max_step - 1e-9))
+        dt = h / n
+        x1, x2, x3 = (float(v) for v in x)
+        phi = self.disturbance(t)
+        for i in range(n):
+            t_i = t + i * dt
+            phi_mid, phi_end = self.disturbance(t_i + 0.5 * dt), self.disturbance(t_i + dt)
+            m1, m2 = x1 + 0.5 * dt * u1, x2 + 0.5 * dt * u2
+            k1 = self.x3_rate(x1, x2, x3, u1, phi)
+            k2 = self.x3_rate(m1, m2, x3 + 0.5 * dt * k1, u1, phi_mid)
+            k3 = self.x3_rate(m1, m2, x3 + 0.5 * dt * k2, u1, phi_mid)
+            x1, x2 = x1 + dt * u1, x2 + dt * u2
+            k4 = self.x3_rate(x1, x2, x3 + dt * k3, u1, phi_end)
+            x3 += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            phi = phi_end
+        return x1, x2, x3
 
 
 @dataclass
@@ -76,9 +102,16 @@ class Reference:
 
     def __post_init__(self):
         self.model = self.model or ChainedModel()
+        self._inputs_at = (None, None)
 
     def inputs(self, t):
         """(u1d, u1d', u1d''), (u2d, u2d', u2d'')."""
+        if t == self._inputs_at[0]:     # RK4 asks twice at the half step
+            return self._inputs_at[1]
+        self._inputs_at = (t, self._inputs(t))
+        return self._inputs_at[1]
+
+    def _inputs(self, t):
         e1, e2 = math.exp(-self.rate1 * t), math.exp(-self.rate2 * t)
         a, w = self.u1_sine_amplitude, self.u1_sine_frequency
         sin, cos = (math.sin(w * t), math.cos(w * t)) if a else (0.0, 0.0)

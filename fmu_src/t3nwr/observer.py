@@ -20,9 +20,10 @@ def correction(s, p):
     return p.k * s + p.mu * math.tanh(s) + p.epsilon * sig_pow(s, p.a0 / p.b0, p.power_guard)[0]
 
 
-def eta_rate(s, f_hat, x2, u1, p):
-    """eta' of eq. 34 with f_hat cancelled."""
-    return -correction(s, p) + f_hat + x2 * u1
+def eta_rate(phi_hat, f_hat, x2, u1):
+    """eta' of eq. 34 with f_hat cancelled: phi_hat of eq. 35 (the negated injection) plus
+    the known part of x3'."""
+    return phi_hat + f_hat + x2 * u1
 
 
 def disturbance_estimate(s, p):

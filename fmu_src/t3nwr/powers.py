@@ -6,7 +6,7 @@ x1e^-0.4 of eq. 31.  Inside |z| < z0 we replace sig(z)^p by the odd cubic A z + 
 matches value and slope at z0, so the function is C1, monotone and its first and second
 derivatives are bounded (guard documented in docs/paper-deviations.md).
 """
-import numpy as np
+import math
 
 DEFAULT_GUARD = 1e-3
 
@@ -15,10 +15,11 @@ def sig_pow(z, p, z0=DEFAULT_GUARD):
     """Return (g, g', g'') of the guarded sig(z)^p at scalar z."""
     a = abs(z)
     if a >= z0 or p >= 1.0:
-        g = np.copysign(a ** p, z) if a > 0.0 else 0.0
-        d1 = p * a ** (p - 1.0) if a > 0.0 else (1.0 if p == 1.0 else 0.0)
-        d2 = p * (p - 1.0) * a ** (p - 2.0) * np.sign(z)
-        return g, d1, d2
+        if a == 0.0:        # only when p >= 1: sig(z)^p is smooth at the origin
+            return 0.0, (1.0 if p == 1.0 else 0.0), 0.0
+        # plain floats and math: this runs several times per controller evaluation
+        ap = a ** p
+        return math.copysign(ap, z), p * ap / a, p * (p - 1.0) * ap / (a * z)
     b = 0.5 * (p - 1.0) * z0 ** (p - 3.0)
     lin = 0.5 * (3.0 - p) * z0 ** (p - 1.0)
     return lin * z + b * z ** 3, lin + 3.0 * b * z * z, 6.0 * b * z

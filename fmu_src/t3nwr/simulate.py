@@ -7,6 +7,7 @@ import time
 import numpy as np
 
 from .controller import T3Controller
+from .integrate import rk4_over, rk4_step
 from .model import Plant
 
 PAPER_X0 = (2.5, 0.5, 0.5)
@@ -38,24 +39,6 @@ class Result:
         if not self.ok or not late.any():
             return float("nan")
         return max(float(np.max(np.abs(self.columns[f"e{i}"][late]))) for i in (1, 2, 3))
-
-
-def rk4_step(rhs, t, y, h):
-    """One classical Runge-Kutta step of y' = rhs(t, y)."""
-    k1 = rhs(t, y)
-    k2 = rhs(t + 0.5 * h, y + 0.5 * h * k1)
-    k3 = rhs(t + 0.5 * h, y + 0.5 * h * k2)
-    k4 = rhs(t + h, y + h * k3)
-    return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-
-
-def rk4_over(rhs, t, y, h, max_step):
-    """Integrate y' = rhs(t, y) from t to t + h by equal RK4 substeps of at most max_step."""
-    n = max(1, math.ceil(h / max_step - 1e-9))
-    dt = h / n
-    for i in range(n):
-        y = rk4_step(rhs, t + i * dt, y, dt)
-    return y
 
 
 COLUMNS = ("x1", "x2", "x3") + T3Controller.OUTPUTS

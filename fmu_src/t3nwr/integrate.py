@@ -1,0 +1,59 @@
+"""Fixed-step classical Runge-Kutta integration: the one integrator of the controllers, the
+plant and the reference simulation."""
+import math
+
+import numpy as np
+
+
+def rk4_step(rhs, t, y, h):
+    """One classical Runge-Kutta step of y' = rhs(t, y)."""
+    k1 = rhs(t, y)
+    k2 = rhs(t + 0.5 * h, y + 0.5 * h * k1)
+    k3 = rhs(t + 0.5 * h, y + 0.5 * h * k2)
+    k4 = rhs(t + h, y + h * k3)
+    return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def rk4_over(rhs, t, y, h, max_step):
+    """Integrate y' = rhs(t, y) from t to t + h by equal RK4 substeps of at most max_step."""
+    n = max(1, math.ceil(h / max_step - 1e-9))
+    dt = h / n
+    for i in range(n):
+        y = rk4_step(rhs, t + i * dt, y, dt)
+    return y
+
+
+class RK4:
+    """rk4_over for a state of n floats, into buffers made once: for the FMUs' hot path,
+    which steps thousands of times a second.  rates_into(t, y, dy) writes y' into dy."""
+
+    def __init__(self, n):
+        self.k = np.empty((4, n))
+        self.stage = np.empty(n)
+        self.sum = np.empty(n)
+        self.kj = list(self.k)              # views k[0] .. k[3], made once
+        self.weights = np.array([1.0, 2.0, 2.0, 1.0]) / 6.0
+
+    def over(self, rates_into, t, y, h, max_step, out, k1=None):
+        """Integrate from t to t + h by equal substeps of at most max_step into out (which may
+        be y).  k1, if given, holds y' at (t, y), already evaluated by the caller."""
+        n = max(1, math.ceil(h / max_step - 1e-9))
+        dt = h / n
+        k, stage = self.kj, self.stage
+        if out is not y:
+            out[:] = y
+        for i in range(n):
+            ti = t + i * dt
+            if i == 0 and k1 is not None:
+                k[0][:] = k1
+            else:
+                rates_into(ti, out, k[0])
+            for j, (c, tj) in enumerate(((0.5 * dt, ti + 0.5 * dt), (0.5 * dt, ti + 0.5 * dt),
+                                         (dt, ti + dt))):
+                np.multiply(k[j], c, out=stage)
+                np.add(stage, out, out=stage)
+                rates_into(tj, stage, k[j + 1])
+            np.dot(self.weights, self.k, out=self.sum)
+            np.multiply(self.sum, dt, out=self.sum)
+            np.add(out, self.sum, out=out)
+        return out
