@@ -13,15 +13,17 @@ from dataclasses import fields, replace
 import math
 
 import numpy as np
-from pythonfmu import Boolean, Fmi2Causality
+from pythonfmu import Boolean, Fmi2Causality, Integer
 
 from nwr_fmu_base import NWRSlave
 from t3nwr.control import ControllerParams
 from t3nwr.controller import InitialState, T3Controller as ControlLaw
+from t3nwr.fuzzy import T3FLS, T3FLSConfig
 from t3nwr.integrate import RK4
 from t3nwr.simulate import PAPER_X0
 
 P, OUT = Fmi2Causality.parameter, Fmi2Causality.output
+MIN_SETS, MAX_SETS = 2, 9          # 8 to 729 rules: beyond, a step costs milliseconds
 
 PARAMETERS = {   # name: (unit, description); defaults are ControllerParams'
     "k": ("1", "observer gain k (eqs. 33-35, Table 1)"),
@@ -108,11 +110,19 @@ class T3Controller(NWRSlave):
             setattr(self, name, float(init.xd[field] if isinstance(field, int)
                                       else getattr(init, field)))
             self.add_real(name, P, unit, doc)
+        self.fuzzy_sets_per_input = T3FLSConfig().sets_per_input
+        self.add_parameter("fuzzy_sets_per_input", Integer,
+                           "fuzzy sets per input of the T3-FLS, evenly spread over the "
+                           f"scenario's ranges ({MIN_SETS}..{MAX_SETS}; rules: its cube)")
         self.add_controller_variables(PAPER_X0)
         for name, (unit, doc) in OUTPUTS.items():
             self.add_real(name, OUT, unit, doc, getter=lambda name=name: self.output(name),
                           depends_on=() if name in STATE_OUTPUTS else ("x1", "x2", "x3"))
         self.law, self.z, self._cache = None, None, (None, None)
+        self._output_of_vr = {vr: v.name for vr, v in self.vars.items() if v.name in OUTPUTS}
+        self._output_vrs = set(self._output_of_vr)
+        self._unevaluated_vrs = {vr for vr, name in self._output_of_vr.items()
+                                 if name in STATE_OUTPUTS or name in ERROR_OUTPUTS}
         self.filter_started = False
         self._configured_for = None     # settings() the law was last built from, before init
 
@@ -121,10 +131,19 @@ class T3Controller(NWRSlave):
         values = {f.name: getattr(self, f.name) for f in fields(ControllerParams)}
         return replace(ControllerParams(), **values)
 
+    def build_law(self):
+        """The law of the parameters; raises ValueError naming a bad one."""
+        n = self.fuzzy_sets_per_input
+        if not MIN_SETS <= n <= MAX_SETS:
+            raise ValueError(f"parameter fuzzy_sets_per_input = {n} must be in "
+                             f"{MIN_SETS}..{MAX_SETS}")
+        return ControlLaw(self.params(), fuzzy=T3FLS(T3FLSConfig(sets_per_input=n)),
+                          reference=self.reference())
+
     def configure(self):
         """Validate the parameters, build the law and the initial state."""
         try:
-            law = ControlLaw(self.params(), reference=self.reference())
+            law = self.build_law()
             init = self.initial_values()
         except ValueError as exc:
             self.law = None
@@ -175,12 +194,30 @@ class T3Controller(NWRSlave):
         if name in ERROR_OUTPUTS:
             i = ERROR_OUTPUTS[name]
             return getattr(self, f"x{i + 1}") - float(self.z[3 + i])
+        return self.evaluated_outputs()[name]
+
+    def evaluated_outputs(self):
+        """{output: value} at the instance's time and inputs, from one evaluation of the law
+        (kept until time, inputs or state change; the next step reuses its rates)."""
         key = (self.time, self.x1, self.x2, self.x3)
         if self._cache[0] != key:
             with np.errstate(all="ignore"):
-                self._cache = (key, dict(zip(ControlLaw.OUTPUTS, self.law.rates_into(
-                    self.time, self.z, self.sampled_measurement(), self._rates))))
-        return float(self._cache[1][name])
+                values = dict(zip(ControlLaw.OUTPUTS, self.law.rates_into(
+                    self.time, self.z, self.sampled_measurement(), self._rates)))
+            for name, i in ERROR_OUTPUTS.items():       # as output() gives them
+                values[name] = getattr(self, f"x{i + 1}") - float(self.z[3 + i])
+            self._cache = (key, values)
+        return self._cache[1]
+
+    def _get_reals(self, vrs):
+        """Outputs asked together (what a master does every step) take one look-up each."""
+        names = self._output_of_vr
+        if not (self.initialised and self.law is not None and self._output_vrs.issuperset(vrs)):
+            return super()._get_reals(vrs)
+        if self._unevaluated_vrs.issuperset(vrs):
+            return [self.output(names[vr]) for vr in vrs]       # no evaluation needed
+        values = self.evaluated_outputs()
+        return [values[names[vr]] for vr in vrs]
 
     def sampled_measurement(self):
         """x as the first RK4 stage of a step sees it, xd(t) + (x - xd(t)) (t3nwr.controller
@@ -197,8 +234,12 @@ class T3Controller(NWRSlave):
             self.filter_started = True
             self._cache = (None, None)
         lead = self.input_sample_lead
-        # with lead 0 the first RK4 stage is where the outputs at t were evaluated
-        k1 = self._rates if self._cache[0] == (t, *x) and not lead else None
+        # with lead 0 the first RK4 stage is where the outputs were evaluated, at the
+        # instance's time (t up to rounding: masters count time their own way)
+        key = self._cache[0]
+        reuse = (not lead and key is not None and key[1:] == x
+                 and abs(key[0] - t) <= 1e-12 * max(1.0, abs(t)))
+        k1 = self._rates if reuse else None
         z = self.law.sampled_step(t, self.z, x, h, self.max_internal_step, lead,
                                   self._z_next, self._rk4, k1)
         if not np.isfinite(z).all():
@@ -208,8 +249,7 @@ class T3Controller(NWRSlave):
         return ""
 
     def state_restored(self):
-        self.law = (ControlLaw(self.params(), reference=self.reference())
-                    if self.initialised and not self.fault else None)
+        self.law = (self.build_law() if self.initialised and not self.fault else None)
         if self.z is not None:
             self._make_buffers()
         self._cache = (None, None)

@@ -7,14 +7,21 @@ output, records every output, then steps:
   gauss-seidel  the FMUs step one after another in `system.order`; each one's inputs are set
                 from the outputs its predecessors have just computed at t_k + h.
 So recorded rows hold the values of every FMU at the same instant.
+
+The stepping loop calls the FMI functions through ctypes directly, with value-reference and
+value arrays prepared once (fmpy's wrappers convert lists on every call), reads each FMU's
+outputs straight into the recorded row, and transfers a connection only when its source's
+outputs can have changed (the source stepped, or an input that the outputs depend on
+directly was set).  harness/bench.py measures what is left of the master's own cost.
 """
-from ctypes import byref
+from ctypes import byref, c_double, c_uint
 from dataclasses import dataclass, field
 import math
 import sys
 import time
 from pathlib import Path
 
+import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
@@ -58,8 +65,15 @@ class FmuInstance:
         if self.md.coSimulation is None:
             raise CosimError(f"FMU {name} ({path}): not a co-simulation FMU")
         self.vars = {v.name: v for v in self.md.modelVariables}
-        self.outputs = [v for v in self.md.modelVariables if v.causality == "output"]
+        self.outputs = [v for v in self.md.modelVariables
+                        if v.causality == "output" and v.type == "Real"]
         self.output_vrs = [v.valueReference for v in self.outputs]
+        # outputs that depend on an input without delay make the outputs stale when an
+        # input is set; without any, only a step does
+        self.feedthrough = any(self.direct_inputs(v.name) for v in self.outputs)
+        self.version = self.input_version = 0      # bumped by each step / each input set
+        self.io_s = 0.0                             # wall time in fmi2Get/SetReal of the loop
+        self._read_at = None
         self.unzipdir = extract_once(path)
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                                modelIdentifier=self.md.coSimulation.modelIdentifier,
@@ -69,6 +83,69 @@ class FmuInstance:
         self.time = 0.0
         self.call("fmi2Instantiate", self.slave.instantiate, callbacks=self._callbacks,
                   loggingOn=True)
+        dll = self.slave.dll        # fmpy has set the argument types of these
+        self._do_step, self._get, self._set = dll.fmi2DoStep, dll.fmi2GetReal, dll.fmi2SetReal
+        self._component = self.slave.component
+        self._output_vr = (c_uint * len(self.output_vrs))(*self.output_vrs)
+        self._row = None
+
+    # --- the stepping loop's calls: prepared arrays, status checked here -----------------
+    def record_into(self, row, offset):
+        """Outputs are read into row[offset:offset + len(outputs)] (a numpy array)."""
+        self._row = (c_double * len(self.outputs)).from_address(row.ctypes.data + 8 * offset)
+
+    def output_state(self):
+        return self.version, self.input_version if self.feedthrough else 0
+
+    def outputs_read(self):
+        """Whether the recorded row holds this FMU's outputs as they are now."""
+        return self._read_at == self.output_state()
+
+    def read_outputs(self):
+        if self.outputs_read():
+            return
+        start = time.perf_counter()
+        status = self._get(self._component, self._output_vr, len(self.outputs), self._row)
+        self.io_s += time.perf_counter() - start
+        if status > 1:
+            self.failed("fmi2GetReal", status)
+        self._read_at = self.output_state()
+
+    def do_step(self, t, h):
+        self.time = t
+        start = time.perf_counter()
+        status = self._do_step(self._component, t, h, 1)
+        self.step_s += time.perf_counter() - start
+        self.steps += 1
+        if status > 1:
+            self.failed("fmi2DoStep", status)
+        self.version += 1
+
+    def get_reals(self, vrs, values):
+        start = time.perf_counter()
+        status = self._get(self._component, vrs, len(vrs), values)
+        self.io_s += time.perf_counter() - start
+        if status > 1:
+            self.failed("fmi2GetReal", status)
+
+    def set_reals(self, vrs, values):
+        start = time.perf_counter()
+        status = self._set(self._component, vrs, len(vrs), values)
+        self.io_s += time.perf_counter() - start
+        if status > 1:
+            self.failed("fmi2SetReal", status)
+        self.input_version += 1
+
+    def failed(self, what, status):
+        """Raise the CosimError of a non-OK status (what call() raises for fmpy's calls)."""
+        raise CosimError(f"FMU {self.name}: {what} returned "
+                         f"{STATUS[status] if 0 <= status < len(STATUS) else status} at "
+                         f"t = {self.time:.6g} s{self._reason()}") from None
+
+    def _reason(self):
+        said = [r.message for r in self.log if r.instance == self.name and
+                r.status in ("discard", "error", "fatal")]
+        return f": {said[-1]}" if said else ""
 
     def _make_callbacks(self):
         from fmpy.logging import addLoggerProxy
@@ -97,11 +174,7 @@ class FmuInstance:
         try:
             return function(*args, **kwargs)
         except FMICallException as exc:
-            said = [r.message for r in self.log if r.instance == self.name and
-                    r.status in ("discard", "error", "fatal")]
-            reason = f": {said[-1]}" if said else ""
-            raise CosimError(f"FMU {self.name}: {what} returned {STATUS[exc.status]} at "
-                             f"t = {self.time:.6g} s{reason}") from None
+            self.failed(what, exc.status)
         except Exception as exc:        # e.g. instantiation returning NULL
             raise CosimError(f"FMU {self.name}: {what} failed at t = {self.time:.6g} s: "
                              f"{exc}") from None
@@ -159,6 +232,34 @@ class Wire:
     src_vrs: list = field(default_factory=list)
     dst_vrs: list = field(default_factory=list)
 
+    def prepare(self, dst):
+        """Arrays for the loop, and whether the outputs wired depend on a source input."""
+        n = len(self.src_vrs)
+        self.dst = dst
+        self.src_arr, self.dst_arr = (c_uint * n)(*self.src_vrs), (c_uint * n)(*self.dst_vrs)
+        self.values = (c_double * n)()
+        self.row_index = [self.src.output_vrs.index(vr) for vr in self.src_vrs]
+        names = {v.valueReference: v.name for v in self.src.outputs}
+        self.feedthrough = any(self.src.direct_inputs(names[vr]) for vr in self.src_vrs)
+        self.sent = None            # the source's output state when last transferred
+
+    def transfer(self):
+        """Set the destination's inputs from the source's outputs, if those can have changed
+        since the last time."""
+        src = self.src
+        state = (src.version, src.input_version if self.feedthrough else 0)
+        if state == self.sent:
+            return
+        if not src.feedthrough:     # nothing set later changes them: read them for the row
+            src.read_outputs()
+        if src.outputs_read():
+            for i, k in enumerate(self.row_index):
+                self.values[i] = src._row[k]
+        else:
+            src.get_reals(self.src_arr, self.values)
+        self.dst.set_reals(self.dst_arr, self.values)
+        self.sent = state
+
 
 class Master:
     """Instantiate the system's FMUs, initialise them, and step them with a fixed step."""
@@ -177,13 +278,22 @@ class Master:
             self.free()
             raise
         self.columns = [f"{name}.{v.name}" for name, fmu in self.fmus.items() for v in fmu.outputs]
+        self.row = np.empty(len(self.columns))     # each FMU reads its outputs into its part
+        offset = 0
+        for fmu in self.fmus.values():
+            fmu.record_into(self.row, offset)
+            offset += len(fmu.outputs)
+        for name, wire in self.propagation:
+            wire.prepare(self.fmus[name])
+        order = system.order if algorithm == "gauss-seidel" else list(self.fmus)
+        self.stepping = [self.fmus[name] for name in order]     # the order they step in
 
     def _wire(self):
         """Check every connection (names, causality, type, one driver per input) and group
         them: {destination: [Wire, ...]} for Gauss-Seidel, and self.propagation, the same
         connections in the order that respects direct feedthrough (a sensor's output is set
         from its input before it is read)."""
-        wires, driven, links = {name: {} for name in self.fmus}, {}, []
+        driven, links = {}, []
         for (sf, sv), (df, dv) in self.system.connections:
             for fmu, var in ((sf, sv), (df, dv)):
                 if fmu not in self.fmus:
@@ -199,12 +309,11 @@ class Master:
             if (df, dv) in driven:
                 raise CosimError(f"{role}: {df}.{dv} is already driven by {driven[(df, dv)]}")
             driven[(df, dv)] = f"{sf}.{sv}"
-            wire = wires[df].setdefault(sf, Wire(self.fmus[sf]))
-            wire.src_vrs.append(src.valueReference)
-            wire.dst_vrs.append(dst.valueReference)
             links.append((sf, sv, df, dv, src.valueReference, dst.valueReference))
         self.propagation = self._feedthrough_levels(links)
-        return {name: list(by_src.values()) for name, by_src in wires.items()}
+        # the same Wire objects, by destination: each remembers what it last sent
+        return {name: [wire for dst, wire in self.propagation if dst == name]
+                for name in self.fmus}
 
     def _feedthrough_levels(self, links):
         """[(dst FMU, [Wire, ...]), ...] level by level: a connection whose source output
@@ -264,41 +373,29 @@ class Master:
 
     def set_inputs(self, name):
         for wire in self.wires[name]:
-            self._transfer(name, wire)
-
-    def _transfer(self, name, wire):
-        """Copy a wire's source outputs to the inputs of FMU `name`."""
-        dst = self.fmus[name]
-        values = wire.src.call("fmi2GetReal", wire.src.slave.getReal, wire.src_vrs)
-        dst.call("fmi2SetReal", dst.slave.setReal, wire.dst_vrs, values)
+            wire.transfer()
 
     def read_outputs(self):
-        row = []
+        """The row of every FMU's outputs now (the master's array: copy it to keep it)."""
         for fmu in self.fmus.values():
-            row += fmu.call("fmi2GetReal", fmu.slave.getReal, fmu.output_vrs)
-        return row
+            fmu.read_outputs()
+        return self.row
 
     def step(self, t, h):
         """One communication step from t; afterwards every input holds the values at t + h."""
-        order = self.system.order if self.algorithm == "gauss-seidel" else list(self.fmus)
-        for i, name in enumerate(order):
-            if self.algorithm == "gauss-seidel" and i > 0:
-                self.set_inputs(name)
-            fmu = self.fmus[name]
-            fmu.time = t
-            start = time.perf_counter()
-            fmu.call("fmi2DoStep", fmu.slave.doStep, currentCommunicationPoint=t,
-                     communicationStepSize=h)
-            fmu.step_s += time.perf_counter() - start
-            fmu.steps += 1
-        for fmu in self.fmus.values():
+        gauss_seidel = self.algorithm == "gauss-seidel"
+        for i, fmu in enumerate(self.stepping):
+            if gauss_seidel and i > 0:
+                self.set_inputs(fmu.name)
+            fmu.do_step(t, h)
+        for fmu in self.stepping:
             fmu.time = t + h
         self.propagate()
 
     def propagate(self):
         """Set every connected input from its source, feedthrough order respected."""
-        for name, wire in self.propagation:
-            self._transfer(name, wire)
+        for _, wire in self.propagation:
+            wire.transfer()
 
     def run(self, stop, step, on_row, progress=None, should_stop=None):
         """Step from 0 to stop; on_row(t, values) gets every communication point.  Returns
@@ -372,17 +469,22 @@ def simulate_system(system, algorithm="gauss-seidel", stop=20.0, step=1e-3, sett
     """Run a system to the end in memory: (time array, {column: array}, wall_s).  A
     CosimError propagates after the FMUs are freed.  A dict passed as step_us receives
     each FMU's mean fmi2DoStep time in microseconds."""
-    import numpy as np
-
+    n = steps_for(stop, step)
     master = Master(system, algorithm, echo=None)
-    rows = []
+    data = np.full((n + 1, 1 + len(master.columns)), np.nan)
+    rows = [0]
+
+    def keep(t, values):
+        data[rows[0], 0], data[rows[0], 1:] = t, values
+        rows[0] += 1
+
     try:
         master.initialise(stop, {**system.parameters, **(settings or {})})
-        master.run(stop, step, lambda t, values: rows.append([t, *values]))
+        master.run(stop, step, keep)
     finally:
         if step_us is not None:
             step_us.update({name: 1e6 * fmu.step_s / max(fmu.steps, 1)
                             for name, fmu in master.fmus.items()})
         master.free()
-    data = np.array(rows)
+    data = data[:rows[0]]
     return data[:, 0], {c: data[:, i + 1] for i, c in enumerate(master.columns)}, master.wall_s

@@ -102,24 +102,27 @@ class T3FLS:
         owner = np.repeat(np.arange(3), self.shape)
         centre = np.concatenate(self.centres)
         n_sets = len(centre)
-        # [x, 1] -> d = x - C for every set, twice; divided by -left and by right, the larger
-        # of the two is r = |d| over the spread on d's side
-        pick = np.hstack([np.eye(3)[owner], -centre[:, None]])
+        # [x, 1] -> d = x - C for every set, repeated for every row, twice; divided by -left
+        # and by right, the larger of the two is r = |d| over the spread on d's side
+        pick = np.repeat(np.hstack([np.eye(3)[owner], -centre[:, None]]), n_rows, axis=0)
         self._distance = np.vstack([pick, pick])
-        self._spread = np.concatenate([-np.concatenate(self.left), np.concatenate(self.right)])
+        self._spread = np.concatenate([np.repeat(-np.concatenate(self.left), n_rows),
+                                       np.repeat(np.concatenate(self.right), n_rows)])
         self._x = np.ones(4)                               # [clipped x, 1]
         self._lo, self._hi = self.lo_bound.tolist(), self.hi_bound.tolist()
-        self._both = np.empty(2 * n_sets)
-        self._left_side, self._right_side = self._both[:n_sets], self._both[n_sets:]
-        self._ones_sets, self._ones_rows = np.ones(n_sets), np.ones((n_rows, n_sets))
-        self._p = np.column_stack([self.p_up, self.p_lo]).reshape(n_rows, 1)
-        self._z = np.empty((n_rows, n_sets))               # memberships
-        # z.T[gather] = [membership in input 1's set of each rule; input 2's; input 3's],
-        # one (rules, rows) block each: contiguous, so that their product is fast
+        size = n_sets * n_rows
+        self._both = np.empty(2 * size)
+        self._left_side, self._right_side = self._both[:size], self._both[size:]
+        self._ones = np.ones(size)
+        self._r = self._left_side.reshape(n_sets, n_rows)
+        self._p = np.tile(np.column_stack([self.p_up, self.p_lo]).reshape(1, n_rows), (n_sets, 1))
+        self._z = np.empty((n_sets, n_rows))               # memberships: (set, row)
+        self._z_flat = self._z.reshape(size)
+        # z[gather] = [membership in input 1's set of each rule; input 2's; input 3's],
+        # one (rules, rows) block each
         sets = np.indices(self.shape).reshape(3, -1)       # rule -> set index per input
         first = np.concatenate([[0], np.cumsum(self.shape)[:-1]])
         self._gather = np.concatenate([first[i] + sets[i] for i in range(3)])
-        self._z_t = self._z.T
         self._factors = np.empty((3 * self.n_rules, n_rows))
         self._f1, self._f2, self._f3 = (self._factors[i * self.n_rules:(i + 1) * self.n_rules]
                                         for i in range(3))
@@ -148,14 +151,15 @@ class T3FLS:
         self._omega_2d = self._omega.reshape(4, self.n_rules)
 
     def _memberships_at(self, x4):
-        """Memberships of every set, at every row, into self._z; x4 = [x1, x2, x3, 1]."""
+        """Memberships of every set at every row into self._z; x4 = [x1, x2, x3, 1]."""
         both = self._both
         self._distance.dot(x4, both)
         np.divide(both, self._spread, both)
         r = np.maximum(self._left_side, self._right_side, out=self._left_side)
-        np.minimum(r, self._ones_sets, out=r)
-        z = np.power(r, self._p, self._z)                  # r ** p for every row at once
-        return np.subtract(self._ones_rows, z, z)
+        np.minimum(r, self._ones, out=r)
+        z = np.power(self._r, self._p, self._z)            # r ** p for every row at once
+        np.subtract(self._ones, self._z_flat, self._z_flat)
+        return z
 
     def memberships(self, i, xi):
         """Upper and lower memberships of input i at every level: two arrays (levels, sets)."""
@@ -163,7 +167,7 @@ class T3FLS:
         x4[i] = xi
         z = self._memberships_at(x4)
         cols = slice(sum(self.shape[:i]), sum(self.shape[:i + 1]))
-        return z[0::2, cols].copy(), z[1::2, cols].copy()
+        return z[cols, 0::2].T.copy(), z[cols, 1::2].T.copy()
 
     def regressor(self, x):
         """Omega(x) (eqs. 18, 20-23), theta^T Omega = type-reduced output (eqs. 14-16), in a
@@ -173,7 +177,7 @@ class T3FLS:
                        min(max(x[2], lo[2]), hi[2]))
         self._memberships_at(self._x)
         # rule firing, the product over the inputs (eqs. 9-12), for every row
-        np.take(self._z_t, self._gather, 0, self._factors)
+        self._z.take(self._gather, 0, self._factors, mode="wrap")   # raise would buffer
         beta_t = np.multiply(self._f1, self._f2, self._beta_t)
         np.multiply(beta_t, self._f3, beta_t)
         # sigma_i / sum(sigma) / (sum of upper + lower firings at level i) (eqs. 14-16)

@@ -29,31 +29,32 @@ class RK4:
 
     def __init__(self, n):
         self.k = np.empty((4, n))
+        self.kj = list(self.k)              # the rows k[0] .. k[3], as views made once
         self.stage = np.empty(n)
         self.sum = np.empty(n)
-        self.kj = list(self.k)              # views k[0] .. k[3], made once
-        self.weights = np.array([1.0, 2.0, 2.0, 1.0]) / 6.0
+        self._dt, self._weights = None, None
 
     def over(self, rates_into, t, y, h, max_step, out, k1=None):
-        """Integrate from t to t + h by equal substeps of at most max_step into out (which may
-        be y).  k1, if given, holds y' at (t, y), already evaluated by the caller."""
+        """Integrate from t to t + h by equal substeps of at most max_step into out (not y).
+        k1, if given, holds y' at (t, y), already evaluated by the caller."""
         n = max(1, math.ceil(h / max_step - 1e-9))
         dt = h / n
-        k, stage = self.kj, self.stage
-        if out is not y:
-            out[:] = y
+        if dt != self._dt:
+            self._dt, self._weights = dt, np.array([1.0, 2.0, 2.0, 1.0]) * (dt / 6.0)
+        k, stage, half = self.kj, self.stage, 0.5 * dt
         for i in range(n):
             ti = t + i * dt
             if i == 0 and k1 is not None:
                 k[0][:] = k1
             else:
-                rates_into(ti, out, k[0])
-            for j, (c, tj) in enumerate(((0.5 * dt, ti + 0.5 * dt), (0.5 * dt, ti + 0.5 * dt),
-                                         (dt, ti + dt))):
-                np.multiply(k[j], c, out=stage)
-                np.add(stage, out, out=stage)
-                rates_into(tj, stage, k[j + 1])
-            np.dot(self.weights, self.k, out=self.sum)
-            np.multiply(self.sum, dt, out=self.sum)
-            np.add(out, self.sum, out=out)
+                rates_into(ti, y, k[0])
+            # positional outputs: numpy parses out= slower than it adds arrays this small
+            np.add(y, np.multiply(k[0], half, stage), stage)
+            rates_into(ti + half, stage, k[1])
+            np.add(y, np.multiply(k[1], half, stage), stage)
+            rates_into(ti + half, stage, k[2])
+            np.add(y, np.multiply(k[2], dt, stage), stage)
+            rates_into(ti + dt, stage, k[3])
+            np.add(y, self._weights.dot(self.k, self.sum), out)
+            y = out
         return out

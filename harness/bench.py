@@ -1,0 +1,362 @@
+"""Speed of the controller FMU and of our co-simulation, measured side by side in one process.
+
+    python harness/bench.py [--out DIR] [--repeats N] [--quick]
+
+1. The floor: fmi2DoStep, fmi2GetReal and fmi2SetReal of three Reals on a do-nothing pythonfmu
+   FMU (harness/noop_fmu.py), called the way our master calls them.
+2. The controller's step: T3Controller.fmu's fmi2DoStep against that floor, and the same step
+   of the algorithm package (t3nwr) called directly in Python, on the same inputs.
+3. The paper's 20 s case at 1 ms: our Gauss-Seidel and Jacobi masters, the direct-call
+   baseline (the very step functions the FMUs call, in a plain Python loop: the floor for our
+   FMUs), the in-process reference simulation and the libcosim engine on the same FMUs.
+4. Growth: with the fuzzy sets per input (3, 5, 7: 27, 125, 343 rules) and with the
+   communication steps over the same 20 s (1e3 to 1e6), and the memory over the longest run.
+
+Times are medians over --repeats runs (wall clock, so run it on a quiet machine).  Prints a
+table and writes DIR/bench.json.  --quick: 2 s instead of 20 s and at most 1e5 steps (for
+the tests; its figures are not the benchmark's).
+"""
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from ctypes import c_double, c_uint
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from harness.config import DIST, PAPER_CONFIG, load_config  # noqa: E402
+from harness.master import FmuInstance, Master, run_and_exit, steps_for  # noqa: E402
+from t3nwr.control import ControllerParams  # noqa: E402
+from t3nwr.controller import InitialState, T3Controller  # noqa: E402
+from t3nwr.integrate import RK4  # noqa: E402
+from t3nwr.model import Plant  # noqa: E402
+from t3nwr.simulate import PAPER_X0, simulate  # noqa: E402
+
+NOOP_SCRIPT = Path(__file__).resolve().with_name("noop_fmu.py")
+PLANT_MAX_STEP = 2.5e-4        # NWRPlant.fmu's default max_internal_step
+CONTROLLER_MAX_STEP = 1e-3     # T3Controller.fmu's default max_internal_step
+TARGETS = {"cosim / direct": 1.25, "master overhead": 0.10, "controller step [us]": 50.0,
+           "20 s loop [s]": 2.0}
+
+
+def machine():
+    cpu = next((line.split(":", 1)[1].strip() for line in
+                Path("/proc/cpuinfo").read_text().splitlines()
+                if line.startswith("model name")), platform.processor())
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "numpy": np.__version__, "system": platform.platform()}
+
+
+def median_of(repeats, run):
+    """run() -> dict of numbers, repeated; the median of each."""
+    results = [run() for _ in range(repeats)]
+    return {key: statistics.median(r[key] for r in results) for key in results[0]}
+
+
+# --- 1. the floor ----------------------------------------------------------------------------
+def build_noop(folder):
+    from pythonfmu import FmuBuilder
+
+    return FmuBuilder.build_FMU(NOOP_SCRIPT, dest=folder)
+
+
+def initialised(name, path):
+    fmu = FmuInstance(name, path, [], echo=None)
+    for call in ("setupExperiment", "enterInitializationMode", "exitInitializationMode"):
+        fmu.call(f"fmi2{call[0].upper()}{call[1:]}", getattr(fmu.slave, call))
+    return fmu
+
+
+def floor(noop, calls):
+    """Microseconds per fmi2DoStep, fmi2GetReal(3) and fmi2SetReal(3) of the noop FMU."""
+    fmu = initialised("noop", noop)
+    inputs = [v.valueReference for v in fmu.md.modelVariables if v.causality == "input"]
+    vrs, values = (c_uint * 3)(*inputs), (c_double * 3)(1.0, 2.0, 3.0)
+    out_vrs = (c_uint * 3)(*fmu.output_vrs)
+    timed = {"do_step": lambda k: fmu.do_step(k * 1e-3, 1e-3),
+             "get_real": lambda k: fmu.get_reals(out_vrs, values),
+             "set_real": lambda k: fmu.set_reals(vrs, values)}
+    result = {}
+    for name, call in timed.items():
+        start = time.perf_counter()
+        for k in range(calls):
+            call(k)
+        result[f"{name}_us"] = 1e6 * (time.perf_counter() - start) / calls
+    fmu.free()
+    return result
+
+
+# --- 2. and 3.: co-simulation and the direct-call baseline -------------------------------------
+def cosim(algorithm, stop, step, settings=None, on_row=None):
+    """One run of our master on the paper's system; wall and per-FMU call times."""
+    system = load_config(PAPER_CONFIG)
+    master = Master(system, algorithm, echo=None)
+    rows = []
+    try:
+        master.initialise(stop, {**system.parameters, **(settings or {})})
+        master.run(stop, step, on_row or (lambda t, row: rows.append(row.copy())))
+        inside = sum(f.step_s + f.io_s for f in master.fmus.values())
+        c = master.fmus["controller"]
+        result = {"wall_s": master.wall_s, "fmi_s": inside,
+                  "overhead_fraction": (master.wall_s - inside) / master.wall_s,
+                  "controller_step_us": 1e6 * c.step_s / c.steps,
+                  "plant_step_us": 1e6 * master.fmus["plant"].step_s / c.steps,
+                  "io_us": 1e6 * sum(f.io_s for f in master.fmus.values()) / c.steps}
+    finally:
+        master.free()
+    return result, (master.columns, np.array(rows) if rows else None)
+
+
+class DirectLoop:
+    """The paper's loop with no FMI in between: the step functions the two FMUs call
+    (t3nwr.controller.T3Controller.sampled_step with the rates the outputs were computed
+    from, t3nwr.model.Plant.step), in Gauss-Seidel order, the same row recorded per step."""
+
+    def __init__(self, sets_per_input=3):
+        from t3nwr.fuzzy import T3FLS, T3FLSConfig
+        from t3nwr.model import ChainedModel, Reference, paper_plus_sine
+
+        self.law = T3Controller(ControllerParams(), fuzzy=T3FLS(T3FLSConfig(
+            sets_per_input=sets_per_input)), reference=Reference())
+        self.plant = Plant(ChainedModel(), disturbance=paper_plus_sine())
+        self.rk4 = RK4(self.law.n_state)
+
+    COLUMNS = [f"controller.{name}" for name in T3Controller.OUTPUTS] + [
+        f"plant.x{i}" for i in (1, 2, 3)]
+
+    def run(self, stop, step, keep_rows=True):
+        law, plant, rk4 = self.law, self.plant, self.rk4
+        n = steps_for(stop, step)
+        x = PAPER_X0
+        z = law.initial_state(InitialState(), x)
+        z_next, rates = np.empty_like(z), np.empty_like(z)
+        rows = np.empty((n + 1, len(T3Controller.OUTPUTS) + 3)) if keep_rows else None
+        start = time.perf_counter()
+        for k in range(n + 1):
+            t = k * step
+            xd = z[3:6].tolist()
+            sampled = tuple(xd[i] + (x[i] - xd[i]) for i in range(3))
+            values = law.rates_into(t, z, sampled, rates)
+            if keep_rows:
+                rows[k, :-3] = values
+                rows[k, 5:8] = (x[0] - xd[0], x[1] - xd[1], x[2] - xd[2])
+                rows[k, -3:] = x
+            if k == n:
+                break
+            z, z_next = law.sampled_step(t, z, x, step, CONTROLLER_MAX_STEP, 0, z_next, rk4,
+                                         rates), z
+            x = plant.step(t, x, float(z[0]), float(z[1]), step, PLANT_MAX_STEP)
+        return time.perf_counter() - start, rows
+
+
+def controller_replay(states, step):
+    """Microseconds per controller step on a recorded plant trajectory: the FMU's
+    fmi2DoStep (after the master's set of x and read of the outputs, as in a run) and the
+    package's sampled_step called directly after the same output evaluation."""
+    fmu = initialised("controller", DIST / "T3Controller.fmu")
+    inputs = [fmu.vars[f"x{i}"].valueReference for i in (1, 2, 3)]
+    vrs, values = (c_uint * 3)(*inputs), (c_double * 3)()
+    row = np.empty(len(fmu.outputs))
+    fmu.record_into(row, 0)
+    fmu_s = 0.0
+    for k, x in enumerate(states):
+        values[:] = x
+        fmu.set_reals(vrs, values)
+        fmu.read_outputs()
+        start = time.perf_counter()
+        fmu.do_step(k * step, step)
+        fmu_s += time.perf_counter() - start
+    fmu.free()
+    direct = DirectLoop()
+    law = direct.law
+    z = law.initial_state(InitialState(), tuple(states[0]))
+    z_next, rates = np.empty_like(z), np.empty_like(z)
+    direct_s = 0.0
+    for k, x in enumerate(states):
+        x = tuple(x)
+        xd = z[3:6].tolist()
+        law.rates_into(k * step, z, tuple(xd[i] + (x[i] - xd[i]) for i in range(3)), rates)
+        start = time.perf_counter()
+        z, z_next = law.sampled_step(k * step, z, x, step, CONTROLLER_MAX_STEP, 0, z_next,
+                                     direct.rk4, rates), z
+        direct_s += time.perf_counter() - start
+    return {"fmu_step_us": 1e6 * fmu_s / len(states),
+            "direct_step_us": 1e6 * direct_s / len(states)}
+
+
+def libcosim_wall(stop, step):
+    """Wall time of the stepping loop of the libcosim engine on the same FMUs."""
+    from harness import libcosim_engine
+
+    return libcosim_engine.bench_wall(load_config(PAPER_CONFIG), stop, step)
+
+
+# --- 4. growth -------------------------------------------------------------------------------
+def resident_mib():
+    pages = int(Path("/proc/self/statm").read_text().split()[1])
+    return pages * os.sysconf("SC_PAGE_SIZE") / 2 ** 20
+
+
+def memory_run(stop, step):
+    """A run that keeps no rows, with the resident memory sampled ten times as it goes."""
+    n = steps_for(stop, step)
+    samples = []
+
+    def sample(t, row):
+        if round(t / step) % max(n // 10, 1) == 0:
+            samples.append(resident_mib())
+
+    result, _ = cosim("gauss-seidel", stop, step, on_row=sample)
+    return {**result, "rss_mib": samples}
+
+
+def growth(stop, step_counts, sets, repeats):
+    by_sets = {}
+    for n_sets in sets:
+        settings = {("controller", "fuzzy_sets_per_input"): float(n_sets)}
+        by_sets[n_sets] = median_of(repeats, lambda: cosim(
+            "gauss-seidel", stop, 1e-3, settings, on_row=lambda t, r: None)[0])
+    by_steps = {}
+    for n in step_counts[:-1]:
+        by_steps[n] = median_of(repeats, lambda: cosim(
+            "gauss-seidel", stop, stop / n, on_row=lambda t, r: None)[0])
+    longest = step_counts[-1]
+    by_steps[longest] = memory_run(stop, stop / longest)
+    return by_sets, by_steps
+
+
+# --- the report --------------------------------------------------------------------------------
+def measure(args):
+    stop = 2.0 if args.quick else 20.0
+    step = 1e-3
+    load_config(PAPER_CONFIG)                     # builds our FMUs when missing or stale
+    out = {"machine": machine(), "stop": stop, "step": step, "repeats": args.repeats}
+    with tempfile.TemporaryDirectory() as tmp:
+        out["floor"] = median_of(args.repeats, lambda: floor(build_noop(tmp), 20000))
+    gs_runs = [cosim("gauss-seidel", stop, step) for _ in range(args.repeats)]
+    columns, rows = gs_runs[0][1]
+    gs = {k: statistics.median(r[0][k] for r in gs_runs) for k in gs_runs[0][0]}
+    jacobi = median_of(args.repeats, lambda: cosim("jacobi", stop, step)[0])
+    loop = DirectLoop()
+    direct_runs = [loop.run(stop, step) for _ in range(args.repeats)]
+    direct_rows = direct_runs[0][1]
+    same_order = [DirectLoop.COLUMNS.index(c) for c in columns]
+    out["direct_equals_cosim"] = float(np.max(np.abs(direct_rows[:, same_order] - rows)))
+    states = rows[:-1, [columns.index(f"plant.x{i}") for i in (1, 2, 3)]]
+    out["controller"] = median_of(args.repeats, lambda: controller_replay(states, step))
+    reference = median_of(args.repeats, lambda: {"wall_s": simulate(stop=stop, step=step).wall_s})
+    engines = {"gauss-seidel": gs["wall_s"], "jacobi": jacobi["wall_s"],
+               "direct": statistics.median(r[0] for r in direct_runs),
+               "reference": reference["wall_s"]}
+    try:
+        engines["libcosim"] = statistics.median(libcosim_wall(stop, step)
+                                                for _ in range(args.repeats))
+    except ImportError as exc:      # TEMPORARY until the libcosim engine is merged
+        print(f"libcosim not measured: {exc}", file=sys.stderr)
+        engines["libcosim"] = float("nan")
+    out["engines_wall_s"] = engines
+    out["gauss_seidel"], out["jacobi"] = gs, jacobi
+    counts = (1000, 10000, 100000) if args.quick else (1000, 10000, 100000, 1000000)
+    sets, steps = growth(stop, counts, (3, 5, 7), 1 if args.quick else args.repeats)
+    out["sets"] = {str(k): v for k, v in sets.items()}
+    out["steps"] = {str(k): v for k, v in steps.items()}
+    out.update(cosim_wall_s=gs["wall_s"], direct_wall_s=engines["direct"],
+               master_overhead_fraction=gs["overhead_fraction"],
+               controller_step_us=gs["controller_step_us"],
+               noop_step_us=out["floor"]["do_step_us"])
+    return out
+
+
+def table(b):
+    floor_us = b["noop_step_us"]
+    gs = b["cosim_wall_s"]
+    lines = [f"machine: {b['machine']['cpu']}, {b['machine']['cores']} cores, Python "
+             f"{b['machine']['python']}, numpy {b['machine']['numpy']}; medians of "
+             f"{b['repeats']} runs",
+             "",
+             f"{'FMI call floor (do-nothing pythonfmu FMU)':52s} {'us':>9s}",
+             f"{'  fmi2DoStep':52s} {b['floor']['do_step_us']:9.2f}",
+             f"{'  fmi2GetReal, 3 Reals':52s} {b['floor']['get_real_us']:9.2f}",
+             f"{'  fmi2SetReal, 3 Reals':52s} {b['floor']['set_real_us']:9.2f}",
+             "",
+             f"{'controller step (27 rules)':52s} {'us':>9s} {'x floor':>9s}",
+             f"{'  T3Controller fmi2DoStep, in the 20 s run':52s} "
+             f"{b['controller_step_us']:9.1f} {b['controller_step_us'] / floor_us:9.1f}",
+             f"{'  T3Controller fmi2DoStep, replayed inputs':52s} "
+             f"{b['controller']['fmu_step_us']:9.1f} {b['controller']['fmu_step_us'] / floor_us:9.1f}",
+             f"{'  t3nwr sampled_step called directly, same inputs':52s} "
+             f"{b['controller']['direct_step_us']:9.1f} "
+             f"{b['controller']['direct_step_us'] / floor_us:9.1f}",
+             "",
+             f"{'the ' + format(b['stop'], 'g') + ' s case at 1 ms':52s} {'wall [s]':>9s} "
+             f"{'x ours':>9s}"]
+    names = {"gauss-seidel": "our master, Gauss-Seidel (ours)", "jacobi": "our master, Jacobi",
+             "direct": "direct-call baseline (no FMI)", "reference": "reference simulation",
+             "libcosim": "libcosim engine, same FMUs"}
+    for key, wall in b["engines_wall_s"].items():
+        lines.append(f"{'  ' + names[key]:52s} {wall:9.3f} {wall / gs:9.2f}")
+    lines += [f"  master overhead (wall outside FMU calls): "
+              f"{100 * b['master_overhead_fraction']:.1f} % of the Gauss-Seidel wall",
+              f"  direct-call baseline equals the co-simulation to "
+              f"{b['direct_equals_cosim']:.1e}", "",
+              f"{'fuzzy sets per input (rules)':32s} {'wall [s]':>9s} {'controller us':>14s}"]
+    for n, r in b["sets"].items():
+        lines.append(f"  {n} ({int(n) ** 3}){'':24s} {r['wall_s']:9.3f} "
+                     f"{r['controller_step_us']:14.1f}")
+    lines += ["", f"{'communication steps over ' + format(b['stop'], 'g') + ' s':32s} "
+              f"{'wall [s]':>9s} {'us per step':>14s}"]
+    for n, r in b["steps"].items():
+        lines.append(f"  {int(n):<30d} {r['wall_s']:9.3f} {1e6 * r['wall_s'] / int(n):14.1f}")
+    longest = b["steps"][max(b["steps"], key=int)]
+    rss = longest["rss_mib"]
+    lines.append(f"  resident memory over the {int(max(b['steps'], key=int)):.0e}-step run: "
+                 f"{min(rss):.1f} to {max(rss):.1f} MiB ({len(rss)} samples)")
+    lines += ["", "targets (issue 7)"] + [f"  {line}" for line in verdicts(b)]
+    return "\n".join(lines)
+
+
+def verdicts(b):
+    gs, engines = b["cosim_wall_s"], b["engines_wall_s"]
+    checks = [("co-simulation <= 1.25 x direct-call baseline", gs / engines["direct"],
+               gs <= 1.25 * engines["direct"]),
+              ("master overhead <= 10 % of the wall", b["master_overhead_fraction"],
+               b["master_overhead_fraction"] <= 0.10),
+              ("controller fmi2DoStep <= 50 us at 27 rules", b["controller_step_us"],
+               b["controller_step_us"] <= 50.0),
+              ("20 s loop < 2 s", gs, gs < 2.0 or b["stop"] != 20.0),
+              ("faster than libcosim", engines["libcosim"] / gs, gs < engines["libcosim"])]
+    per_step = [r["wall_s"] / int(n) for n, r in b["steps"].items() if int(n) >= 10000]
+    checks.append(("cost linear in steps (per-step cost, 1e4 on, within 25 %)",
+                   max(per_step) / min(per_step), max(per_step) <= 1.25 * min(per_step)))
+    rss = b["steps"][max(b["steps"], key=int)]["rss_mib"]
+    checks.append(("memory flat over the longest run (growth < 5 MiB)", max(rss) - rss[0],
+                   max(rss) - rss[0] < 5.0))
+    return [f"{'met   ' if ok else 'MISSED'} {name}: {value:.3g}" for name, value, ok in checks]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/bench", help="output folder (default out/bench)")
+    ap.add_argument("--repeats", type=int, default=3, help="runs per figure (default 3)")
+    ap.add_argument("--quick", action="store_true", help="short runs, for the tests")
+    args = ap.parse_args(argv)
+    if args.repeats < 1:
+        ap.error("--repeats must be >= 1")
+    result = measure(args)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench.json").write_text(json.dumps(result, indent=2) + "\n")
+    print(table(result))
+    print(f"wrote {out / 'bench.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    run_and_exit(main)
