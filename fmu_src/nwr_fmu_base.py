@@ -218,7 +218,7 @@ class NWRSlave(Fmi2Slave):
         """Fmi2Slave.set_real with the setters of the Reals looked up once."""
         if self._real_setters is None:
             self._real_setters = {vr: v.setter for vr, v in self.vars.items() if isinstance(v, Real)}
-        if not all(vr in self._real_setters for vr in vrs):
+        if not self._real_setters.keys() >= set(vrs):
             return super().set_real(vrs, values)
         setters = self._real_setters
         for vr, value in zip(vrs, values):

@@ -204,8 +204,8 @@ class T3Controller(NWRSlave):
             with np.errstate(all="ignore"):
                 values = dict(zip(ControlLaw.OUTPUTS, self.law.rates_into(
                     self.time, self.z, self.sampled_measurement(), self._rates)))
-            for name, i in ERROR_OUTPUTS.items():       # as output() gives them
-                values[name] = getattr(self, f"x{i + 1}") - float(self.z[3 + i])
+            x1d, x2d, x3d = self.z[3:6].tolist()             # errors as output() gives them
+            values.update(e1=self.x1 - x1d, e2=self.x2 - x2d, e3=self.x3 - x3d)
             self._cache = (key, values)
         return self._cache[1]
 

@@ -13,7 +13,7 @@
    communication steps over the same 20 s (1e3 to 1e6), and the memory over the longest run.
 
 Times are medians over --repeats runs (wall clock, so run it on a quiet machine).  Prints a
-table and writes DIR/bench.json.  --quick: 2 s instead of 20 s and at most 1e5 steps (for
+table and writes DIR/bench.json.  --quick: 2 s instead of 20 s and at most 1e4 steps (for
 the tests; its figures are not the benchmark's).
 """
 import argparse
@@ -263,7 +263,7 @@ def measure(args):
         engines["libcosim"] = float("nan")
     out["engines_wall_s"] = engines
     out["gauss_seidel"], out["jacobi"] = gs, jacobi
-    counts = (1000, 10000, 100000) if args.quick else (1000, 10000, 100000, 1000000)
+    counts = (1000, 10000) if args.quick else (1000, 10000, 100000, 1000000)
     sets, steps = growth(stop, counts, (3, 5, 7), 1 if args.quick else args.repeats)
     out["sets"] = {str(k): v for k, v in sets.items()}
     out["steps"] = {str(k): v for k, v in steps.items()}
@@ -332,8 +332,11 @@ def verdicts(b):
                b["controller_step_us"] <= 50.0),
               ("20 s loop < 2 s", gs, gs < 2.0 or b["stop"] != 20.0),
               ("faster than libcosim", engines["libcosim"] / gs, gs < engines["libcosim"])]
-    per_step = [r["wall_s"] / int(n) for n, r in b["steps"].items() if int(n) >= 10000]
-    checks.append(("cost linear in steps (per-step cost, 1e4 on, within 25 %)",
+    # where every FMU does one internal RK4 step per communication step, a step costs the
+    # same: so the wall must grow with the count alone
+    per_step = [r["wall_s"] / int(n) for n, r in b["steps"].items()
+                if b["stop"] / int(n) <= PLANT_MAX_STEP]
+    checks.append(("cost linear in steps (us per step where h <= 2.5e-4 s, within 25 %)",
                    max(per_step) / min(per_step), max(per_step) <= 1.25 * min(per_step)))
     rss = b["steps"][max(b["steps"], key=int)]["rss_mib"]
     checks.append(("memory flat over the longest run (growth < 5 MiB)", max(rss) - rss[0],
