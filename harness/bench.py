@@ -192,10 +192,16 @@ def controller_replay(states, step):
 
 
 def libcosim_wall(stop, step):
-    """Wall time of the stepping loop of the libcosim engine on the same FMUs."""
-    from harness import libcosim_engine
+    """Wall time of the libcosim engine's loop (its steps and the reading of every output
+    from its observer, as our master reads them) on the same FMUs."""
+    from harness.libcosim_engine import LibcosimEngine
 
-    return libcosim_engine.bench_wall(load_config(PAPER_CONFIG), stop, step)
+    engine = LibcosimEngine(load_config(PAPER_CONFIG), step, stop)
+    try:
+        engine.initialise(stop, {})
+        return engine.run(stop, step, lambda t, row: None)
+    finally:
+        engine.free()
 
 
 # --- 4. growth -------------------------------------------------------------------------------
@@ -255,12 +261,8 @@ def measure(args):
     engines = {"gauss-seidel": gs["wall_s"], "jacobi": jacobi["wall_s"],
                "direct": statistics.median(r[0] for r in direct_runs),
                "reference": reference["wall_s"]}
-    try:
-        engines["libcosim"] = statistics.median(libcosim_wall(stop, step)
-                                                for _ in range(args.repeats))
-    except ImportError as exc:      # TEMPORARY until the libcosim engine is merged
-        print(f"libcosim not measured: {exc}", file=sys.stderr)
-        engines["libcosim"] = float("nan")
+    engines["libcosim"] = statistics.median(libcosim_wall(stop, step)
+                                            for _ in range(args.repeats))
     out["engines_wall_s"] = engines
     out["gauss_seidel"], out["jacobi"] = gs, jacobi
     counts = (1000, 10000) if args.quick else (1000, 10000, 100000, 1000000)
