@@ -1,0 +1,430 @@
+"""SSP 1.0 packages (System Structure and Parameterization) of our co-simulation systems.
+
+    export_ssp(system, parameters, path, stop, step)  writes FILE.ssp
+    load_ssp(path) -> System                            reads one back (or one from another tool)
+    default_experiment(path) -> (stop, step)            its DefaultExperiment
+
+An .ssp is a zip archive: `SystemStructure.ssd` at its root and the FMUs under `resources/`.
+What we write, and what libcosim's and ecos's SSP readers need of it (both match element names
+by their prefix, so the prefixes `ssd:`, `ssc:`, `ssv:` and `osp:` are part of the format here):
+
+* one `ssd:Component` per FMU instance, `source="resources/<file>.fmu"`, with an
+  `ssd:Connector` for each input, output and parameter (kind = FMI causality, an `ssc:Real` /
+  `ssc:Integer` / `ssc:Boolean` / `ssc:String` type with the FMU's unit, defined in `ssd:Units`);
+* the parameter values and start values as one inline `ssv:ParameterSet` named `default` in
+  an `ssd:ParameterBinding` of each component (libcosim applies the first set of each component
+  by itself; ecos applies a set named on its command line: `--parameterSet default`);
+* an `ssd:Connection` per connection;
+* `ssd:DefaultExperiment startTime="0" stopTime=...` with the communication step in the Open
+  Simulation Platform's annotation (`osp:FixedStepAlgorithm baseStepSize`), which libcosim reads.
+
+The Gauss-Seidel order of our master is the order of the `ssd:Component` elements in the
+`ssd:Elements` of the system: we write them in `system.order`, and read them back in document
+order (a tool that reorders the elements reorders the Gauss-Seidel steps; Jacobi and libcosim
+do not depend on it).  Not supported when reading (a clear error, not a silent change of the
+system): nested systems, connections to the system's own connectors, connection
+transformations, parameter bindings on the system, components that are not FMUs.
+"""
+from datetime import datetime, timezone
+import hashlib
+import os
+import tempfile
+from pathlib import Path, PurePosixPath
+from urllib.parse import unquote, urlparse
+import xml.etree.ElementTree as ET
+import zipfile
+
+from harness.config import System
+from harness.master import CosimError
+
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+SSD_NAME = "SystemStructure.ssd"
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+OSP_ANNOTATION = "com.opensimulationplatform"
+PARAMETER_SET = "default"
+CONNECTOR_KINDS = ("input", "output", "parameter")
+BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+READ_VERSIONS = ("1.0", "2.0")      # SSP 2.0 keeps every element we read as it was in 1.0
+
+for _prefix, _uri in NS.items():
+    ET.register_namespace(_prefix, _uri)
+
+
+def q(name):
+    """'ssd:System' -> '{http://...}System', the name ElementTree uses."""
+    prefix, _, local = name.partition(":")
+    return f"{{{NS[prefix]}}}{local}"
+
+
+def number(value):
+    """A float as the shortest text that reads back to the same float."""
+    return repr(float(value))
+
+
+# ---------------------------------------------------------------- export
+
+def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
+    """Write `system` (a harness.config.System) as an SSP 1.0 package at `path`, with
+    system.parameters updated by `parameters` ({(fmu, var): value}) as the parameter values.
+    Returns the path.  Raises CosimError for a setting that names no parameter or input."""
+    from fmpy import read_model_description
+
+    path = Path(path)
+    descriptions = {}
+    for name, fmu in system.fmus.items():
+        try:
+            descriptions[name] = read_model_description(str(fmu))
+        except Exception as exc:        # noqa: BLE001 -- fmpy raises many kinds here
+            raise CosimError(f"FMU {name} ({fmu}) is not a valid FMU: {exc}") from None
+    values = {**system.parameters, **parameters}
+    by_fmu = {name: {} for name in system.fmus}
+    for (fmu, var), value in values.items():
+        if fmu not in system.fmus:
+            raise CosimError(f"setting {fmu}.{var}: no FMU {fmu!r}; the system has "
+                             f"{', '.join(system.fmus)}")
+        variable = {v.name: v for v in descriptions[fmu].modelVariables}.get(var)
+        if variable is None or variable.causality not in ("parameter", "input"):
+            raise CosimError(f"setting {fmu}.{var}: FMU {fmu} has no parameter or input "
+                             f"named {var!r}")
+        by_fmu[fmu][var] = (variable.type, value)
+    sources = resource_names(system.fmus)
+    root = ET.Element(q("ssd:SystemStructureDescription"), {
+        "version": "1.0", "name": "t3nwr",
+        "generationTool": "t3nwr harness/ssp.py",
+        "generationDateAndTime": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")})
+    ssd_system = ET.SubElement(root, q("ssd:System"), {"name": "t3nwr"})
+    elements = ET.SubElement(ssd_system, q("ssd:Elements"))
+    units = {}
+    for name in system.order:
+        md = descriptions[name]
+        component = ET.SubElement(elements, q("ssd:Component"), {
+            "name": name, "type": FMU_TYPE, "source": sources[name],
+            "implementation": "CoSimulation"})
+        connectors = ET.SubElement(component, q("ssd:Connectors"))
+        for v in md.modelVariables:
+            if v.causality in CONNECTOR_KINDS:
+                add_connector(connectors, v)
+                if v.type == "Real" and v.unit:
+                    units.setdefault(v.unit, unit_exponents(md, v.unit))
+        if by_fmu[name]:
+            add_parameter_set(component, by_fmu[name])
+    if system.connections:
+        connections = ET.SubElement(ssd_system, q("ssd:Connections"))
+        for (sf, sv), (df, dv) in system.connections:
+            ET.SubElement(connections, q("ssd:Connection"), {
+                "startElement": sf, "startConnector": sv,
+                "endElement": df, "endConnector": dv})
+    if units:
+        ssd_units = ET.SubElement(root, q("ssd:Units"))
+        for unit, exponents in units.items():
+            ssc_unit = ET.SubElement(ssd_units, q("ssc:Unit"), {"name": unit})
+            ET.SubElement(ssc_unit, q("ssc:BaseUnit"), exponents)
+    experiment = ET.SubElement(root, q("ssd:DefaultExperiment"),
+                               {"startTime": "0.0", "stopTime": number(stop)})
+    annotation = ET.SubElement(ET.SubElement(experiment, q("ssd:Annotations")),
+                               q("ssc:Annotation"), {"type": OSP_ANNOTATION})
+    ET.SubElement(ET.SubElement(annotation, q("osp:Algorithm")),
+                  q("osp:FixedStepAlgorithm"), {"baseStepSize": number(step)})
+    ET.indent(root)
+    ssd = ('<?xml version="1.0" encoding="UTF-8"?>\n'
+           + ET.tostring(root, encoding="unicode")).encode()
+    write_package(path, ssd, {sources[name]: fmu for name, fmu in system.fmus.items()})
+    return path
+
+
+def add_connector(parent, variable):
+    connector = ET.SubElement(parent, q("ssd:Connector"), {
+        "name": variable.name, "kind": variable.causality})
+    if variable.description:
+        connector.set("description", variable.description)
+    type_attrs = {"unit": variable.unit} if variable.type == "Real" and variable.unit else {}
+    ET.SubElement(connector, q(f"ssc:{variable.type}"), type_attrs)
+
+
+def add_parameter_set(component, values):
+    """values: {var: (FMI type, value)} as one inline ssv:ParameterSet."""
+    binding = ET.SubElement(ET.SubElement(component, q("ssd:ParameterBindings")),
+                            q("ssd:ParameterBinding"))
+    parameter_set = ET.SubElement(ET.SubElement(binding, q("ssd:ParameterValues")),
+                                  q("ssv:ParameterSet"),
+                                  {"version": "1.0", "name": PARAMETER_SET})
+    parameters = ET.SubElement(parameter_set, q("ssv:Parameters"))
+    for var, (fmi_type, value) in values.items():
+        parameter = ET.SubElement(parameters, q("ssv:Parameter"), {"name": var})
+        if fmi_type == "Boolean":
+            text = "true" if value else "false"
+        elif fmi_type == "Integer":
+            text = str(int(value))
+        else:
+            text = number(value)
+        ET.SubElement(parameter, q(f"ssv:{fmi_type}"), {"value": text})
+
+
+def unit_exponents(md, unit):
+    """The SI exponents of an FMU's unit as ssc:BaseUnit attributes ({} for '1')."""
+    for definition in md.unitDefinitions:
+        if definition.name == unit and definition.baseUnit is not None:
+            base = definition.baseUnit
+            exponents = {k: str(getattr(base, k)) for k in BASE_UNITS if getattr(base, k)}
+            if base.factor != 1.0:
+                exponents["factor"] = number(base.factor)
+            if base.offset != 0.0:
+                exponents["offset"] = number(base.offset)
+            return exponents
+    return {}
+
+
+def resource_names(fmus):
+    """{instance: 'resources/<file>'}; one entry for instances of the same file, and the
+    instance name in front where two different files share a name."""
+    names, taken = {}, {}
+    for name, fmu in fmus.items():
+        fmu = Path(fmu).resolve()
+        entry = f"resources/{fmu.name}"
+        if taken.get(entry, fmu) != fmu:
+            entry = f"resources/{name}_{fmu.name}"
+        taken[entry] = fmu
+        names[name] = entry
+    return names
+
+
+def write_package(path, ssd, files):
+    """The zip, written beside its place and moved there, so no half-written .ssp stays."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with zipfile.ZipFile(tmp, "w") as zf:
+            zf.writestr(SSD_NAME, ssd, compress_type=zipfile.ZIP_DEFLATED)
+            for entry, fmu in files.items():
+                if entry not in zf.namelist():
+                    # an FMU is a zip already: stored, not compressed again
+                    zf.write(fmu, entry, compress_type=zipfile.ZIP_STORED)
+        tmp.replace(path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise CosimError(f"cannot write SSP file {path}: {exc.strerror or exc}") from None
+
+
+# ---------------------------------------------------------------- import
+
+def read_ssd(path):
+    """(root element of SystemStructure.ssd, open ZipFile) of an .ssp; CosimError if it is
+    not one."""
+    path = Path(path)
+    if not path.is_file():
+        raise CosimError(f"SSP file not found: {path}")
+    if not zipfile.is_zipfile(path):
+        raise CosimError(f"{path} is not an SSP package: not a zip archive")
+    archive = zipfile.ZipFile(path)
+    if SSD_NAME not in archive.namelist():
+        archive.close()
+        raise CosimError(f"{path} is not an SSP package: it has no {SSD_NAME} at its root")
+    try:
+        root = ET.fromstring(archive.read(SSD_NAME))
+    except ET.ParseError as exc:
+        archive.close()
+        raise CosimError(f"{path}: {SSD_NAME} is not well-formed XML: {exc}") from None
+    if root.tag != q("ssd:SystemStructureDescription"):
+        archive.close()
+        raise CosimError(f"{path}: {SSD_NAME} is not an SSP system structure description "
+                         f"(root element {root.tag}, expected ssd:SystemStructureDescription "
+                         f"in namespace {NS['ssd']})")
+    if root.get("version") not in READ_VERSIONS:
+        archive.close()
+        raise CosimError(f"{path}: SSP version {root.get('version')!r} is not supported "
+                         f"(expected one of {', '.join(READ_VERSIONS)})")
+    return root, archive
+
+
+def load_ssp(path, cache=None):
+    """The System of an .ssp: its FMUs (extracted into a cache folder kept per archive
+    content), connections, parameter values, and Gauss-Seidel order (document order of the
+    components)."""
+    path = Path(path)
+    root, archive = read_ssd(path)
+    with archive:
+        system_node = root.find(q("ssd:System"))
+        if system_node is None:
+            raise CosimError(f"{path}: {SSD_NAME} has no ssd:System")
+        where = f"SSP {path}"
+        if system_node.find(q("ssd:ParameterBindings")) is not None:
+            raise CosimError(f"{where}: parameter bindings on the system are not supported; "
+                             "bind parameters to its components")
+        elements = system_node.find(q("ssd:Elements"))
+        components = [] if elements is None else list(elements)
+        for node in components:
+            if node.tag != q("ssd:Component"):
+                raise CosimError(f"{where}: element {node.get('name')!r} is a "
+                                 f"{local_name(node.tag)}; only FMU components are supported "
+                                 "(no nested systems)")
+        if not components:
+            raise CosimError(f"{where}: the system has no components")
+        folder = extract_folder(path, cache)
+        fmus, connectors, parameters = {}, {}, {}
+        for node in components:
+            name = node.get("name")
+            if not name or name in fmus:
+                raise CosimError(f"{where}: component names must be given and unique: {name!r}")
+            if node.get("type", FMU_TYPE) != FMU_TYPE:
+                raise CosimError(f"{where}: component {name} is of type {node.get('type')!r}, "
+                                 f"not an FMU ({FMU_TYPE})")
+            fmus[name] = component_fmu(archive, node.get("source"), folder, f"{where}, "
+                                       f"component {name}")
+            connectors[name] = {c.get("name") for c in node.iterfind("ssd:Connectors/"
+                                                                     "ssd:Connector", NS)}
+            for var, value in component_parameters(archive, node, f"{where}, component {name}"):
+                parameters[(name, var)] = value
+        connections = [read_connection(c, connectors, where)
+                       for c in system_node.iterfind("ssd:Connections/ssd:Connection", NS)]
+    return System(fmus, connections, list(fmus), parameters)
+
+
+def local_name(tag):
+    return tag.rpartition("}")[2]
+
+
+def extract_folder(path, cache):
+    """A folder for this archive's FMUs: named by a hash of its bytes, so that a run of the
+    same file reuses it and an edited file gets a new one."""
+    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+    base = Path(cache) if cache else Path(tempfile.gettempdir()) / "t3nwr-ssp"
+    return base / digest
+
+
+def component_fmu(archive, source, folder, where):
+    """The FMU file of a component: an archive entry (relative to the .ssd, which is at the
+    root) extracted into `folder`, or a file: URI or absolute path outside the archive."""
+    if not source:
+        raise CosimError(f"{where}: no source attribute")
+    uri = urlparse(source)
+    if uri.scheme == "file":
+        return existing(Path(unquote(uri.path)), where)
+    if uri.scheme and len(uri.scheme) > 1:      # one letter: a Windows drive, not a scheme
+        raise CosimError(f"{where}: source {source!r}: only files in the package or file: "
+                         "URIs are supported")
+    if Path(source).is_absolute():
+        return existing(Path(source), where)
+    entry = PurePosixPath(unquote(source))
+    entry = PurePosixPath(os.path.normpath(str(entry)).replace(os.sep, "/"))
+    if str(entry) not in archive.namelist():
+        raise CosimError(f"{where}: source {source!r} is not in the package")
+    target = folder / entry
+    if not target.is_file():
+        # written under a temporary name and renamed: two runs may extract at once
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")
+        tmp.write_bytes(archive.read(str(entry)))
+        tmp.replace(target)
+    return target
+
+
+def existing(path, where):
+    if not path.is_file():
+        raise CosimError(f"{where}: FMU file not found: {path}")
+    return path
+
+
+def component_parameters(archive, node, where):
+    """[(variable, value), ...] of a component's parameter bindings, in document order (a
+    later binding overrides an earlier one, as SSP says)."""
+    out = []
+    for binding in node.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+        kind = binding.get("type", "application/x-ssp-parameter-set")
+        if kind != "application/x-ssp-parameter-set":
+            raise CosimError(f"{where}: parameter binding of type {kind!r} is not supported")
+        if binding.find(q("ssd:ParameterMapping")) is not None:
+            raise CosimError(f"{where}: parameter mappings are not supported")
+        parameter_set = binding.find("ssd:ParameterValues/ssv:ParameterSet", NS)
+        if parameter_set is None and binding.get("source"):
+            parameter_set = external_parameter_set(archive, binding, where)
+        if parameter_set is None:
+            continue
+        prefix = binding.get("prefix", "")
+        for parameter in parameter_set.iterfind("ssv:Parameters/ssv:Parameter", NS):
+            name = parameter.get("name", "")
+            if prefix and name.startswith(prefix):
+                name = name[len(prefix):]
+            out.append((name, parameter_value(parameter, f"{where}, parameter {name}")))
+    return out
+
+
+def external_parameter_set(archive, binding, where):
+    """The ssv:ParameterSet of a binding's .ssv file in the package."""
+    source = binding.get("source")
+    if binding.get("sourceBase", "SSD") != "SSD":
+        raise CosimError(f"{where}: parameter source {source!r}: only sourceBase='SSD' is "
+                         "supported")
+    entry = os.path.normpath(unquote(source)).replace(os.sep, "/")
+    if entry not in archive.namelist():
+        raise CosimError(f"{where}: parameter file {source!r} is not in the package")
+    try:
+        root = ET.fromstring(archive.read(entry))
+    except ET.ParseError as exc:
+        raise CosimError(f"{where}: parameter file {source!r} is not well-formed XML: "
+                         f"{exc}") from None
+    if root.tag != q("ssv:ParameterSet"):
+        raise CosimError(f"{where}: parameter file {source!r} is not an ssv:ParameterSet")
+    return root
+
+
+def parameter_value(parameter, where):
+    """An ssv:Parameter's value as the float our masters set (1.0 / 0.0 for a Boolean)."""
+    for kind in ("Real", "Integer", "Boolean"):
+        typed = parameter.find(q(f"ssv:{kind}"))
+        if typed is None:
+            continue
+        text = (typed.get("value") or "").strip()
+        try:
+            if kind == "Boolean":
+                if text not in ("true", "false", "1", "0"):
+                    raise ValueError
+                return 1.0 if text in ("true", "1") else 0.0
+            return float(int(text)) if kind == "Integer" else float(text)
+        except ValueError:
+            raise CosimError(f"{where}: {text!r} is not a valid {kind}") from None
+    kinds = [local_name(child.tag) for child in parameter]
+    raise CosimError(f"{where}: only Real, Integer and Boolean values are supported, not "
+                     f"{', '.join(kinds) or 'none'}")
+
+
+def read_connection(node, connectors, where):
+    start, end = node.get("startElement"), node.get("endElement")
+    role = (f"{where}: connection {start}.{node.get('startConnector')} -> "
+            f"{end}.{node.get('endConnector')}")
+    if not start or not end:
+        raise CosimError(f"{role}: connections to the system's own connectors are not "
+                         "supported")
+    for element, connector in ((start, node.get("startConnector")),
+                               (end, node.get("endConnector"))):
+        if element not in connectors:
+            raise CosimError(f"{role}: no component {element!r}")
+        if connectors[element] and connector not in connectors[element]:
+            raise CosimError(f"{role}: component {element} declares no connector {connector!r}")
+    if any(local_name(child.tag) not in ("ConnectionGeometry", "Annotations")
+           for child in node):
+        raise CosimError(f"{role}: connection transformations are not supported")
+    return (start, node.get("startConnector")), (end, node.get("endConnector"))
+
+
+def default_experiment(path):
+    """(stop, step) of an .ssp's DefaultExperiment; either is None when it does not say
+    (the step is read from the Open Simulation Platform's FixedStepAlgorithm annotation)."""
+    root, archive = read_ssd(path)
+    archive.close()
+    experiment = root.find(q("ssd:DefaultExperiment"))
+    if experiment is None:
+        return None, None
+    stop = experiment.get("stopTime")
+    step = None
+    for annotation in experiment.iterfind("ssd:Annotations/ssc:Annotation", NS):
+        algorithm = annotation.find("osp:Algorithm/osp:FixedStepAlgorithm", NS)
+        if annotation.get("type") == OSP_ANNOTATION and algorithm is not None:
+            step = algorithm.get("baseStepSize")
+    try:
+        return (None if stop is None else float(stop)), (None if step is None else float(step))
+    except ValueError:
+        raise CosimError(f"SSP {path}: DefaultExperiment stopTime {stop!r} or baseStepSize "
+                         f"{step!r} is not a number") from None
