@@ -1,5 +1,6 @@
 """A co-simulation system as data: which FMUs, how outputs wire to inputs, the Gauss-Seidel
-order and per-FMU parameters, read from a small TOML file (harness/configs/paper.toml)."""
+order and per-FMU parameters, read from a small TOML file (harness/configs/paper.toml) or an
+SSP package (harness/ssp.py)."""
 from dataclasses import dataclass, field
 from pathlib import Path
 import tomllib
@@ -28,8 +29,13 @@ def split_name(text, role):
 
 def load_config(path=PAPER_CONFIG, dist=DIST):
     """Read a system file; FMU paths without a folder are resolved in `dist`, and our own FMUs
-    are built there first when missing or stale."""
+    are built there first when missing or stale.  An .ssp package is read by harness.ssp
+    (its FMUs are those it holds)."""
     path = Path(path)
+    if path.suffix.lower() == ".ssp":
+        from harness.ssp import load_ssp
+
+        return load_ssp(path)
     try:
         data = tomllib.loads(path.read_text())
     except OSError as exc:

@@ -1,13 +1,16 @@
 """Co-simulate the paper's case study and print the RMSE table beside the paper's Table 2.
 
-    python harness/cosim.py [--engine fmpy|reference] [--master gauss-seidel|jacobi]
-                            [--config FILE.toml] [--controller MODEL] [--stop S] [--step H]
-                            [--out DIR]
-                            [--set fmu.var=value ...] [--no-plots]
+    python harness/cosim.py [--engine fmpy|reference|libcosim] [--master gauss-seidel|jacobi]
+                            [--config FILE.toml|FILE.ssp] [--controller MODEL] [--stop S]
+                            [--step H] [--out DIR] [--set fmu.var=value ...] [--no-plots]
+                            [--export-ssp FILE.ssp]
 
 engine fmpy (default): the controller and plant FMUs (built into dist/ when missing or stale)
-co-simulated by our master on fmpy's FMI 2.0 API; engine reference: the same mathematics in one
-process, integrated by RK4 with continuous coupling.
+co-simulated by our master on fmpy's FMI 2.0 API; engine libcosim: the same FMUs co-simulated
+by the Open Simulation Platform's libcosim (harness/libcosim_engine.py); engine reference: the
+same mathematics in one process, integrated by RK4 with continuous coupling.  --export-ssp
+writes the system that would run (config, --controller, --set, --stop, --step) as an SSP 1.0
+package and exits without running it; --config FILE.ssp runs one.
 """
 import argparse
 import math
@@ -24,7 +27,8 @@ from harness.master import MASTERS, CosimError, Master, run_and_exit, steps_for 
 from harness.results import ResultWriter, rmse_table  # noqa: E402
 from t3nwr.simulate import PAPER_TABLE2  # noqa: E402
 
-ENGINES = ("fmpy", "reference")
+ENGINES = ("fmpy", "reference", "libcosim")
+FMU_ENGINES = ("fmpy", "libcosim")      # the engines that run the system's FMUs
 
 
 def parse_set(items):
@@ -123,20 +127,36 @@ def controller_fmu(model, system):
     return path
 
 
-def run_fmpy(args, settings, info):
+def fmu_system(args):
+    """The system the FMU engines run: the config's, with --controller swapped in."""
+    system = load_config(args.config)
+    if args.controller:
+        system.fmus["controller"] = controller_fmu(args.controller, system)
+    return system
+
+
+def run_fmus(args, settings, info):
+    """The system's FMUs under our master (engine fmpy) or libcosim (engine libcosim)."""
     try:
         steps_for(args.stop, args.step)
-        system = load_config(args.config)
-        if args.controller:
-            system.fmus["controller"] = controller_fmu(args.controller, system)
-        master = Master(system, args.master)
+        system = fmu_system(args)
+        if args.engine == "libcosim":
+            from harness.libcosim_engine import LibcosimEngine
+
+            master = LibcosimEngine(system, args.step, args.stop)
+        else:
+            master = Master(system, args.master)
     except CosimError as exc:
         raise SystemExit(f"error: {exc}") from None
-    ended = "completed"
+    ended, algorithm = "completed", getattr(master, "algorithm", args.master)
     try:
         master.initialise(args.stop, {**system.parameters, **settings})
-        writer = ResultWriter(args.out, master.columns, error_columns(master.columns),
-                              {**info, "config": str(Path(args.config).resolve()),
+        # an engine that measures the tracking errors itself (libcosim) gives the RMSE
+        tracking = getattr(master, "measures_tracking", False)
+        errors = [] if tracking else error_columns(master.columns)
+        writer = ResultWriter(args.out, master.columns, errors,
+                              {**info, "master": algorithm,
+                               "config": str(Path(args.config).resolve()),
                                "fmus": {n: str(p) for n, p in system.fmus.items()}})
         interrupt = catch_ctrl_c()
         try:
@@ -151,44 +171,90 @@ def run_fmpy(args, settings, info):
         raise SystemExit(f"error: {exc}") from None
     finally:
         master.free()
-    return writer, {"master": args.master, "wall_s": master.wall_s, "ended": ended}
+    result = {"master": algorithm, "wall_s": master.wall_s, "ended": ended}
+    if tracking:
+        result.update(master.tracking_rmse())
+    return writer, result
+
+
+def export_ssp(args, settings):
+    """--export-ssp: write the system that would run, say where, and run nothing."""
+    from harness import ssp
+
+    if args.engine not in FMU_ENGINES:
+        raise SystemExit(f"error: --export-ssp needs an FMU engine ({', '.join(FMU_ENGINES)}), "
+                         f"not --engine {args.engine}")
+    try:
+        steps_for(args.stop, args.step)
+        path = ssp.export_ssp(fmu_system(args), settings, args.export_ssp, args.stop, args.step)
+    except CosimError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    print(f"wrote {path} (SSP 1.0: {args.stop:g} s at {args.step:g} s; run it with "
+          f"python harness/cosim.py --config {path})")
+    return 0
+
+
+def experiment_defaults(args):
+    """--stop and --step when not given: the .ssp's DefaultExperiment, else 20 s at 1e-3 s."""
+    stop = step = None
+    if Path(args.config).suffix.lower() == ".ssp":
+        from harness.ssp import default_experiment
+
+        try:
+            stop, step = default_experiment(args.config)
+        except CosimError as exc:
+            raise SystemExit(f"error: {exc}") from None
+    if args.stop is None:
+        args.stop = stop if stop is not None else 20.0
+    if args.step is None:
+        args.step = step if step is not None else 1e-3
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--engine", choices=ENGINES, default="fmpy",
-                    help="fmpy: the FMUs under our master (default); reference: one process, RK4")
+                    help="fmpy: the FMUs under our master (default); libcosim: the FMUs under "
+                         "libcosim's fixed-step algorithm; reference: one process, RK4")
     ap.add_argument("--master", choices=MASTERS, default="gauss-seidel",
                     help="co-simulation master of the fmpy engine (default gauss-seidel)")
     ap.add_argument("--config", default=str(PAPER_CONFIG),
-                    help="system file: FMUs, connections, order, parameters (default: the paper's loop)")
+                    help="system file: FMUs, connections, order, parameters, as TOML or an SSP "
+                         "package (default: the paper's loop)")
     ap.add_argument("--controller", metavar="MODEL",
                     help="swap in another controller FMU of the project by name: "
                          "T3Controller (default), SMCController, MPCController, T3FLCController")
-    ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
-    ap.add_argument("--step", type=float, default=1e-3, help="communication step [s] (default 1e-3)")
+    ap.add_argument("--stop", type=float,
+                    help="stop time [s] (default: an .ssp's DefaultExperiment, else 20)")
+    ap.add_argument("--step", type=float,
+                    help="communication step [s] (default: an .ssp's DefaultExperiment, "
+                         "else 1e-3)")
     ap.add_argument("--out", default="out", help="output folder (default out/)")
     ap.add_argument("--set", action="append", default=[], metavar="FMU.VAR=VALUE",
                     help="set a parameter or start value, e.g. plant.disturbance_scale=2")
     ap.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ap.add_argument("--export-ssp", metavar="FILE.ssp",
+                    help="write the system that would run as an SSP 1.0 package and exit "
+                         "without running it")
     args = ap.parse_args(argv)
+    experiment_defaults(args)
     if not (args.step > 0 and math.isfinite(args.step)):
         ap.error(f"--step {args.step}: must be a positive finite number")
     if not (args.stop > 0 and math.isfinite(args.stop)):
         ap.error(f"--stop {args.stop}: must be a positive finite number")
     settings = parse_set(args.set)
-    if args.controller and args.engine != "fmpy":
-        ap.error("--controller needs --engine fmpy (the reference engine runs T3Controller)")
+    if args.controller and args.engine not in FMU_ENGINES:
+        ap.error("--controller needs an FMU engine (the reference engine runs T3Controller)")
+    if args.export_ssp:
+        return export_ssp(args, settings)
     # Ctrl-C before the run starts just ends the program, even where SIGINT was inherited
     # as ignored; during the run catch_ctrl_c() takes over and the files get finished.
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    run = run_fmpy if args.engine == "fmpy" else run_reference
+    run = run_fmus if args.engine in FMU_ENGINES else run_reference
     info = {"engine": args.engine, "master": args.master, "step": args.step, "stop": args.stop,
             "settings": {f"{f}.{v}": x for (f, v), x in settings.items()}}
     writer, result = run(args, settings, info)
-    metrics = writer.close({"master": result["master"], "steps": max(writer.rows - 1, 0),
-                            "wall_s": result["wall_s"], "ended": result["ended"]})
+    metrics = writer.close({**result, "steps": max(writer.rows - 1, 0)})
     ended = result["ended"]
     print(rmse_table(metrics["rmse"], PAPER_TABLE2))
     if (args.stop, args.step) != (20.0, 1e-3):

@@ -16,7 +16,8 @@ by their prefix, so the prefixes `ssd:`, `ssc:`, `ssv:` and `osp:` are part of t
   by itself; ecos applies a set named on its command line: `--parameterSet default`);
 * an `ssd:Connection` per connection;
 * `ssd:DefaultExperiment startTime="0" stopTime=...` with the communication step in the Open
-  Simulation Platform's annotation (`osp:FixedStepAlgorithm baseStepSize`), which libcosim reads.
+  Simulation Platform's annotation (`osp:FixedStepAlgorithm baseStepSize`, and
+  `numWorkerThreads="1"`), which libcosim reads.
 
 The Gauss-Seidel order of our master is the order of the `ssd:Component` elements in the
 `ssd:Elements` of the system: we write them in `system.order`, and read them back in document
@@ -90,6 +91,7 @@ def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
             raise CosimError(f"setting {fmu}.{var}: FMU {fmu} has no parameter or input "
                              f"named {var!r}")
         by_fmu[fmu][var] = (variable.type, value)
+    check_connections(system, descriptions)
     sources = resource_names(system.fmus)
     root = ET.Element(q("ssd:SystemStructureDescription"), {
         "version": "1.0", "name": "t3nwr",
@@ -126,13 +128,32 @@ def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
                                {"startTime": "0.0", "stopTime": number(stop)})
     annotation = ET.SubElement(ET.SubElement(experiment, q("ssd:Annotations")),
                                q("ssc:Annotation"), {"type": OSP_ANNOTATION})
-    ET.SubElement(ET.SubElement(annotation, q("osp:Algorithm")),
-                  q("osp:FixedStepAlgorithm"), {"baseStepSize": number(step)})
+    # one worker thread: our FMUs run Python, whose lock lets one step at a time, and two
+    # threads contending for it made libcosim's loop 25 % slower here
+    ET.SubElement(ET.SubElement(annotation, q("osp:Algorithm")), q("osp:FixedStepAlgorithm"),
+                  {"baseStepSize": number(step), "numWorkerThreads": "1"})
     ET.indent(root)
     ssd = ('<?xml version="1.0" encoding="UTF-8"?>\n'
            + ET.tostring(root, encoding="unicode")).encode()
     write_package(path, ssd, {sources[name]: fmu for name, fmu in system.fmus.items()})
     return path
+
+
+def check_connections(system, descriptions):
+    """Each connection from an output to an input of the same type, as SSP tools expect."""
+    for (sf, sv), (df, dv) in system.connections:
+        role = f"connection {sf}.{sv} -> {df}.{dv}"
+        kinds = []
+        for fmu, var, causality in ((sf, sv, "output"), (df, dv, "input")):
+            if fmu not in descriptions:
+                raise CosimError(f"{role}: no FMU {fmu!r}; the system has "
+                                 f"{', '.join(descriptions)}")
+            v = {x.name: x for x in descriptions[fmu].modelVariables}.get(var)
+            if v is None or v.causality != causality:
+                raise CosimError(f"{role}: FMU {fmu} has no {causality} {var!r}")
+            kinds.append(v.type)
+        if kinds[0] != kinds[1]:
+            raise CosimError(f"{role}: type mismatch, {kinds[0]} -> {kinds[1]}")
 
 
 def add_connector(parent, variable):
@@ -240,9 +261,9 @@ def read_ssd(path):
 
 
 def load_ssp(path, cache=None):
-    """The System of an .ssp: its FMUs (extracted into a cache folder kept per archive
-    content), connections, parameter values, and Gauss-Seidel order (document order of the
-    components)."""
+    """The System of an .ssp: its FMUs (extracted into `cache`, by default a folder in the
+    temporary directory kept per FMU content), connections, parameter values, and the
+    Gauss-Seidel order (document order of the components)."""
     path = Path(path)
     root, archive = read_ssd(path)
     with archive:
@@ -262,7 +283,7 @@ def load_ssp(path, cache=None):
                                  "(no nested systems)")
         if not components:
             raise CosimError(f"{where}: the system has no components")
-        folder = extract_folder(path, cache)
+        folder = extract_folder(cache)
         fmus, connectors, parameters = {}, {}, {}
         for node in components:
             name = node.get("name")
@@ -286,12 +307,10 @@ def local_name(tag):
     return tag.rpartition("}")[2]
 
 
-def extract_folder(path, cache):
-    """A folder for this archive's FMUs: named by a hash of its bytes, so that a run of the
-    same file reuses it and an edited file gets a new one."""
-    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
-    base = Path(cache) if cache else Path(tempfile.gettempdir()) / "t3nwr-ssp"
-    return base / digest
+def extract_folder(cache):
+    """Where the FMUs of packages are extracted: one file per FMU content (a hash of its
+    bytes), so that every run and every package with the same FMU reuses it."""
+    return Path(cache) if cache else Path(tempfile.gettempdir()) / "t3nwr-ssp"
 
 
 def component_fmu(archive, source, folder, where):
@@ -307,16 +326,16 @@ def component_fmu(archive, source, folder, where):
                          "URIs are supported")
     if Path(source).is_absolute():
         return existing(Path(source), where)
-    entry = PurePosixPath(unquote(source))
-    entry = PurePosixPath(os.path.normpath(str(entry)).replace(os.sep, "/"))
-    if str(entry) not in archive.namelist():
+    entry = os.path.normpath(unquote(source)).replace(os.sep, "/")
+    if entry not in archive.namelist():
         raise CosimError(f"{where}: source {source!r} is not in the package")
-    target = folder / entry
+    data = archive.read(entry)
+    target = folder / hashlib.sha256(data).hexdigest()[:16] / PurePosixPath(entry).name
     if not target.is_file():
         # written under a temporary name and renamed: two runs may extract at once
         target.parent.mkdir(parents=True, exist_ok=True)
         tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")
-        tmp.write_bytes(archive.read(str(entry)))
+        tmp.write_bytes(data)
         tmp.replace(target)
     return target
 

@@ -1,0 +1,243 @@
+"""The libcosim engine: the same system co-simulated by the Open Simulation Platform's
+libcosim (through libcosimpy), with its fixed-step algorithm, behind the interface of our
+Master (harness/master.py), so that harness/cosim.py writes the same results files.
+
+    engine = LibcosimEngine(system, step, ssp=None)
+    engine.initialise(stop, settings); engine.run(stop, step, on_row, progress, should_stop)
+
+The execution is built from an .ssp by libcosim's own SSP loader when the system was read
+from one (`ssp=path`), otherwise slave by slave from the system's FMUs and connections.
+Either way the system's parameters and the settings are then set as initial values, so an
+.ssp runs with the values our masters would use (libcosim applies the package's first
+parameter set of each component by itself too; the values are the same).
+
+Coupling (libcosim's fixed_step_algorithm): at every communication point all FMUs step from
+t with the inputs transferred from the outputs of t, in parallel on a thread pool, then every
+connection is transferred once.  That is a Jacobi scheme, with no delay beyond it: the plant
+steps with u(t), the controller with x(t), as in our `--master jacobi`.  Before the first step
+it transfers every connection once per FMU in initialisation mode and once after it, so the
+controller starts from the plant's x(0).
+
+Rows come from a time-series observer of every output, read after each batch of steps; the
+row of t = 0 is the observer's sample at initialisation.  wall_s covers the calls that step
+the execution and read the samples, not the rows' writing.
+"""
+import contextlib
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+from harness.master import CosimError, steps_for
+
+ALGORITHM = "libcosim-fixed-step"
+BATCH = 100             # steps per execution.step() call: rows and Ctrl-C come between them
+_KEPT = []              # executions are never destroyed, see free()
+
+
+def tracked_pairs(columns):
+    """[(index of plant.x_i, index of controller.x_id), ...] for i = 1..3, or None."""
+    pairs = [(f"plant.x{i}", f"controller.x{i}d") for i in (1, 2, 3)]
+    if all(a in columns and b in columns for a, b in pairs):
+        return [(columns.index(a), columns.index(b)) for a, b in pairs]
+    return None
+
+
+def libcosim():
+    """libcosimpy's modules, imported on first use (a core dependency, but a large library)."""
+    from libcosimpy import CosimEnums, CosimLogging
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy._internal import get_last_error_message
+
+    CosimLogging.log_output_level(CosimLogging.CosimLogLevel.WARNING)
+    return CosimExecution, CosimObserver, CosimEnums, get_last_error_message
+
+
+@contextlib.contextmanager
+def private_tmpdir(folder):
+    """libcosim extracts every FMU into a folder of the temporary directory and removes it
+    only when the execution is destroyed, which ours never is: point TMPDIR at a folder of
+    our own for as long as it extracts, so that free() can remove what it left."""
+    before = os.environ.get("TMPDIR")
+    os.environ["TMPDIR"] = str(folder)
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("TMPDIR", None)
+        else:
+            os.environ["TMPDIR"] = before
+
+
+class LibcosimEngine:
+    algorithm = ALGORITHM
+
+    def __init__(self, system, step, stop):
+        from fmpy import read_model_description
+        from harness.ssp import export_ssp
+
+        execution_cls, observer_cls, enums, last_error = libcosim()
+        self.enums, self.last_error = enums, last_error
+        self.system, self.step_size = system, step
+        self.wall_s, self.interrupted = 0.0, False
+        self.variables = {}
+        for name, path in system.fmus.items():
+            try:
+                md = read_model_description(str(path))
+            except Exception as exc:        # noqa: BLE001 -- fmpy raises many kinds here
+                raise CosimError(f"FMU {name} ({path}) is not a valid FMU: {exc}") from None
+            self.variables[name] = {v.name: v for v in md.modelVariables}
+        self.outputs = [(name, v) for name, vs in self.variables.items()
+                        for v in vs.values() if v.causality == "output"]
+        self.columns = [f"{name}.{v.name}" for name, v in self.outputs]
+        self.tracked = tracked_pairs(self.columns)
+        self.measures_tracking = self.tracked is not None
+        self._squares, self._rows = [0.0, 0.0, 0.0], 0
+        if abs(round(step * 1e9) - step * 1e9) > 1e-6 * step * 1e9:
+            raise CosimError(f"step {step} s is not a whole number of nanoseconds (libcosim's "
+                             "time unit)")
+        self.tmp = Path(tempfile.mkdtemp(prefix="t3nwr-libcosim-"))
+        try:
+            ssp = export_ssp(system, {}, self.tmp / "system.ssp", stop, step)
+            with private_tmpdir(self.tmp):
+                self.execution = execution_cls.from_ssp_file(str(ssp))
+        except AssertionError:
+            self.free()
+            raise CosimError(f"libcosim could not load the system: {last_error()}") from None
+        except Exception:
+            self.free()
+            raise
+        _KEPT.append(self.execution)
+        self.index = {name: self.execution.slave_index_from_instance_name(name)
+                      for name in system.fmus}
+        self.observer = observer_cls.create_time_series()
+        self.execution.add_observer(self.observer)
+        for name, v in self.outputs:
+            self.observer.start_time_series(self.index[name], v.valueReference,
+                                            enums.CosimVariableType.REAL)
+
+    def variable(self, fmu, var, causalities, role):
+        """The model variable fmu.var, checked to have one of `causalities`."""
+        if fmu not in self.variables:
+            raise CosimError(f"{role}: no FMU {fmu!r}; the system has "
+                             f"{', '.join(self.variables)}")
+        v = self.variables[fmu].get(var)
+        if v is None or v.causality not in causalities:
+            usable = sorted(n for n, x in self.variables[fmu].items()
+                            if x.causality in causalities)
+            raise CosimError(f"{role}: FMU {fmu} has no {' or '.join(causalities)} {var!r}; "
+                             f"its {' and '.join(c + 's' for c in causalities)} are "
+                             + ", ".join(usable))
+        return v
+
+    def initialise(self, stop, settings):
+        """Parameters and start values ({(fmu, var): value}) as libcosim initial values,
+        which it sets before initialisation mode."""
+        setters = {"Real": (self.execution.real_initial_value, float),
+                   "Integer": (self.execution.integer_initial_value, int),
+                   "Boolean": (self.execution.boolean_initial_value, bool)}
+        for (fmu, var), value in settings.items():
+            v = self.variable(fmu, var, ("parameter", "input"), f"setting {fmu}.{var}")
+            if v.type not in setters:
+                raise CosimError(f"setting {fmu}.{var}: type {v.type} is not supported")
+            setter, kind = setters[v.type]
+            if kind is not float and float(value) != int(value):
+                raise CosimError(f"setting {fmu}.{var}: {value} is not a valid {v.type}")
+            if not setter(self.index[fmu], v.valueReference, kind(value)):
+                raise CosimError(f"setting {fmu}.{var}: libcosim refused it: "
+                                 f"{self.last_error()}")
+
+    def run(self, stop, step, on_row, progress=None, should_stop=None):
+        """Step from 0 to stop in batches; on_row(t, values) gets every communication point.
+        A failed step raises CosimError after the rows up to the last completed step."""
+        if step != self.step_size:
+            raise CosimError(f"the execution was built for steps of {self.step_size} s")
+        n = steps_for(stop, step)
+        io_s, start = 0.0, time.perf_counter()
+        next_row = 0            # the step number of the first row not passed on yet
+        try:
+            done = 0
+            while done < n:
+                if should_stop is not None and should_stop():
+                    self.interrupted = True
+                    break
+                batch = min(BATCH, n - done)
+                ok = self.execution.step(batch)
+                # after a failed step the observer holds the steps completed before it
+                rows = self._samples(next_row, done + batch)
+                if ok:
+                    done += batch
+                t_io = time.perf_counter()
+                for k, values in rows:
+                    self._track(values)
+                    on_row(k * step, values)
+                next_row += len(rows)
+                if progress is not None:
+                    progress(done, n)
+                io_s += time.perf_counter() - t_io
+                if not ok:
+                    raise self._step_error()
+        finally:
+            self.wall_s = time.perf_counter() - start - io_s
+        return self.wall_s
+
+    def _samples(self, first, last):
+        """[(step number, [every output's value]), ...] for the steps first..last that the
+        observer holds.  Rows are matched by the step numbers it returns, not by position
+        (libcosimpy 0.0.6 drops a sample from a read that starts at step 0)."""
+        if last < first:
+            return []
+        columns, steps = [], None
+        for name, v in self.outputs:
+            _, numbers, values = self.observer.time_series_real_samples(
+                self.index[name], v.valueReference, from_step=first,
+                sample_count=last - first + 1)
+            columns.append(dict(zip(numbers, values)))
+            steps = set(numbers) if steps is None else steps & set(numbers)
+        ordered = sorted(k for k in steps or () if k >= first)
+        # only a gapless run of steps from `first`: a later read fills what is missing
+        rows = []
+        for k in ordered:
+            if k != first + len(rows):
+                break
+            rows.append((k, [column[k] for column in columns]))
+        return rows
+
+    def _track(self, values):
+        if self.tracked:
+            for i, (x, xd) in enumerate(self.tracked):
+                self._squares[i] += (values[x] - values[xd]) ** 2
+            self._rows += 1
+
+    def tracking_rmse(self):
+        """{'rmse': {...}, 'rmse_of': why} of the tracking errors plant.x_i - controller.x_id
+        taken at one instant.  libcosim observes an output when its FMU's step ends, before
+        the inputs of the new instant are transferred, so an output that depends directly on
+        an input, like the controller's e_i = x_i - x_id, pairs the x of t - h with the x_id
+        of t; x and x_id are states and are observed at the same instant."""
+        if not self.tracked or not self._rows:
+            return {}
+        rmse = [(sq / self._rows) ** 0.5 for sq in self._squares]
+        return {"rmse": dict(zip(("x1e", "x2e", "x3e"), rmse)),
+                "rmse_of": "plant.x_i - controller.x_id at the same instant (libcosim observes "
+                           "direct-feedthrough outputs such as controller.e_i before the "
+                           "transfer of the new inputs: they pair the x of t - h with the "
+                           "x_id of t)"}
+
+    def _step_error(self):
+        """A CosimError naming the FMU whose step failed (libcosim says 'name: reason') and
+        the time the step started from."""
+        message = self.last_error().strip()
+        t = self.execution.status().current_time * 1e-9
+        failed = [name for name in self.system.fmus if message.startswith(f"{name}:")]
+        who = f"FMU {failed[0]}" if failed else "libcosim"
+        return CosimError(f"{who}: fmi2DoStep failed at t = {t:.6g} s (libcosim: "
+                          f"{' '.join(message.split())})")
+
+    def free(self):
+        """Remove the FMUs libcosim extracted.  The execution itself is kept until the
+        process ends: destroying it unloads the FMUs' libraries, and pythonfmu 0.7's native
+        layer does not survive being unloaded in a running host (docs/fmi-notes.md)."""
+        shutil.rmtree(self.tmp, ignore_errors=True)
