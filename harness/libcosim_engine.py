@@ -23,6 +23,7 @@ row of t = 0 is the observer's sample at initialisation.  wall_s covers the call
 the execution and read the samples, not the rows' writing.
 """
 import contextlib
+import ctypes
 import os
 import shutil
 import tempfile
@@ -42,6 +43,18 @@ def tracked_pairs(columns):
     if all(a in columns and b in columns for a, b in pairs):
         return [(columns.index(a), columns.index(b)) for a, b in pairs]
     return None
+
+
+def samples_function():
+    """libcosimc's cosim_observer_slave_get_real_samples, as a ctypes function of our own."""
+    from libcosimpy._internal import libcosimc
+
+    function = libcosimc()["cosim_observer_slave_get_real_samples"]
+    function.restype = ctypes.c_int64
+    function.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_uint32, ctypes.c_int64,
+                         ctypes.c_size_t, ctypes.POINTER(ctypes.c_double),
+                         ctypes.POINTER(ctypes.c_int64), ctypes.POINTER(ctypes.c_int64)]
+    return function
 
 
 def libcosim():
@@ -112,7 +125,9 @@ class LibcosimEngine:
         _KEPT.append(self.execution)
         self.index = {name: self.execution.slave_index_from_instance_name(name)
                       for name in system.fmus}
-        self.observer = observer_cls.create_time_series()
+        self._get_real_samples = samples_function()
+        # a bounded buffer: it holds the batches not read yet, and reading stays cheap
+        self.observer = observer_cls.create_time_series(buffer_size=10 * BATCH)
         self.execution.add_observer(self.observer)
         for name, v in self.outputs:
             self.observer.start_time_series(self.index[name], v.valueReference,
@@ -185,15 +200,13 @@ class LibcosimEngine:
 
     def _samples(self, first, last):
         """[(step number, [every output's value]), ...] for the steps first..last that the
-        observer holds.  Rows are matched by the step numbers it returns, not by position
-        (libcosimpy 0.0.6 drops a sample from a read that starts at step 0)."""
+        observer holds, matched by the step numbers it returns."""
         if last < first:
             return []
         columns, steps = [], None
         for name, v in self.outputs:
-            _, numbers, values = self.observer.time_series_real_samples(
-                self.index[name], v.valueReference, from_step=first,
-                sample_count=last - first + 1)
+            numbers, values = self.read_samples(self.index[name], v.valueReference, first,
+                                                last - first + 1)
             columns.append(dict(zip(numbers, values)))
             steps = set(numbers) if steps is None else steps & set(numbers)
         ordered = sorted(k for k in steps or () if k >= first)
@@ -205,10 +218,24 @@ class LibcosimEngine:
             rows.append((k, [column[k] for column in columns]))
         return rows
 
+    def read_samples(self, slave, reference, first, count):
+        """(step numbers, values) of one Real variable from step `first` on, at most `count`,
+        from libcosimc directly: libcosimpy 0.0.6 counts the samples it got by the step
+        numbers that are not 0, so it drops the sample of step 0."""
+        values = (ctypes.c_double * count)()
+        numbers = (ctypes.c_int64 * count)()
+        times = (ctypes.c_int64 * count)()
+        got = self._get_real_samples(self.observer.ptr(), slave, reference, first, count,
+                                     values, numbers, times)
+        if got < 0:
+            raise CosimError(f"libcosim's observer gave no samples: {self.last_error()}")
+        return numbers[:got], values[:got]
+
     def _track(self, values):
         if self.tracked:
             for i, (x, xd) in enumerate(self.tracked):
-                self._squares[i] += (values[x] - values[xd]) ** 2
+                error = values[x] - values[xd]
+                self._squares[i] += error * error       # inf, not OverflowError, if it diverges
             self._rows += 1
 
     def tracking_rmse(self):
@@ -229,12 +256,14 @@ class LibcosimEngine:
     def _step_error(self):
         """A CosimError naming the FMU whose step failed (libcosim says 'name: reason') and
         the time the step started from."""
-        message = self.last_error().strip()
+        message = " ".join(self.last_error().split())
         t = self.execution.status().current_time * 1e-9
-        failed = [name for name in self.system.fmus if message.startswith(f"{name}:")]
-        who = f"FMU {failed[0]}" if failed else "libcosim"
-        return CosimError(f"{who}: fmi2DoStep failed at t = {t:.6g} s (libcosim: "
-                          f"{' '.join(message.split())})")
+        failed = [name for name in self.system.fmus if f"{name}: " in message]
+        who = (f"FMU {' and '.join(sorted(failed, key=message.index))}" if failed
+               else "libcosim")
+        return CosimError(f"{who}: fmi2DoStep did not complete at t = {t:.6g} s (libcosim: "
+                          f"{message}; what the FMU logged, if anything, is in libcosim's log "
+                          "above)")
 
     def free(self):
         """Remove the FMUs libcosim extracted.  The execution itself is kept until the

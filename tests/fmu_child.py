@@ -397,9 +397,31 @@ def first_outputs(f):
     return [v.name for v in f.md.modelVariables if v.causality == "output"][:2]
 
 
+def case_libcosim_ssp(dist, ssp, steps):
+    """Open an .ssp with libcosim's own SSP loader (its step and parameters from the file, no
+    help from our harness), step it, and report what libcosim holds.  dist is unused."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.WARNING)
+    execution = CosimExecution.from_ssp_file(ssp)
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    slaves = {s.name.decode(): s.index for s in execution.slave_infos()}
+    refs = {name: {v.name.decode(): v.reference for v in execution.slave_variables(i)}
+            for name, i in slaves.items()}
+    ok = execution.step(int(steps))
+    values = {f"{name}.{var}": observer.last_real_values(slaves[name], [refs[name][var]])[0]
+              for name, var in (("plant", "x1"), ("controller", "u1"), ("controller", "x1d"))}
+    # the execution is not destroyed: that would unload pythonfmu's native layer
+    return {"ok": ok, "slaves": sorted(slaves), "time": execution.status().current_time * 1e-9,
+            "values": values}
+
+
 CASES = {"sensor_actuator": case_sensor_actuator, "instances": case_instances, "sequences": case_sequences, "rollback": case_rollback, "reset": case_reset, "two_instances": case_two_instances,
          "bad_inputs": case_bad_inputs, "initial_outputs": case_initial_outputs,
-         "loop": case_loop}
+         "loop": case_loop, "libcosim_ssp": case_libcosim_ssp}
 
 if __name__ == "__main__":
     case, dist, *rest = sys.argv[1:]
