@@ -2,25 +2,34 @@
 libcosim (through libcosimpy), with its fixed-step algorithm, behind the interface of our
 Master (harness/master.py), so that harness/cosim.py writes the same results files.
 
-    engine = LibcosimEngine(system, step, ssp=None)
+    engine = LibcosimEngine(system, step, stop)
     engine.initialise(stop, settings); engine.run(stop, step, on_row, progress, should_stop)
 
-The execution is built from an .ssp by libcosim's own SSP loader when the system was read
-from one (`ssp=path`), otherwise slave by slave from the system's FMUs and connections.
-Either way the system's parameters and the settings are then set as initial values, so an
-.ssp runs with the values our masters would use (libcosim applies the package's first
-parameter set of each component by itself too; the values are the same).
+Whatever the system was read from (a TOML config or an .ssp), libcosim gets it as an SSP
+package written by harness/ssp.py, loaded by libcosim's own SSP loader: that is also the
+package `--export-ssp` writes, so every libcosim run opens our SSP format without help.
+libcosim applies the package's parameter values itself; they and the settings (--set) are
+then given to it as initial values too, so a setting overrides the package as under our
+masters.
 
-Coupling (libcosim's fixed_step_algorithm): at every communication point all FMUs step from
-t with the inputs transferred from the outputs of t, in parallel on a thread pool, then every
-connection is transferred once.  That is a Jacobi scheme, with no delay beyond it: the plant
-steps with u(t), the controller with x(t), as in our `--master jacobi`.  Before the first step
-it transfers every connection once per FMU in initialisation mode and once after it, so the
-controller starts from the plant's x(0).
+Coupling (libcosim's fixed_step_algorithm): at every communication point every FMU steps
+from t with the inputs that hold the outputs of t (on a thread pool; one worker thread, see
+harness/ssp.py), then every connection is transferred once.  That is a Jacobi scheme with no
+further delay: the plant steps with u(t), the controller with x(t), as under our
+`--master jacobi`, whose trajectories it repeats to rounding (it passes doStep a time made
+from integer nanoseconds).  Before the first step it transfers every connection in
+initialisation mode and after it, so the controller starts from the plant's x(0).
+
+What it records differs: its observer samples an FMU's outputs when the FMU's step ends,
+before the transfer.  An output with direct feedthrough from an input (the controller's
+e_i = x_i - x_id, s, psi) is therefore recorded with the input of the previous point, x(t - h),
+where our masters set x(t) first.  results.csv holds what libcosim recorded; the RMSE in
+metrics.json is that of plant.x_i - controller.x_id, both states, at the same instant (for
+this loop our masters' e_i are exactly that; see tracking_rmse()).
 
 Rows come from a time-series observer of every output, read after each batch of steps; the
-row of t = 0 is the observer's sample at initialisation.  wall_s covers the calls that step
-the execution and read the samples, not the rows' writing.
+row of t = 0 is its sample at initialisation.  wall_s covers the calls that step the
+execution and read the samples, not the writing of the rows.
 """
 import contextlib
 import ctypes

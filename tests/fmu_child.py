@@ -404,7 +404,13 @@ def case_libcosim_ssp(dist, ssp, steps):
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 
+    import shutil
+    import tempfile
+
     log_output_level(CosimLogLevel.WARNING)
+    # libcosim extracts the package into the temporary directory and removes it only when the
+    # execution is destroyed, which this host never does: a folder of ours, removed below
+    os.environ["TMPDIR"] = tmp = tempfile.mkdtemp(prefix="fmu_child-libcosim-")
     execution = CosimExecution.from_ssp_file(ssp)
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
@@ -415,6 +421,7 @@ def case_libcosim_ssp(dist, ssp, steps):
     values = {f"{name}.{var}": observer.last_real_values(slaves[name], [refs[name][var]])[0]
               for name, var in (("plant", "x1"), ("controller", "u1"), ("controller", "x1d"))}
     # the execution is not destroyed: that would unload pythonfmu's native layer
+    shutil.rmtree(tmp, ignore_errors=True)
     return {"ok": ok, "slaves": sorted(slaves), "time": execution.status().current_time * 1e-9,
             "values": values}
 

@@ -51,7 +51,7 @@ def test_bad_step_is_refused(tmp_path):
     assert r.returncode != 0 and "--step" in r.stderr
 
 
-@pytest.mark.parametrize("engine", ["reference", "fmpy"])
+@pytest.mark.parametrize("engine", ["reference", "fmpy", "libcosim"])
 def test_ctrl_c_keeps_results_written_so_far(tmp_path, engine):
     import signal
     import time

@@ -92,7 +92,8 @@ def test_libcosim_differs_from_gauss_seidel_by_the_coupling_alone(paper_runs):
         gap = np.abs(lc[name] - gs[name])
         assert gap.max() < 10 * H and gap[late].max() < 1e-4, (name, gap.max())
         ours = np.abs(jac[name] - gs[name]).max()
-        assert gap.max() == pytest.approx(ours, rel=1e-6, abs=1e-9), name
+        rounding = 1e-9 * np.abs(gs[name]).max()        # as in the test above
+        assert gap.max() == pytest.approx(ours, abs=rounding), name
 
 
 def test_libcosim_rmse_within_2_percent_and_late_errors_small(paper_runs):
