@@ -101,7 +101,7 @@ class LibcosimEngine:
         from harness.ssp import export_ssp
 
         execution_cls, observer_cls, enums, last_error = libcosim()
-        self.enums, self.last_error = enums, last_error
+        self.last_error = last_error
         self.system, self.step_size = system, step
         self.wall_s, self.interrupted = 0.0, False
         self.variables = {}

@@ -90,6 +90,8 @@ def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
         if variable is None or variable.causality not in ("parameter", "input"):
             raise CosimError(f"setting {fmu}.{var}: FMU {fmu} has no parameter or input "
                              f"named {var!r}")
+        if variable.type in ("Integer", "Boolean") and float(value) != int(value):
+            raise CosimError(f"setting {fmu}.{var}: {value} is not a valid {variable.type}")
         by_fmu[fmu][var] = (variable.type, value)
     check_connections(system, descriptions)
     sources = resource_names(system.fmus)
