@@ -20,7 +20,15 @@ further delay: the plant steps with u(t), the controller with x(t), as under our
 from integer nanoseconds).  Before the first step it transfers every connection in
 initialisation mode and after it, so the controller starts from the plant's x(0).
 
-What it records differs: its observer samples an FMU's outputs when the FMU's step ends,
+It reads an FMU's outputs only after its doStep, in no feedthrough order: an FMU whose output
+follows its input at once (Sensor.fmu, Actuator.fmu) passes the value on one step late, a
+delay our masters do not add (they propagate through such FMUs within the step).  The paper's
+loop has none (the controller's u does not feed through from x); with the sensor and actuator
+of harness/configs/sensor_actuator.toml the loop gets 2 ms of delay and stops tracking (late
+|x3e| up to 6.4 between 10 and 12 s), as the robustness table predicts for a delayed
+measurement.
+
+What it records differs too: its observer samples an FMU's outputs when the FMU's step ends,
 before the transfer.  An output with direct feedthrough from an input (the controller's
 e_i = x_i - x_id, s, psi) is therefore recorded with the input of the previous point, x(t - h),
 where our masters set x(t) first.  results.csv holds what libcosim recorded; the RMSE in

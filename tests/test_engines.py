@@ -122,6 +122,24 @@ def test_libcosim_observes_feedthrough_outputs_before_the_transfer(paper_runs):
         assert np.array_equal(gs[f"controller.e{i}"], gs[f"plant.x{i}"] - gs[f"controller.x{i}d"])
 
 
+def test_libcosim_passes_a_feedthrough_fmu_on_one_step_late(tmp_path):
+    """libcosim reads outputs only after doStep and has no feedthrough order: an FMU whose
+    output follows its input at once (the Sensor) hands the controller the plant's x of the
+    previous point, a one-step delay our masters do not add (they propagate through it in
+    feedthrough order).  Its measurement y(t) is x(t - h) under libcosim, x(t) under ours."""
+    config = ROOT / "harness" / "configs" / "sensor_actuator.toml"
+    runs = {}
+    for engine, args in {"libcosim": ("--engine", "libcosim"),
+                         "jacobi": ("--engine", "fmpy", "--master", "jacobi")}.items():
+        r = cosim(*args, "--config", config, "--stop", "0.1", "--out", tmp_path / engine)
+        assert r.returncode == 0, r.stderr[-3000:]
+        runs[engine] = results(tmp_path / engine)
+    for i in (1, 2, 3):
+        lc, jac = runs["libcosim"], runs["jacobi"]
+        assert np.array_equal(lc[f"sensor.y{i}"][1:], lc[f"plant.x{i}"][:-1])
+        assert np.array_equal(jac[f"sensor.y{i}"], jac[f"plant.x{i}"])
+
+
 # ---------------------------------------------------------------- SSP
 
 SETTINGS = ("--set", "plant.x1_start=3", "--set", "controller.use_fuzzy=0",
