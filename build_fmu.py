@@ -11,6 +11,7 @@ bundled sources match fmu_src/ (a hash kept in its resources) is not rebuilt.
 import argparse
 import hashlib
 import importlib
+import importlib.util
 import os
 import sys
 import tempfile
@@ -20,6 +21,17 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
 SRC = ROOT / "fmu_src"
+
+
+def _load_native_loader():
+    """fmu_src/native/loader.py, by path (fmu_src is not a package on sys.path)."""
+    spec = importlib.util.spec_from_file_location("t3nwr_native_loader", SRC / "native" / "loader.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+native_loader = _load_native_loader()
 DIST = ROOT / "dist"
 # script in fmu_src -> model name (the class pythonfmu finds in it)
 FMUS = {"t3_controller_fmu.py": "T3Controller", "nwr_plant_fmu.py": "NWRPlant",
@@ -38,9 +50,12 @@ def source_hash():
     digest = hashlib.sha256()
     files = [SRC / name for name in FMUS] + [Path(__file__).resolve()]
     files += sorted((SRC / "t3nwr").rglob("*.py")) + [SRC / name for name in SHARED[1:]]
+    files += sorted((SRC / "native").glob("*.[cp]*"))
     for path in files:
         digest.update(path.relative_to(ROOT).as_posix().encode())
         digest.update(path.read_bytes())
+    # the loader records the Python that builds: another interpreter means another build
+    digest.update(repr(sorted(native_loader.python_runtime().items())).encode())
     return digest.hexdigest()
 
 
@@ -110,13 +125,16 @@ def build_one(script, out_dir, digest):
         # builds it at the same time, never sees a half-written file
         partial = target.with_name(f".{target.name}.{os.getpid()}.partial")
         units, depends = slave_info(script)
-        with zipfile.ZipFile(raw) as src, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
-            for item in src.infolist():
-                data = src.read(item.filename)
-                if item.filename == "modelDescription.xml":
-                    data = complete_model_description(data, units, depends)
-                dst.writestr(item.filename, data)
-            dst.writestr(HASH_ENTRY, digest)
+        with zipfile.ZipFile(raw) as src:
+            files = {item.filename: src.read(item.filename) for item in src.infolist()}
+        files["modelDescription.xml"] = complete_model_description(
+            files["modelDescription.xml"], units, depends)
+        # the Linux binary becomes a loader that finds the Python runtime itself
+        files = native_loader.replace_linux_binary(files, FMUS[script])
+        files[HASH_ENTRY] = digest.encode()
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
+            for name, data in files.items():
+                dst.writestr(name, data)
         os.replace(partial, target)
     return target
 

@@ -1,0 +1,294 @@
+/* The Linux binary of our FMUs: a small loader in front of pythonfmu's library.
+ *
+ * pythonfmu 0.7's export library leaves every libpython symbol undefined, so a host that is not
+ * itself a Python program cannot load it (dlopen: "undefined symbol: _Py_NoneStruct").  This
+ * loader becomes binaries/linux64/<modelIdentifier>.so; pythonfmu's library sits beside it as
+ * <modelIdentifier>_pythonfmu.so (REAL_LIBRARY).  On the first FMI call it
+ *
+ *   1. uses the Python that is already in the process (found by dlsym(RTLD_DEFAULT)), or else
+ *      dlopens the libpython recorded at build time (or $T3NWR_LIBPYTHON) with RTLD_GLOBAL, so
+ *      that pythonfmu's undefined symbols resolve against it;
+ *   2. if nobody has initialised that Python yet, initialises it as the build-time interpreter
+ *      (or $T3NWR_PYTHON): its program name makes Python find that interpreter's pyvenv.cfg, so
+ *      a venv's site-packages (numpy, scipy, osqp) are on sys.path; without signal handlers (the
+ *      host keeps its own), unbuffered stdio (we never finalise, so nothing may stay buffered);
+ *      then it releases the GIL, so that pythonfmu can take it from whichever thread calls;
+ *   3. dlopens pythonfmu's library and forwards every fmi2 function to it.
+ *
+ * Python is never finalised here: numpy cannot be re-initialised in one process, and a host may
+ * unload and reload the FMU.  pythonfmu sees an initialised interpreter and leaves it alone.
+ *
+ * One containment of a pythonfmu 0.7 bug (docs/fmi-notes.md): at exit its library releases its
+ * shared interpreter state twice (the static destructor of a global std::shared_ptr, then its
+ * finaliser), writing into freed heap memory.  After the first instantiation the loader adds one
+ * reference to that shared_ptr's control block (its address comes from the library's symbol table,
+ * read by build_fmu.py: PYSTATE_OFFSET), so the two releases together drop exactly the one
+ * reference the global holds.
+ *
+ * Build facts come from build_fmu.py as macros: REAL_LIBRARY, LIBPYTHON, LIBPYTHON_SONAME,
+ * PYTHON_EXECUTABLE, PYTHON_VERSION, PYSTATE_OFFSET.
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <link.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+#include <wchar.h>
+
+#ifndef PYSTATE_OFFSET
+#define PYSTATE_OFFSET 0
+#endif
+
+#define EXPORT __attribute__((visibility("default")))
+
+/* ---- the FMI 2.0 types this file needs (as the standard defines them) ---- */
+typedef void *fmi2Component;
+typedef void *fmi2ComponentEnvironment;
+typedef void *fmi2FMUstate;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Integer;
+typedef int fmi2Boolean;
+typedef char fmi2Char;
+typedef const fmi2Char *fmi2String;
+typedef char fmi2Byte;
+typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
+typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
+typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String,
+                                   fmi2String, ...);
+typedef struct {
+    fmi2CallbackLogger logger;
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
+    fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+
+/* ---- loading ---- */
+static pthread_once_t load_once = PTHREAD_ONCE_INIT;
+static void *real_library;          /* pythonfmu's library, NULL until loaded */
+static char load_error[2048];       /* why loading failed, for the host's log and stderr */
+
+static void fail(const char *format, ...)
+{
+    va_list args;
+    va_start(args, format);
+    vsnprintf(load_error, sizeof load_error, format, args);
+    va_end(args);
+}
+
+/* The folder this loader was loaded from, with a trailing '/'. */
+static int own_folder(char *out, size_t size)
+{
+    Dl_info info;
+    if (!dladdr((void *)&own_folder, &info) || !info.dli_fname) return 0;
+    const char *slash = strrchr(info.dli_fname, '/');
+    size_t length = slash ? (size_t)(slash - info.dli_fname + 1) : 0;
+    if (length + 1 > size) return 0;
+    memcpy(out, info.dli_fname, length);
+    out[length] = '\0';
+    return 1;
+}
+
+/* Make libpython's symbols global: the process's own if it has them, else a dlopened one. */
+static int find_python(void)
+{
+    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized")) return 1;     /* a Python host, or done before */
+    const char *override = getenv("T3NWR_LIBPYTHON");
+    if (override && *override) {
+        if (dlopen(override, RTLD_NOW | RTLD_GLOBAL)) return 1;
+        fail("cannot load the Python runtime named by T3NWR_LIBPYTHON (%s): %s", override, dlerror());
+        return 0;
+    }
+    if (!*LIBPYTHON) {
+        fail("this FMU was built by a Python %s without a shared libpython (static build, "
+             "Py_ENABLE_SHARED=0), and the host process has no Python: set T3NWR_LIBPYTHON to "
+             "the path of a libpython%s shared library", PYTHON_VERSION, PYTHON_VERSION);
+        return 0;
+    }
+    if (dlopen(LIBPYTHON, RTLD_NOW | RTLD_GLOBAL)) return 1;
+    char first[512];
+    snprintf(first, sizeof first, "%s", dlerror());
+    if (dlopen(LIBPYTHON_SONAME, RTLD_NOW | RTLD_GLOBAL)) return 1;     /* the system's search path */
+    fail("cannot load the Python %s runtime: %s; nor %s from the library search path: %s. "
+         "Install Python %s with its shared library, or set T3NWR_LIBPYTHON to its path",
+         PYTHON_VERSION, first, LIBPYTHON_SONAME, dlerror(), PYTHON_VERSION);
+    return 0;
+}
+
+/* Initialise the Python now in the process if nobody has, as the build-time interpreter. */
+static int start_python(void)
+{
+    int (*is_initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    if (!is_initialized) { fail("the Python runtime has no Py_IsInitialized"); return 0; }
+    if (is_initialized()) return 1;     /* the host's interpreter (or another FMU's): use it */
+
+    void (*initialize)(int) = (void (*)(int))dlsym(RTLD_DEFAULT, "Py_InitializeEx");
+    void *(*save_thread)(void) = (void *(*)(void))dlsym(RTLD_DEFAULT, "PyEval_SaveThread");
+    wchar_t *(*decode)(const char *, size_t *) =
+        (wchar_t *(*)(const char *, size_t *))dlsym(RTLD_DEFAULT, "Py_DecodeLocale");
+    void (*set_program_name)(const wchar_t *) =
+        (void (*)(const wchar_t *))dlsym(RTLD_DEFAULT, "Py_SetProgramName");
+    int *unbuffered = (int *)dlsym(RTLD_DEFAULT, "Py_UnbufferedStdioFlag");
+    if (!initialize || !save_thread || !decode) {
+        fail("the Python runtime lacks Py_InitializeEx, PyEval_SaveThread or Py_DecodeLocale");
+        return 0;
+    }
+    const char *executable = getenv("T3NWR_PYTHON");
+    if (!executable || !*executable) executable = PYTHON_EXECUTABLE;
+    /* The program name decides sys.executable, sys.prefix and so site-packages: the
+     * interpreter's pyvenv.cfg is found beside it.  Kept for the life of the process. */
+    if (set_program_name && access(executable, X_OK) == 0) {
+        wchar_t *name = decode(executable, NULL);
+        if (name) set_program_name(name);
+    } else {
+        fprintf(stderr, "t3nwr FMU loader: Python interpreter %s not found; the embedded Python "
+                "uses its default paths (set T3NWR_PYTHON)\n", executable);
+    }
+    if (unbuffered) *unbuffered = 1;
+    initialize(0);          /* 0: no signal handlers, the host keeps its own */
+    save_thread();          /* release the GIL: pythonfmu takes it per call, from any thread */
+    return 1;
+}
+
+static void load(void)
+{
+    char path[4096];
+    if (!find_python() || !start_python()) return;
+    if (!own_folder(path, sizeof path - sizeof REAL_LIBRARY)) {
+        fail("cannot tell the folder of the FMU's binary");
+        return;
+    }
+    strcat(path, REAL_LIBRARY);
+    /* RTLD_NODELETE: pythonfmu's library is never unloaded (its unload path has the bug above) */
+    real_library = dlopen(path, RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
+    if (!real_library) fail("cannot load pythonfmu's library %s: %s", path, dlerror());
+}
+
+static int loaded(void)
+{
+    pthread_once(&load_once, load);
+    return real_library != NULL;
+}
+
+static void *real_function(const char *name)
+{
+    return loaded() ? dlsym(real_library, name) : NULL;
+}
+
+/* See the header comment: one extra reference on pythonfmu's global interpreter state, once. */
+static void hold_interpreter_state(void)
+{
+    static int done;
+    struct link_map *map;
+    if (done || PYSTATE_OFFSET == 0 || dlinfo(real_library, RTLD_DI_LINKMAP, &map) != 0) return;
+    void **shared_ptr = (void **)(map->l_addr + PYSTATE_OFFSET);     /* {object, control block} */
+    char *control_block = shared_ptr[1];
+    if (!shared_ptr[0] || !control_block) return;
+    int *use_count = (int *)(control_block + sizeof(void *));       /* after the vtable pointer */
+    if (*use_count < 1 || *use_count > 1000000) return;             /* not what we expect: leave */
+    __atomic_add_fetch(use_count, 1, __ATOMIC_ACQ_REL);
+    done = 1;
+}
+
+/* ---- the FMI functions ---- */
+EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
+EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+
+EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String guid,
+                                     fmi2String resourceLocation,
+                                     const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                                     fmi2Boolean loggingOn)
+{
+    typedef fmi2Component (*instantiate_fn)(fmi2String, fmi2Type, fmi2String, fmi2String,
+                                            const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
+    instantiate_fn real = (instantiate_fn)real_function("fmi2Instantiate");
+    if (!real) {
+        if (!*load_error) fail("pythonfmu's library has no fmi2Instantiate");
+        fprintf(stderr, "t3nwr FMU loader: %s\n", load_error);
+        if (functions && functions->logger)
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Error,
+                              "logStatusError", "%s", load_error);
+        return NULL;
+    }
+    fmi2Component component = real(instanceName, fmuType, guid, resourceLocation, functions,
+                                   visible, loggingOn);
+    if (component) hold_interpreter_state();
+    return component;
+}
+
+EXPORT void fmi2FreeInstance(fmi2Component c)
+{
+    void (*real)(fmi2Component) = (void (*)(fmi2Component))real_function("fmi2FreeInstance");
+    if (c && real) real(c);
+}
+
+/* Every other function takes the instance first and returns a status: forward it. */
+#define FORWARD(name, params, args)                                           \
+    EXPORT fmi2Status name params                                             \
+    {                                                                         \
+        static fmi2Status (*real) params;                                     \
+        if (!real) real = (fmi2Status (*) params)real_function(#name);        \
+        if (!c || !real) return fmi2Error;                                    \
+        return real args;                                                     \
+    }
+
+FORWARD(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]),
+        (c, on, n, cats))
+FORWARD(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+        fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime),
+        (c, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime))
+FORWARD(fmi2EnterInitializationMode, (fmi2Component c), (c))
+FORWARD(fmi2ExitInitializationMode, (fmi2Component c), (c))
+FORWARD(fmi2Terminate, (fmi2Component c), (c))
+FORWARD(fmi2Reset, (fmi2Component c), (c))
+FORWARD(fmi2GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]),
+        (c, vr, n, v))
+FORWARD(fmi2GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]),
+        (c, vr, n, v))
+FORWARD(fmi2GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]),
+        (c, vr, n, v))
+FORWARD(fmi2GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]),
+        (c, vr, n, v))
+FORWARD(fmi2SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]),
+        (c, vr, n, v))
+FORWARD(fmi2SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
+        const fmi2Integer v[]), (c, vr, n, v))
+FORWARD(fmi2SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
+        const fmi2Boolean v[]), (c, vr, n, v))
+FORWARD(fmi2SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
+        const fmi2String v[]), (c, vr, n, v))
+FORWARD(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *state), (c, state))
+FORWARD(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate state), (c, state))
+FORWARD(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *state), (c, state))
+FORWARD(fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate state, size_t *size),
+        (c, state, size))
+FORWARD(fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size),
+        (c, state, bytes, size))
+FORWARD(fmi2DeSerializeFMUstate, (fmi2Component c, const fmi2Byte bytes[], size_t size,
+        fmi2FMUstate *state), (c, bytes, size, state))
+FORWARD(fmi2GetDirectionalDerivative, (fmi2Component c, const fmi2ValueReference unknowns[],
+        size_t nUnknown, const fmi2ValueReference knowns[], size_t nKnown, const fmi2Real dvKnown[],
+        fmi2Real dvUnknown[]), (c, unknowns, nUnknown, knowns, nKnown, dvKnown, dvUnknown))
+FORWARD(fmi2SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
+        const fmi2Integer order[], const fmi2Real value[]), (c, vr, n, order, value))
+FORWARD(fmi2GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
+        const fmi2Integer order[], fmi2Real value[]), (c, vr, n, order, value))
+FORWARD(fmi2DoStep, (fmi2Component c, fmi2Real currentCommunicationPoint,
+        fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint),
+        (c, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint))
+FORWARD(fmi2CancelStep, (fmi2Component c), (c))
+FORWARD(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Status *value), (c, s, value))
+FORWARD(fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Real *value), (c, s, value))
+FORWARD(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Integer *value),
+        (c, s, value))
+FORWARD(fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value),
+        (c, s, value))
+FORWARD(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind s, fmi2String *value),
+        (c, s, value))

@@ -1,0 +1,100 @@
+"""Build the native loader (fmu_loader.c) that becomes each FMU's Linux binary.
+
+pythonfmu's library moves to binaries/linux64/<model>_pythonfmu.so and the loader, compiled
+with `cc` for this model, takes its place as binaries/linux64/<model>.so.  The loader finds or
+loads the Python runtime that this build runs on (see fmu_loader.c).  Used by build_fmu.py.
+"""
+import shutil
+import struct
+import subprocess
+import sys
+import sysconfig
+import tempfile
+from pathlib import Path
+
+SOURCE = Path(__file__).resolve().parent / "fmu_loader.c"
+# pythonfmu 0.7's global std::shared_ptr to its interpreter state (docs/fmi-notes.md)
+PYSTATE_SYMBOL = b"_ZN12_GLOBAL__N_17pyStateE"
+
+
+def python_runtime():
+    """What the loader records of the Python that runs this build: its interpreter (not
+    resolved: a venv's bin/python is what makes its pyvenv.cfg count), its shared libpython
+    ('' for a static build), that library's soname and the version."""
+    version = sysconfig.get_python_version()
+    soname = sysconfig.get_config_var("INSTSONAME") or ""
+    libdir = sysconfig.get_config_var("LIBDIR") or ""
+    shared = bool(sysconfig.get_config_var("Py_ENABLE_SHARED")) and ".so" in soname
+    libpython = str(Path(libdir) / soname) if shared and Path(libdir, soname).is_file() else ""
+    return {"executable": sys.executable, "libpython": libpython,
+            "soname": soname if shared else "", "version": version}
+
+
+def symbol_offset(elf_bytes, name):
+    """The value of a symbol in an ELF64 little-endian file's .symtab (0 if absent): for a
+    shared library, its offset from the load address."""
+    if elf_bytes[:4] != b"\x7fELF" or elf_bytes[4] != 2 or elf_bytes[5] != 1:
+        return 0
+    shoff, = struct.unpack_from("<Q", elf_bytes, 0x28)
+    shentsize, shnum = struct.unpack_from("<HH", elf_bytes, 0x3A)
+    sections = [struct.unpack_from("<IIQQQQIIQQ", elf_bytes, shoff + i * shentsize)
+                for i in range(shnum)]
+    for _, kind, _, _, offset, size, link, _, _, entsize in sections:
+        if kind != 2:           # SHT_SYMTAB
+            continue
+        strtab_offset = sections[link][4]
+        for at in range(offset, offset + size, entsize):
+            st_name, _, _, _, st_value, _ = struct.unpack_from("<IBBHQQ", elf_bytes, at)
+            start = strtab_offset + st_name
+            if elf_bytes[start:elf_bytes.index(b"\0", start)] == name:
+                return st_value
+    return 0
+
+
+def c_string(text):
+    """A C string literal for any text (paths may hold anything but NUL)."""
+    out = []
+    for byte in text.encode():
+        char = chr(byte)
+        out.append(char if 32 <= byte < 127 and char not in '"\\?' else f"\\{byte:03o}")
+    return '"' + "".join(out) + '"'
+
+
+def compile_loader(model, real_library_bytes, runtime=None):
+    """The loader's shared library for `model` (bytes), built with cc."""
+    cc = shutil.which("cc")
+    if cc is None:
+        raise RuntimeError("building the FMUs needs a C compiler on PATH as `cc` (for the "
+                           "loader that lets non-Python hosts load them, fmu_src/native/): "
+                           "install one, e.g. `apt-get install gcc`")
+    runtime = runtime or python_runtime()
+    config = {"REAL_LIBRARY": c_string(f"{model}_pythonfmu.so"),
+              "LIBPYTHON": c_string(runtime["libpython"]),
+              "LIBPYTHON_SONAME": c_string(runtime["soname"]),
+              "PYTHON_EXECUTABLE": c_string(runtime["executable"]),
+              "PYTHON_VERSION": c_string(runtime["version"]),
+              "PYSTATE_OFFSET": f"{symbol_offset(real_library_bytes, PYSTATE_SYMBOL):#x}UL"}
+    with tempfile.TemporaryDirectory(prefix="t3nwr_loader_") as tmp:
+        header = Path(tmp) / "loader_config.h"
+        header.write_text("".join(f"#define {k} {v}\n" for k, v in config.items()))
+        out = Path(tmp) / f"{model}.so"
+        cmd = [cc, "-shared", "-fPIC", "-O2", "-Wall", "-fvisibility=hidden",
+               "-include", str(header), "-o", str(out), str(SOURCE), "-ldl", "-lpthread"]
+        result = subprocess.run(cmd, capture_output=True, text=True)
+        if result.returncode != 0:
+            raise RuntimeError(f"compiling the FMU loader failed ({' '.join(cmd)}):\n"
+                               f"{result.stderr}")
+        return out.read_bytes()
+
+
+def replace_linux_binary(files, model, runtime=None):
+    """In {zip entry: bytes} of a pythonfmu FMU, put the loader in place of the Linux binary
+    and pythonfmu's library beside it.  Does nothing off Linux or without a Linux binary."""
+    binary = f"binaries/linux64/{model}.so"
+    if not sys.platform.startswith("linux") or binary not in files:
+        return files
+    real = files[binary]
+    files = dict(files)
+    files[f"binaries/linux64/{model}_pythonfmu.so"] = real
+    files[binary] = compile_loader(model, real, runtime)
+    return files
