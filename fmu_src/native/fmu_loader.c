@@ -25,6 +25,12 @@
  * read by build_fmu.py: PYSTATE_OFFSET), so the two releases together drop exactly the one
  * reference the global holds.
  *
+ * Diagnostics for hosts that ignore statuses or drop log messages (ecos does both): with
+ * T3NWR_FMU_LOG=1 in the environment the loader also writes to stderr every message the FMU logs
+ * and the first non-OK statuses of fmi2DoStep, each with the instance name.  To do that it
+ * instantiates pythonfmu's FMU with logging on and hands it its own logger, which formats each
+ * message and passes it on to the host's logger when the host asked for logging.
+ *
  * Build facts come from build_fmu.py as macros: REAL_LIBRARY, LIBPYTHON, LIBPYTHON_SONAME,
  * PYTHON_EXECUTABLE, PYTHON_VERSION, PYSTATE_OFFSET.
  */
@@ -197,6 +203,55 @@ static void hold_interpreter_state(void)
     done = 1;
 }
 
+/* ---- instances: pythonfmu's, with the host's callbacks and a name for diagnostics ---- */
+typedef struct {
+    fmi2Component real;                 /* pythonfmu's instance */
+    fmi2CallbackFunctions host;         /* what the host gave */
+    fmi2CallbackFunctions ours;         /* what pythonfmu gets: our logger, the host's memory */
+    int host_logging;                   /* the host's loggingOn, or its last fmi2SetDebugLogging */
+    int statuses_shown;
+    char name[200];
+} Instance;
+
+#define STATUSES_SHOWN 5
+
+static int echo_to_stderr(void)
+{
+    const char *flag = getenv("T3NWR_FMU_LOG");
+    return flag && *flag && strcmp(flag, "0") != 0;
+}
+
+static const char *status_name(fmi2Status status)
+{
+    static const char *names[] = {"fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal",
+                                  "fmi2Pending"};
+    return (unsigned)status < 6 ? names[status] : "unknown status";
+}
+
+static void logger(fmi2ComponentEnvironment environment, fmi2String instanceName, fmi2Status status,
+                   fmi2String category, fmi2String message, ...)
+{
+    Instance *instance = environment;
+    char text[4096];
+    va_list args;
+    va_start(args, message);
+    vsnprintf(text, sizeof text, message ? message : "", args);
+    va_end(args);
+    if (echo_to_stderr())
+        fprintf(stderr, "t3nwr-fmu %s [%s] %s\n", instanceName ? instanceName : "?",
+                status_name(status), text);
+    if (instance->host.logger && instance->host_logging)
+        instance->host.logger(instance->host.componentEnvironment, instanceName, status, category,
+                              "%s", text);
+}
+
+static void step_finished(fmi2ComponentEnvironment environment, fmi2Status status)
+{
+    Instance *instance = environment;
+    if (instance->host.stepFinished)
+        instance->host.stepFinished(instance->host.componentEnvironment, status);
+}
+
 /* ---- the FMI functions ---- */
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
@@ -217,16 +272,53 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
                               "logStatusError", "%s", load_error);
         return NULL;
     }
-    fmi2Component component = real(instanceName, fmuType, guid, resourceLocation, functions,
-                                   visible, loggingOn);
-    if (component) hold_interpreter_state();
-    return component;
+    Instance *instance = calloc(1, sizeof *instance);
+    if (!instance) return NULL;
+    if (functions) instance->host = *functions;
+    instance->ours = instance->host;
+    instance->ours.logger = logger;
+    instance->ours.stepFinished = step_finished;
+    instance->ours.componentEnvironment = instance;
+    snprintf(instance->name, sizeof instance->name, "%s", instanceName ? instanceName : "");
+    instance->host_logging = loggingOn;
+    instance->real = real(instanceName, fmuType, guid, resourceLocation, &instance->ours, visible,
+                          loggingOn || echo_to_stderr());
+    if (!instance->real) {
+        free(instance);
+        return NULL;
+    }
+    hold_interpreter_state();
+    return instance;
 }
 
 EXPORT void fmi2FreeInstance(fmi2Component c)
 {
     void (*real)(fmi2Component) = (void (*)(fmi2Component))real_function("fmi2FreeInstance");
-    if (c && real) real(c);
+    if (!c) return;
+    if (real) real(((Instance *)c)->real);
+    free(c);
+}
+
+/* fmi2DoStep, with the first non-OK statuses told on stderr when asked (see the top) */
+EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
+                             fmi2Real communicationStepSize,
+                             fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    static fmi2Status (*real)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
+    if (!real) real = (fmi2Status (*)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean))
+                          real_function("fmi2DoStep");
+    if (!c || !real) return fmi2Error;
+    Instance *instance = c;
+    fmi2Status status = real(instance->real, currentCommunicationPoint, communicationStepSize,
+                             noSetFMUStatePriorToCurrentPoint);
+    if (status != fmi2OK && echo_to_stderr() && instance->statuses_shown < STATUSES_SHOWN) {
+        instance->statuses_shown++;
+        fprintf(stderr, "t3nwr-fmu %s fmi2DoStep(t = %.17g, h = %.17g) returned %s%s\n",
+                instance->name, currentCommunicationPoint, communicationStepSize,
+                status_name(status),
+                instance->statuses_shown == STATUSES_SHOWN ? " (further statuses not shown)" : "");
+    }
+    return status;
 }
 
 /* Every other function takes the instance first and returns a status: forward it. */
@@ -236,11 +328,22 @@ EXPORT void fmi2FreeInstance(fmi2Component c)
         static fmi2Status (*real) params;                                     \
         if (!real) real = (fmi2Status (*) params)real_function(#name);        \
         if (!c || !real) return fmi2Error;                                    \
+        c = ((Instance *)c)->real;                                            \
         return real args;                                                     \
     }
 
-FORWARD(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]),
-        (c, on, n, cats))
+EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
+                                      const fmi2String categories[])
+{
+    static fmi2Status (*real)(fmi2Component, fmi2Boolean, size_t, const fmi2String[]);
+    if (!real) real = (fmi2Status (*)(fmi2Component, fmi2Boolean, size_t, const fmi2String[]))
+                          real_function("fmi2SetDebugLogging");
+    if (!c || !real) return fmi2Error;
+    Instance *instance = c;
+    instance->host_logging = on;
+    return real(instance->real, on || echo_to_stderr(), n, categories);
+}
+
 FORWARD(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
         fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime),
         (c, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime))
@@ -280,9 +383,6 @@ FORWARD(fmi2SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference 
         const fmi2Integer order[], const fmi2Real value[]), (c, vr, n, order, value))
 FORWARD(fmi2GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
         const fmi2Integer order[], fmi2Real value[]), (c, vr, n, order, value))
-FORWARD(fmi2DoStep, (fmi2Component c, fmi2Real currentCommunicationPoint,
-        fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint),
-        (c, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint))
 FORWARD(fmi2CancelStep, (fmi2Component c), (c))
 FORWARD(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Status *value), (c, s, value))
 FORWARD(fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Real *value), (c, s, value))
