@@ -18,13 +18,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from harness import plots, reference_engine  # noqa: E402
+from harness import ecos_engine, plots, reference_engine  # noqa: E402
 from harness.config import DIST, PAPER_CONFIG, build_own_fmus, load_config  # noqa: E402
 from harness.master import MASTERS, CosimError, Master, run_and_exit, steps_for  # noqa: E402
 from harness.results import ResultWriter, rmse_table  # noqa: E402
 from t3nwr.simulate import PAPER_TABLE2  # noqa: E402
 
-ENGINES = ("fmpy", "reference")
+ENGINES = ("fmpy", "reference", "ecos")
 
 
 def parse_set(items):
@@ -157,7 +157,8 @@ def run_fmpy(args, settings, info):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--engine", choices=ENGINES, default="fmpy",
-                    help="fmpy: the FMUs under our master (default); reference: one process, RK4")
+                    help="fmpy: the FMUs under our master (default); reference: one process, RK4; "
+                         "ecos: the native ecos program (ecospy) runs the system as an SSP")
     ap.add_argument("--master", choices=MASTERS, default="gauss-seidel",
                     help="co-simulation master of the fmpy engine (default gauss-seidel)")
     ap.add_argument("--config", default=str(PAPER_CONFIG),
@@ -183,7 +184,8 @@ def main(argv=None):
     # Ctrl-C before the run starts just ends the program, even where SIGINT was inherited
     # as ignored; during the run catch_ctrl_c() takes over and the files get finished.
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    run = run_fmpy if args.engine == "fmpy" else run_reference
+    run = {"fmpy": run_fmpy, "reference": run_reference,
+           "ecos": lambda *a: ecos_engine.run(*a, error_columns)}[args.engine]
     info = {"engine": args.engine, "master": args.master, "step": args.step, "stop": args.stop,
             "settings": {f"{f}.{v}": x for (f, v), x in settings.items()}}
     writer, result = run(args, settings, info)

@@ -1,0 +1,312 @@
+"""The ecos engine: a system run by `ecos`, the native co-simulation program that the ecospy
+package ships (no Python in the host: what a Modelica or Simulink tool is to our FMUs).
+
+    python harness/cosim.py --engine ecos [--config FILE.toml] [--stop S] [--step H] [--set ...]
+
+The system is written as an SSP (harness.ssp.export_ssp) into a scratch folder, `ecos simulate`
+runs it there, and the CSV it writes is read while it grows and turned into our results.csv /
+metrics.json (harness.results.ResultWriter): columns `fmu.variable`, the outputs of every FMU in
+model-description order, as the fmpy engine writes them.
+
+What ecos does that matters here (its source, src/ecos/simulation.cpp and
+algorithm/fixed_step_algorithm.cpp, and runs of it):
+* Coupling: Jacobi.  Every FMU steps from t to t + h with the inputs set from the outputs at t
+  (in parallel, on TBB threads), then all connections transfer.  No extrapolation, no delay
+  beyond that: the scheme of our `--master jacobi`.
+* It ignores the status of fmi2DoStep and shows no FMU log message.  Our FMUs' loader tells
+  both on stderr when T3NWR_FMU_LOG=1 (fmu_src/native/fmu_loader.c); this engine sets it, stops
+  ecos at the first non-OK step and keeps the rows up to the start of that step.
+* It stops one step short of its --stopTime: we ask for stop + h / 2.
+* Its CSV has fixed six decimals (std::to_string) and a time column of six significant digits:
+  values are kept to 1e-6, and time is taken as iterations * step.
+* It passes the FMU's extracted path as the instance name; messages are mapped back to the
+  SSP component names.
+* wall_s: the stepping loop as ecos's own log times it (millisecond stamps), from "Simulation
+  commencing" (after instantiation and initialisation) to "Wrote CSV data" (after the last
+  step and fmi2Terminate).  It includes ecos writing its CSV rows, which our masters' wall_s
+  leaves out.  ecos_process_s is the whole process: start-up, unzipping, Python start-up.
+"""
+import importlib.util
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import xml.etree.ElementTree as ET
+import zipfile
+from datetime import datetime
+from pathlib import Path
+
+from harness.config import load_config
+from harness.master import CosimError, steps_for
+from harness.results import ResultWriter
+
+COUPLING = "jacobi"
+LOG_NAME = "ecos.log"
+POLL_S = 0.2
+TBB_HINT = ("ecos needs the oneTBB runtime, Debian's package libtbb12: "
+            "apt-get install -y libtbb12")
+SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
+SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
+STAMP = re.compile(r"^\[(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d\.\d+)\]")
+FMU_STATUS = re.compile(r"^t3nwr-fmu (.+?) fmi2DoStep\(t = ([^,]+), h = [^)]+\) returned (\w+)")
+FMU_MESSAGE = re.compile(r"^t3nwr-fmu (.+?) \[(fmi2Error|fmi2Fatal|fmi2Warning)\] (.*)")
+
+
+def ecos_program():
+    """The `ecos` program inside the installed ecospy package (found without importing it:
+    ecospy loads its native library at import)."""
+    spec = importlib.util.find_spec("ecospy")
+    if spec is None or not spec.submodule_search_locations:
+        raise CosimError("the ecos engine needs the ecospy package: pip install ecospy")
+    program = Path(list(spec.submodule_search_locations)[0]) / "binaries" / "ecos"
+    if not program.is_file():
+        raise CosimError(f"ecospy has no ecos program for this platform at {program}")
+    return program
+
+
+def runnable_copy(program, folder):
+    """ecospy's wheel installs ecos without the executable bit: run a copy that has it."""
+    copy = Path(folder) / "ecos"
+    shutil.copyfile(program, copy)
+    copy.chmod(0o755)
+    result = subprocess.run([str(copy), "--version"], capture_output=True, text=True, timeout=60)
+    if result.returncode != 0:
+        text = (result.stderr + result.stdout).strip()
+        hint = f"\n{TBB_HINT}" if "libtbb" in text else ""
+        raise CosimError(f"ecos does not start: {text}{hint}")
+    return copy
+
+
+def output_columns(system):
+    """`fmu.variable` of every output of every FMU, in model-description order (as
+    harness.master.Master.columns), and every FMU's variable names."""
+    from fmpy import read_model_description
+
+    columns, names = [], {}
+    for fmu, path in system.fmus.items():
+        variables = read_model_description(str(path)).modelVariables
+        names[fmu] = {v.name for v in variables}
+        columns += [f"{fmu}.{v.name}" for v in variables if v.causality == "output"]
+    return columns, names
+
+
+def check_parameters(parameters, names):
+    for (fmu, var), _ in parameters.items():
+        if fmu not in names:
+            raise CosimError(f"--set {fmu}.{var}: no FMU {fmu!r}; the system has {', '.join(names)}")
+        if var not in names[fmu]:
+            raise CosimError(f"--set {fmu}.{var}: {fmu} has no variable {var!r}")
+
+
+def ssp_facts(ssp_path):
+    """(the names of the parameter sets in the SSP, {FMU file name in the SSP: component})."""
+    sets, components = set(), {}
+    with zipfile.ZipFile(ssp_path) as ssp:
+        for entry in ssp.namelist():
+            if not entry.endswith((".ssd", ".ssv")):
+                continue
+            root = ET.fromstring(ssp.read(entry))
+            sets |= {e.get("name") for e in root.iter(f"{SSV}ParameterSet") if e.get("name")}
+            for component in root.iter(f"{SSD}Component"):
+                components[Path(component.get("source", "")).name] = component.get("name")
+    return sorted(sets), components
+
+
+def write_csv_config(path, columns):
+    """The CsvConfig that makes ecos log only our columns (it logs everything otherwise)."""
+    root = ET.Element("ecos:CsvConfig", {"xmlns:ecos": "urn:ecos:csv-config"})
+    by_fmu = {}
+    for column in columns:
+        fmu, var = column.split(".", 1)
+        by_fmu.setdefault(fmu, []).append(var)
+    components = ET.SubElement(root, "ecos:components")
+    for fmu, variables in by_fmu.items():
+        component = ET.SubElement(components, "ecos:component", name=fmu)
+        for var in variables:
+            ET.SubElement(component, "ecos:variable", name=var)
+    ET.ElementTree(root).write(path, encoding="UTF-8", xml_declaration=True)
+
+
+class CsvTail:
+    """Read ecos's CSV while it grows: whole lines only, as (iteration, {column: text})."""
+
+    def __init__(self, folder):
+        self.folder, self.file, self.header, self.partial = Path(folder), None, None, ""
+
+    def rows(self):
+        if self.file is None:
+            found = sorted(self.folder.glob("*.csv"))
+            if not found:
+                return []
+            self.file = open(found[0], encoding="utf-8", errors="replace")
+        text = self.partial + self.file.read()
+        lines = text.split("\n")
+        self.partial = lines.pop()          # an unfinished line waits for the next read
+        out = []
+        for line in lines:
+            fields = [f.strip() for f in line.split(",")]
+            if self.header is None:
+                self.header = [re.sub(r"\[\w+\]$", "", f).replace("::", ".") for f in fields]
+                continue
+            if len(fields) == len(self.header):
+                out.append((int(fields[0]), dict(zip(self.header, fields))))
+        return out
+
+    def close(self):
+        if self.file is not None:
+            self.file.close()
+
+
+class LogWatch:
+    """Read ecos's log while it grows: the first failed step, the last FMU error message
+    before it (by component), and the stamps of the stepping loop."""
+
+    def __init__(self, path, components):
+        self.path, self.components, self.offset = Path(path), components, 0
+        self.failure = None                 # (component, t, status, message)
+        self.messages = {}                  # component -> last error-level message
+        self.errors = []                    # ecos's own [error] lines
+        self.started = self.finished = self.last_stamp = None
+
+    def component(self, instance):
+        return self.components.get(Path(instance).name, instance)
+
+    def read(self):
+        with open(self.path, encoding="utf-8", errors="replace") as log:
+            log.seek(self.offset)
+            text = log.read()
+        end = text.rfind("\n") + 1
+        self.offset += len(text[:end].encode("utf-8"))
+        for line in text[:end].splitlines():
+            self.scan(line)
+
+    def scan(self, line):
+        stamp = STAMP.match(line)
+        if stamp:
+            when = datetime.strptime(stamp.group(1), "%Y-%m-%d %H:%M:%S.%f").timestamp()
+            self.last_stamp = when
+            if "Simulation commencing" in line:
+                self.started = when
+            elif "Wrote CSV data" in line:
+                self.finished = when
+            elif "[error]" in line or "[critical]" in line:
+                self.errors.append(line[stamp.end():].strip())
+        message = FMU_MESSAGE.match(line)
+        if message:
+            self.messages[self.component(message.group(1))] = message.group(3)
+        status = FMU_STATUS.match(line)
+        if status and self.failure is None:
+            name = self.component(status.group(1))
+            self.failure = (name, float(status.group(2)), status.group(3), self.messages.get(name))
+
+    def wall_s(self):
+        end = self.finished or self.last_stamp
+        return end - self.started if self.started is not None and end is not None else None
+
+
+def run(args, settings, info, error_columns):
+    """Run the system of args.config in ecos; returns (ResultWriter, {master, wall_s, ended})
+    like harness/cosim.py's other engines.  error_columns(columns) names the RMSE columns."""
+    from harness.ssp import export_ssp
+
+    try:
+        n = steps_for(args.stop, args.step)
+        system = load_config(args.config)
+        parameters = {**system.parameters, **settings}
+        columns, names = output_columns(system)
+        check_parameters(parameters, names)
+    except CosimError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="t3nwr_ecos_") as work:
+        try:
+            program = runnable_copy(ecos_program(), work)
+            ssp = Path(work) / "system.ssp"
+            export_ssp(system, parameters, ssp)
+            sets, components = ssp_facts(ssp)
+        except CosimError as exc:
+            raise SystemExit(f"error: {exc}") from None
+        if len(sets) > 1:
+            raise SystemExit(f"error: the SSP has several parameter sets {sets}; ecos applies one")
+        config = Path(work) / "csv_config.xml"
+        write_csv_config(config, columns)
+        # ecos 0.7.2 stops one step short of --stopTime (its last row is at stop - h)
+        command = [str(program), "simulate", "--path", str(ssp),
+                   "--stopTime", repr(args.stop + args.step / 2),
+                   "--stepSize", repr(args.step), "--csvConfig", str(config), "-l", "info"]
+        command += ["--parameterSet", sets[0]] if sets else []
+        writer = ResultWriter(out, columns, error_columns(columns),
+                              {**info, "coupling": COUPLING, "ecos": str(program.name),
+                               "fmus": {k: str(p) for k, p in system.fmus.items()}})
+        result = simulate(command, work, out / LOG_NAME, components, columns, args.step, n, writer)
+    return writer, result
+
+
+def die_with_parent():
+    """In the child before exec: end ecos if this process dies (a killed run)."""
+    import ctypes
+
+    PR_SET_PDEATHSIG = 1
+    ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
+def simulate(command, work, log_path, components, columns, step, n, writer):
+    """Run ecos, stream its rows into writer, stop it at the first failed step or Ctrl-C."""
+    env = {**os.environ, "TMPDIR": work, "T3NWR_FMU_LOG": "1"}   # ecos unzips into TMPDIR
+    interrupted = []
+    previous = signal.signal(signal.SIGINT, lambda *_: interrupted.append(True))
+    tail, watch = CsvTail(work), LogWatch(log_path, components)
+    kept_until = None           # after a failed step: the last row to keep (its start time)
+    start = time.perf_counter()
+    try:
+        with open(log_path, "w") as log:
+            # its own session: a Ctrl-C reaches this process only, which then stops ecos
+            process = subprocess.Popen(command, cwd=work, env=env, stdout=log,
+                                       stderr=subprocess.STDOUT, start_new_session=True,
+                                       preexec_fn=die_with_parent)
+        while True:
+            done = process.poll() is not None
+            watch.read()
+            if watch.failure and kept_until is None:
+                kept_until = watch.failure[1]
+                process.terminate()
+            if interrupted and process.poll() is None:
+                process.terminate()
+            for iteration, fields in tail.rows():
+                t = iteration * step
+                if iteration > n or (kept_until is not None and t > kept_until + step / 2):
+                    continue
+                writer.append(t, [float(fields[c]) for c in columns])
+            if done:
+                break
+            time.sleep(POLL_S)
+        code = process.wait()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        tail.close()
+    writer.info["ecos_process_s"] = round(time.perf_counter() - start, 3)
+    writer.info["ecos_log"] = str(log_path)
+    if watch.failure:
+        name, t, status, message = watch.failure
+        ended = f"error: {name}: fmi2DoStep(t = {t:.6g} s) returned {status}"
+        ended += f": {message}" if message else ""
+    elif interrupted:
+        ended = f"interrupted (Ctrl-C) at t = {writer.last_time:.6g} s" if writer.rows else \
+            "interrupted (Ctrl-C) before the first row"
+    elif code != 0:
+        said = "; ".join(watch.errors[-3:]) or f"see {log_path}"
+        ended = f"error: ecos exited with code {code} at t = {writer.last_time} s: {said}"
+    elif writer.rows != n + 1:
+        ended = f"error: ecos wrote {writer.rows} rows, expected {n + 1} (see {log_path})"
+    else:
+        ended = "completed"
+    return {"master": COUPLING, "wall_s": watch.wall_s(), "ended": ended}
+
+
+if __name__ == "__main__":
+    sys.exit("run it through harness/cosim.py --engine ecos")
