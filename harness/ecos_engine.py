@@ -54,6 +54,7 @@ SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
 STAMP = re.compile(r"^\[(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d\.\d+)\]")
 FMU_STATUS = re.compile(r"^t3nwr-fmu (.+?) fmi2DoStep\(t = ([^,]+), h = [^)]+\) returned (\w+)")
 FMU_MESSAGE = re.compile(r"^t3nwr-fmu (.+?) \[(fmi2Error|fmi2Fatal|fmi2Warning)\] (.*)")
+LOADER_ERROR = re.compile(r"^t3nwr FMU loader: (.+?): (.*)")
 
 
 def ecos_program():
@@ -198,6 +199,9 @@ class LogWatch:
         message = FMU_MESSAGE.match(line)
         if message:
             self.messages[self.component(message.group(1))] = message.group(3)
+        failed = LOADER_ERROR.match(line)
+        if failed and self.failure is None:     # the FMU did not load: its instance is NULL
+            self.failure = (self.component(failed.group(1)), 0.0, "no instance", failed.group(2))
         status = FMU_STATUS.match(line)
         if status and self.failure is None:
             name = self.component(status.group(1))
@@ -293,8 +297,11 @@ def simulate(command, work, log_path, components, columns, step, n, writer):
     writer.info["ecos_log"] = str(log_path)
     if watch.failure:
         name, t, status, message = watch.failure
-        ended = f"error: {name}: fmi2DoStep(t = {t:.6g} s) returned {status}"
-        ended += f": {message}" if message else ""
+        if status == "no instance":
+            ended = f"error: {name}: the FMU did not load: {message}"
+        else:
+            ended = f"error: {name}: fmi2DoStep(t = {t:.6g} s) returned {status}"
+            ended += f": {message}" if message else ""
     elif interrupted:
         ended = f"interrupted (Ctrl-C) at t = {writer.last_time:.6g} s" if writer.rows else \
             "interrupted (Ctrl-C) before the first row"

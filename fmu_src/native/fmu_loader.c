@@ -154,7 +154,7 @@ static int start_python(void)
         wchar_t *name = decode(executable, NULL);
         if (name) set_program_name(name);
     } else {
-        fprintf(stderr, "t3nwr FMU loader: Python interpreter %s not found; the embedded Python "
+        fprintf(stderr, "t3nwr FMU loader warning: Python interpreter %s not found; the embedded Python "
                 "uses its default paths (set T3NWR_PYTHON)\n", executable);
     }
     if (unbuffered) *unbuffered = 1;
@@ -266,7 +266,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     instantiate_fn real = (instantiate_fn)real_function("fmi2Instantiate");
     if (!real) {
         if (!*load_error) fail("pythonfmu's library has no fmi2Instantiate");
-        fprintf(stderr, "t3nwr FMU loader: %s\n", load_error);
+        fprintf(stderr, "t3nwr FMU loader: %s: %s\n", instanceName ? instanceName : "?", load_error);
         if (functions && functions->logger)
             functions->logger(functions->componentEnvironment, instanceName, fmi2Error,
                               "logStatusError", "%s", load_error);
@@ -351,14 +351,25 @@ FORWARD(fmi2EnterInitializationMode, (fmi2Component c), (c))
 FORWARD(fmi2ExitInitializationMode, (fmi2Component c), (c))
 FORWARD(fmi2Terminate, (fmi2Component c), (c))
 FORWARD(fmi2Reset, (fmi2Component c), (c))
-FORWARD(fmi2GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]),
-        (c, vr, n, v))
-FORWARD(fmi2GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]),
-        (c, vr, n, v))
-FORWARD(fmi2GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]),
-        (c, vr, n, v))
-FORWARD(fmi2GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]),
-        (c, vr, n, v))
+/* The getters also fill their output with a harmless value when there is no instance: a host
+ * that ignores a failed fmi2Instantiate (ecos does) then reads NaN or "" instead of crashing on
+ * uninitialised memory. */
+#define FORWARD_GET(name, type, empty)                                                     \
+    EXPORT fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t n, type v[]) \
+    {                                                                                      \
+        static fmi2Status (*real)(fmi2Component, const fmi2ValueReference[], size_t, type[]); \
+        if (c && !real)                                                                    \
+            real = (fmi2Status (*)(fmi2Component, const fmi2ValueReference[], size_t, type[])) \
+                real_function(#name);                                                      \
+        if (c && real) return real(((Instance *)c)->real, vr, n, v);                       \
+        for (size_t i = 0; v && i < n; i++) v[i] = empty;                                  \
+        return fmi2Error;                                                                  \
+    }
+
+FORWARD_GET(fmi2GetReal, fmi2Real, __builtin_nan(""))
+FORWARD_GET(fmi2GetInteger, fmi2Integer, 0)
+FORWARD_GET(fmi2GetBoolean, fmi2Boolean, 0)
+FORWARD_GET(fmi2GetString, fmi2String, "")
 FORWARD(fmi2SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]),
         (c, vr, n, v))
 FORWARD(fmi2SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
