@@ -397,7 +397,27 @@ def first_outputs(f):
     return [v.name for v in f.md.modelVariables if v.causality == "output"][:2]
 
 
-CASES = {"sensor_actuator": case_sensor_actuator, "instances": case_instances, "sequences": case_sequences, "rollback": case_rollback, "reset": case_reset, "two_instances": case_two_instances,
+def case_beside_stock(dist, stock_fmu, order):
+    """Our controller (its loader finds this process's Python) and a stock pythonfmu FMU in one
+    Python host, instantiated in the given order ('ours-first' or 'stock-first'), both stepped
+    together, then freed: each one's outputs, and the stock one's view of sys.prefix."""
+    paths = {"ours": dist / "T3Controller.fmu", "stock": Path(stock_fmu)}
+    names = ["ours", "stock"] if order == "ours-first" else ["stock", "ours"]
+    fmus = {name: Fmu(paths[name], name, []) for name in names}
+    for f in fmus.values():
+        f.init()
+    ours, stock = fmus["ours"], fmus["stock"]
+    ours.set("x1", 2.5), ours.set("x2", 0.5), ours.set("x3", 0.5)
+    statuses = [[ours.step(k * 1e-3, 1e-3), stock.step(k * 1e-3, 1e-3)] for k in range(20)]
+    out = {"statuses": statuses, "u": ours.get("u1", "u2"), "y": stock.get("y")[0],
+           "prefix": stock.s.getString([stock.vr["prefix"]])[0].decode(),
+           "host_prefix": sys.prefix}
+    for f in fmus.values():
+        f.free()
+    return out
+
+
+CASES = {"beside_stock": case_beside_stock, "sensor_actuator": case_sensor_actuator, "instances": case_instances, "sequences": case_sequences, "rollback": case_rollback, "reset": case_reset, "two_instances": case_two_instances,
          "bad_inputs": case_bad_inputs, "initial_outputs": case_initial_outputs,
          "loop": case_loop}
 
