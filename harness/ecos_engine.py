@@ -40,7 +40,6 @@ import zipfile
 from datetime import datetime
 from pathlib import Path
 
-from harness.config import load_config
 from harness.master import CosimError, steps_for
 from harness.results import ResultWriter
 
@@ -69,6 +68,12 @@ def ecos_program():
     return program
 
 
+def ecospy_version():
+    from importlib.metadata import version
+
+    return version("ecospy")
+
+
 def runnable_copy(program, folder):
     """ecospy's wheel installs ecos without the executable bit: run a copy that has it."""
     copy = Path(folder) / "ecos"
@@ -84,23 +89,14 @@ def runnable_copy(program, folder):
 
 def output_columns(system):
     """`fmu.variable` of every output of every FMU, in model-description order (as
-    harness.master.Master.columns), and every FMU's variable names."""
+    harness.master.Master.columns)."""
     from fmpy import read_model_description
 
-    columns, names = [], {}
+    columns = []
     for fmu, path in system.fmus.items():
         variables = read_model_description(str(path)).modelVariables
-        names[fmu] = {v.name for v in variables}
         columns += [f"{fmu}.{v.name}" for v in variables if v.causality == "output"]
-    return columns, names
-
-
-def check_parameters(parameters, names):
-    for (fmu, var), _ in parameters.items():
-        if fmu not in names:
-            raise CosimError(f"--set {fmu}.{var}: no FMU {fmu!r}; the system has {', '.join(names)}")
-        if var not in names[fmu]:
-            raise CosimError(f"--set {fmu}.{var}: {fmu} has no variable {var!r}")
+    return columns
 
 
 def ssp_facts(ssp_path):
@@ -212,17 +208,16 @@ class LogWatch:
         return end - self.started if self.started is not None and end is not None else None
 
 
-def run(args, settings, info, error_columns):
-    """Run the system of args.config in ecos; returns (ResultWriter, {master, wall_s, ended})
-    like harness/cosim.py's other engines.  error_columns(columns) names the RMSE columns."""
+def run(args, settings, info, fmu_system, error_columns):
+    """Run the system in ecos; returns (ResultWriter, {master, wall_s, ended}) like
+    harness/cosim.py's other engines.  fmu_system(args) gives the system (config, --controller),
+    error_columns(columns) names the RMSE columns."""
     from harness.ssp import export_ssp
 
     try:
         n = steps_for(args.stop, args.step)
-        system = load_config(args.config)
-        parameters = {**system.parameters, **settings}
-        columns, names = output_columns(system)
-        check_parameters(parameters, names)
+        system = fmu_system(args)
+        columns = output_columns(system)
     except CosimError as exc:
         raise SystemExit(f"error: {exc}") from None
     out = Path(args.out)
@@ -231,7 +226,7 @@ def run(args, settings, info, error_columns):
         try:
             program = runnable_copy(ecos_program(), work)
             ssp = Path(work) / "system.ssp"
-            export_ssp(system, parameters, ssp)
+            export_ssp(system, settings, ssp, args.stop, args.step)
             sets, components = ssp_facts(ssp)
         except CosimError as exc:
             raise SystemExit(f"error: {exc}") from None
@@ -245,7 +240,7 @@ def run(args, settings, info, error_columns):
                    "--stepSize", repr(args.step), "--csvConfig", str(config), "-l", "info"]
         command += ["--parameterSet", sets[0]] if sets else []
         writer = ResultWriter(out, columns, error_columns(columns),
-                              {**info, "coupling": COUPLING, "ecos": str(program.name),
+                              {**info, "coupling": COUPLING, "ecospy": ecospy_version(),
                                "fmus": {k: str(p) for k, p in system.fmus.items()}})
         result = simulate(command, work, out / LOG_NAME, components, columns, args.step, n, writer)
     return writer, result
