@@ -159,12 +159,13 @@ class CsvTail:
 
 
 class LogWatch:
-    """Read ecos's log while it grows: the first failed step, the last FMU error message
-    before it (by component), and the stamps of the stepping loop."""
+    """Read ecos's log while it grows: the failures of the first failed step (the FMUs step in
+    parallel, so several can fail in it), the last FMU error message before each (by component),
+    and the stamps of the stepping loop."""
 
     def __init__(self, path, components):
         self.path, self.components, self.offset = Path(path), components, 0
-        self.failure = None                 # (component, t, status, message)
+        self.failures = []                  # [(component, t, status, message)] at one t
         self.messages = {}                  # component -> last error-level message
         self.errors = []                    # ecos's own [error] lines
         self.started = self.finished = self.last_stamp = None
@@ -193,15 +194,21 @@ class LogWatch:
             elif "[error]" in line or "[critical]" in line:
                 self.errors.append(line[stamp.end():].strip())
         message = FMU_MESSAGE.match(line)
-        if message:
-            self.messages[self.component(message.group(1))] = message.group(3)
+        if message:         # ecos's instance name is the FMU's path: say the component's
+            name = self.component(message.group(1))
+            self.messages[name] = message.group(3).replace(message.group(1), name)
         failed = LOADER_ERROR.match(line)
-        if failed and self.failure is None:     # the FMU did not load: its instance is NULL
-            self.failure = (self.component(failed.group(1)), 0.0, "no instance", failed.group(2))
+        if failed:          # the FMU did not load: its instance is NULL
+            self.fail(self.component(failed.group(1)), 0.0, "no instance", failed.group(2))
         status = FMU_STATUS.match(line)
-        if status and self.failure is None:
+        if status:
             name = self.component(status.group(1))
-            self.failure = (name, float(status.group(2)), status.group(3), self.messages.get(name))
+            self.fail(name, float(status.group(2)), status.group(3), self.messages.get(name))
+
+    def fail(self, name, t, status, message):
+        if not self.failures or (t == self.failures[0][1] and
+                                 name not in [f[0] for f in self.failures]):
+            self.failures.append((name, t, status, message))
 
     def wall_s(self):
         end = self.finished or self.last_stamp
@@ -246,6 +253,12 @@ def run(args, settings, info, fmu_system, error_columns):
     return writer, result
 
 
+def failure_text(name, t, status, message):
+    if status == "no instance":
+        return f"{name}: the FMU did not load: {message}"
+    return f"{name}: fmi2DoStep(t = {t:.6g} s) returned {status}" + (f": {message}" if message else "")
+
+
 def die_with_parent():
     """In the child before exec: end ecos if this process dies (a killed run)."""
     import ctypes
@@ -271,8 +284,8 @@ def simulate(command, work, log_path, components, columns, step, n, writer):
         while True:
             done = process.poll() is not None
             watch.read()
-            if watch.failure and kept_until is None:
-                kept_until = watch.failure[1]
+            if watch.failures and kept_until is None:
+                kept_until = watch.failures[0][1]
                 process.terminate()
             if interrupted and process.poll() is None:
                 process.terminate()
@@ -290,13 +303,8 @@ def simulate(command, work, log_path, components, columns, step, n, writer):
         tail.close()
     writer.info["ecos_process_s"] = round(time.perf_counter() - start, 3)
     writer.info["ecos_log"] = str(log_path)
-    if watch.failure:
-        name, t, status, message = watch.failure
-        if status == "no instance":
-            ended = f"error: {name}: the FMU did not load: {message}"
-        else:
-            ended = f"error: {name}: fmi2DoStep(t = {t:.6g} s) returned {status}"
-            ended += f": {message}" if message else ""
+    if watch.failures:
+        ended = "error: " + "; ".join(failure_text(*failure) for failure in watch.failures)
     elif interrupted:
         ended = f"interrupted (Ctrl-C) at t = {writer.last_time:.6g} s" if writer.rows else \
             "interrupted (Ctrl-C) before the first row"

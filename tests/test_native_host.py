@@ -262,6 +262,7 @@ def test_ecos_failure_names_the_fmu_and_time_and_keeps_rows(dist, tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 1, r.stdout + r.stderr
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
-    assert metrics["ended"].startswith("error: controller: fmi2DoStep(t = 0 s) returned fmi2Discard")
+    # the plant fails in the same step (the controller's u is NaN): ecos steps both at once
+    assert "controller: fmi2DoStep(t = 0 s) returned fmi2Discard" in metrics["ended"]
     assert "parameter k" in metrics["ended"]
     assert metrics["rows"] == 1 and metrics["last_time"] == 0.0
