@@ -266,3 +266,32 @@ def test_ecos_failure_names_the_fmu_and_time_and_keeps_rows(dist, tmp_path):
     assert "controller: fmi2DoStep(t = 0 s) returned fmi2Discard" in metrics["ended"]
     assert "parameter k" in metrics["ended"]
     assert metrics["rows"] == 1 and metrics["last_time"] == 0.0
+
+
+def test_ecos_rows_stream_and_ctrl_c_keeps_them(dist, tmp_path):
+    """Rows reach results.csv while ecos runs; Ctrl-C stops ecos and finishes both files."""
+    import signal
+    import time
+
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, str(ROOT / "harness" / "cosim.py"), "--engine",
+                                "ecos", "--config", str(paper_config(dist, tmp_path)),
+                                "--out", str(out), "--no-plots", "--no-progress"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        rows, deadline = 0, time.monotonic() + 120
+        while rows < 200 and time.monotonic() < deadline and process.poll() is None:
+            time.sleep(0.2)
+            if (out / "results.csv").exists():
+                rows = len((out / "results.csv").read_text().splitlines()) - 1
+        assert rows >= 200, "no rows streamed while ecos ran"
+        process.send_signal(signal.SIGINT)
+        stdout, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 1, stdout + stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["ended"].startswith("interrupted (Ctrl-C) at t = ")
+    kept = np.genfromtxt(out / "results.csv", delimiter=",", names=True)
+    assert len(kept) == metrics["rows"] >= rows and kept["time"][-1] == metrics["last_time"]
