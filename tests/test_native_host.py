@@ -122,6 +122,14 @@ def test_stock_pythonfmu_binary_does_not_load_without_python(probes, tmp_path):
     assert r.returncode == 0 and r.stdout.strip() == "loaded", r.stdout
 
 
+def test_build_finds_pythonfmus_interpreter_state(probes):
+    """The exit containment needs the offset of pythonfmu's global interpreter state: a
+    pythonfmu library without that symbol would silently lose it."""
+    real = fmu_files(probes[1])["binaries/linux64/Probe_pythonfmu.so"]
+    loader = build_fmu.native_loader
+    assert loader.symbol_offset(real, loader.PYSTATE_SYMBOL) > 0
+
+
 def test_stock_pythonfmu_fmu_fails_in_ecos(ecos, probes, tmp_path):
     r, rows = run_ecos(ecos, probes[0], tmp_path)
     assert r.returncode != 0 and not rows
