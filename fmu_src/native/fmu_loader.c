@@ -22,8 +22,8 @@
  * shared interpreter state twice (the static destructor of a global std::shared_ptr, then its
  * finaliser), writing into freed heap memory.  After the first instantiation the loader adds one
  * reference to that shared_ptr's control block (its address comes from the library's symbol table,
- * read by build_fmu.py: PYSTATE_OFFSET), so the two releases together drop exactly the one
- * reference the global holds.
+ * read at build time by loader.py: PYSTATE_OFFSET), so the two releases together drop exactly the
+ * one reference the global holds.
  *
  * Diagnostics for hosts that ignore statuses or drop log messages (ecos does both): with
  * T3NWR_FMU_LOG=1 in the environment the loader also writes to stderr every message the FMU logs
@@ -31,7 +31,7 @@
  * instantiates pythonfmu's FMU with logging on and hands it its own logger, which formats each
  * message and passes it on to the host's logger when the host asked for logging.
  *
- * Build facts come from build_fmu.py as macros: REAL_LIBRARY, LIBPYTHON, LIBPYTHON_SONAME,
+ * Build facts come from loader.py (called by build_fmu.py) as macros: REAL_LIBRARY, LIBPYTHON, LIBPYTHON_SONAME,
  * PYTHON_EXECUTABLE, PYTHON_VERSION, PYSTATE_OFFSET.
  */
 #define _GNU_SOURCE
