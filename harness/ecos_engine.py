@@ -12,7 +12,9 @@ What ecos does that matters here (its source, src/ecos/simulation.cpp and
 algorithm/fixed_step_algorithm.cpp, and runs of it):
 * Coupling: Jacobi.  Every FMU steps from t to t + h with the inputs set from the outputs at t
   (in parallel, on TBB threads), then all connections transfer.  No extrapolation, no delay
-  beyond that: the scheme of our `--master jacobi`.
+  beyond that: the scheme of our `--master jacobi`.  One difference: it transfers once per step,
+  so an output that follows its FMU's input directly (Sensor, Actuator) reaches the next FMU one
+  step late, where our master sets inputs in feedthrough order within the step.
 * It ignores the status of fmi2DoStep and shows no FMU log message.  Our FMUs' loader tells
   both on stderr when T3NWR_FMU_LOG=1 (fmu_src/native/fmu_loader.c); this engine sets it, stops
   ecos at the first non-OK step and keeps the rows up to the start of that step.

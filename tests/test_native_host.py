@@ -303,3 +303,27 @@ def test_ecos_rows_stream_and_ctrl_c_keeps_them(dist, tmp_path):
     assert metrics["ended"].startswith("interrupted (Ctrl-C) at t = ")
     kept = np.genfromtxt(out / "results.csv", delimiter=",", names=True)
     assert len(kept) == metrics["rows"] >= rows and kept["time"][-1] == metrics["last_time"]
+
+
+def test_ecos_passes_a_feedthrough_fmus_value_on_one_step_late(dist, tmp_path):
+    """ecos transfers the connections once per step: the Sensor's output (which follows its
+    input directly) reaches the controller one step later, so the controller sees x(t - h)
+    where our Jacobi master, which sets inputs in feedthrough order, gives it x(t)."""
+    text = (ROOT / "harness" / "configs" / "sensor_actuator.toml").read_text()
+    for model in ("NWRPlant", "T3Controller", "Sensor", "Actuator"):
+        text = text.replace(f'"{model}.fmu"', f'"{dist / model}.fmu"')
+    (tmp_path / "sa.toml").write_text(text)
+    seen = {}
+    for name, engine in (("ecos", ["--engine", "ecos"]), ("jacobi", ["--master", "jacobi"])):
+        r = subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), *engine,
+                            "--config", str(tmp_path / "sa.toml"), "--stop", "0.2",
+                            "--out", str(tmp_path / name), "--no-plots", "--no-progress"],
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stdout + r.stderr
+        data = read_results(tmp_path / name)[0]
+        seen[name] = (data["controllere1"] + data["controllerx1d"], data["plantx1"])
+    measured, x1 = seen["ecos"]
+    assert np.abs(measured[1:] - x1[:-1]).max() <= 2 * CSV_RESOLUTION
+    assert np.abs(measured - x1).max() > 1e-3
+    measured, x1 = seen["jacobi"]
+    assert np.abs(measured - x1).max() < 1e-12
