@@ -1,13 +1,14 @@
 """Co-simulate the paper's case study and print the RMSE table beside the paper's Table 2.
 
-    python harness/cosim.py [--engine fmpy|reference|libcosim] [--master gauss-seidel|jacobi]
+    python harness/cosim.py [--engine fmpy|reference|libcosim|ecos] [--master gauss-seidel|jacobi]
                             [--config FILE.toml|FILE.ssp] [--controller MODEL] [--stop S]
                             [--step H] [--out DIR] [--set fmu.var=value ...] [--no-plots]
                             [--export-ssp FILE.ssp]
 
 engine fmpy (default): the controller and plant FMUs (built into dist/ when missing or stale)
 co-simulated by our master on fmpy's FMI 2.0 API; engine libcosim: the same FMUs co-simulated
-by the Open Simulation Platform's libcosim (harness/libcosim_engine.py); engine reference: the
+by the Open Simulation Platform's libcosim (harness/libcosim_engine.py); engine ecos: the same
+FMUs run as an SSP by the native ecos program (harness/ecos_engine.py); engine reference: the
 same mathematics in one process, integrated by RK4 with continuous coupling.  --export-ssp
 writes the system that would run (config, --controller, --set, --stop, --step) as an SSP 1.0
 package and exits without running it; --config FILE.ssp runs one.
@@ -21,14 +22,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from harness import plots, reference_engine  # noqa: E402
+from harness import ecos_engine, plots, reference_engine  # noqa: E402
 from harness.config import DIST, PAPER_CONFIG, build_own_fmus, load_config  # noqa: E402
 from harness.master import MASTERS, CosimError, Master, run_and_exit, steps_for  # noqa: E402
 from harness.results import ResultWriter, rmse_table  # noqa: E402
 from t3nwr.simulate import PAPER_TABLE2  # noqa: E402
 
-ENGINES = ("fmpy", "reference", "libcosim")
-FMU_ENGINES = ("fmpy", "libcosim")      # the engines that run the system's FMUs
+ENGINES = ("fmpy", "reference", "libcosim", "ecos")
+FMU_ENGINES = ("fmpy", "libcosim", "ecos")      # the engines that run the system's FMUs
 
 
 def parse_set(items):
@@ -214,7 +215,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--engine", choices=ENGINES, default="fmpy",
                     help="fmpy: the FMUs under our master (default); libcosim: the FMUs under "
-                         "libcosim's fixed-step algorithm; reference: one process, RK4")
+                         "libcosim's fixed-step algorithm; ecos: the native ecos program "
+                         "(ecospy) runs the system as an SSP; reference: one process, RK4")
     ap.add_argument("--master", choices=MASTERS, default="gauss-seidel",
                     help="co-simulation master of the fmpy engine (default gauss-seidel)")
     ap.add_argument("--config", default=str(PAPER_CONFIG),
@@ -251,6 +253,8 @@ def main(argv=None):
     # as ignored; during the run catch_ctrl_c() takes over and the files get finished.
     signal.signal(signal.SIGINT, signal.default_int_handler)
     run = run_fmus if args.engine in FMU_ENGINES else run_reference
+    if args.engine == "ecos":
+        run = lambda *a: ecos_engine.run(*a, fmu_system, error_columns)     # noqa: E731
     info = {"engine": args.engine, "master": args.master, "step": args.step, "stop": args.stop,
             "settings": {f"{f}.{v}": x for (f, v), x in settings.items()}}
     writer, result = run(args, settings, info)
