@@ -40,6 +40,9 @@ class NWRSlave(Fmi2Slave):
     license = "MIT"
     STATE_ARRAYS = ()          # names of numpy-array attributes that belong to the FMU state
     STATE_ATTRS = ()           # other attributes of the FMU state (copied deeply)
+    # numpy floating-point errors raise inside advance(); False for a step in plain floats,
+    # whose errors raise by themselves (and whose non-finite results advance() refuses)
+    NUMPY_IN_STEP = True
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -165,7 +168,10 @@ class NWRSlave(Fmi2Slave):
             self.log_error(problem, current_time)
             return False
         try:
-            with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
+            if self.NUMPY_IN_STEP:
+                with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
+                    problem = self.advance(current_time, step_size)
+            else:
                 problem = self.advance(current_time, step_size)
         except Exception as exc:        # noqa: BLE001 -- any escape would be fmi2Fatal
             problem = f"step failed: {type(exc).__name__}: {exc}"

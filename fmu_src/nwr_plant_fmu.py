@@ -36,6 +36,7 @@ class NWRPlant(NWRSlave):
 
     description = "Chained-form wheeled robot of the paper (eq. 53): inputs u, outputs x"
     STATE_ARRAYS = ("state",)
+    NUMPY_IN_STEP = False           # t3nwr.model.Plant.step works in plain floats
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -160,7 +160,7 @@ class T3Controller(NWRSlave):
         """What a step works in, made once: the step allocates nothing (harness/bench.py)."""
         self._rk4 = RK4(len(self.z))
         self._z_next = np.empty_like(self.z)
-        self._rates = np.empty_like(self.z)     # dz/dt where the outputs were evaluated
+        self._rates = self._rk4.kj[0]       # dz/dt where the outputs were evaluated
         self._cache = (None, None)
 
     def initial_values(self):
@@ -242,10 +242,10 @@ class T3Controller(NWRSlave):
         k1 = self._rates if reuse else None
         z = self.law.sampled_step(t, self.z, x, h, self.max_internal_step, lead,
                                   self._z_next, self._rk4, k1)
+        self._cache = (None, None)          # the rates buffer now holds the step's
         if not np.isfinite(z).all():
             return "the controller state became non-finite"
         self.z, self._z_next = z, self.z
-        self._cache = (None, None)
         return ""
 
     def state_restored(self):

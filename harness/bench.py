@@ -156,6 +156,51 @@ class DirectLoop:
         return time.perf_counter() - start, rows
 
 
+class SlaveLoop:
+    """The paper's loop on the FMUs' own Python classes (fmu_src/*_fmu.py) driven directly:
+    the calls our master makes per step (set, get, doStep), with no FMI transport (ctypes,
+    pythonfmu's native layer) in between.  It splits the co-simulation's overhead into what
+    our FMU classes add to the package and what the FMI layer and the master add."""
+
+    def __init__(self):
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmu_src"))
+        from nwr_plant_fmu import NWRPlant
+        from t3_controller_fmu import T3Controller as ControllerSlave
+
+        self.plant = NWRPlant(instance_name="plant", resources=None)
+        self.controller = ControllerSlave(instance_name="controller", resources=None)
+        for slave in (self.plant, self.controller):
+            slave.setup_experiment(0.0)
+            slave.enter_initialization_mode()
+            slave.exit_initialization_mode()
+
+    def vrs(self, slave, names=None, causality="output"):
+        return [vr for vr, v in slave.vars.items()
+                if (v.name in names if names else v.causality.name == causality)]
+
+    def run(self, stop, step):
+        plant, ctrl = self.plant, self.controller
+        plant_out, ctrl_out = self.vrs(plant), self.vrs(ctrl)
+        x_in, u_out = self.vrs(ctrl, ("x1", "x2", "x3")), self.vrs(ctrl, ("u1", "u2"))
+        u_in = self.vrs(plant, ("u1", "u2"))
+        n = steps_for(stop, step)
+        rows = np.empty((n + 1, len(plant_out) + len(ctrl_out)))
+        start = time.perf_counter()
+        x = plant.get_real(plant_out)
+        ctrl.set_real(x_in, x)
+        for k in range(n + 1):
+            rows[k] = x + ctrl.get_real(ctrl_out)
+            if k == n:
+                break
+            t = k * step
+            ctrl.do_step(t, step)
+            plant.set_real(u_in, ctrl.get_real(u_out))
+            plant.do_step(t, step)
+            x = plant.get_real(plant_out)
+            ctrl.set_real(x_in, x)
+        return time.perf_counter() - start, rows
+
+
 def controller_replay(states, step):
     """Microseconds per controller step on a recorded plant trajectory: the FMU's
     fmi2DoStep (after the master's set of x and read of the outputs, as in a run) and the
@@ -257,9 +302,12 @@ def measure(args):
     out["direct_equals_cosim"] = float(np.max(np.abs(direct_rows[:, same_order] - rows)))
     states = rows[:-1, [columns.index(f"plant.x{i}") for i in (1, 2, 3)]]
     out["controller"] = median_of(args.repeats, lambda: controller_replay(states, step))
+    slave_runs = [SlaveLoop().run(stop, step) for _ in range(args.repeats)]
+    out["slaves_equal_cosim"] = float(np.max(np.abs(slave_runs[0][1] - rows)))
     reference = median_of(args.repeats, lambda: {"wall_s": simulate(stop=stop, step=step).wall_s})
     engines = {"gauss-seidel": gs["wall_s"], "jacobi": jacobi["wall_s"],
                "direct": statistics.median(r[0] for r in direct_runs),
+               "slaves": statistics.median(r[0] for r in slave_runs),
                "reference": reference["wall_s"]}
     engines["libcosim"] = statistics.median(libcosim_wall(stop, step)
                                             for _ in range(args.repeats))
@@ -300,14 +348,16 @@ def table(b):
              f"{'the ' + format(b['stop'], 'g') + ' s case at 1 ms':52s} {'wall [s]':>9s} "
              f"{'x ours':>9s}"]
     names = {"gauss-seidel": "our master, Gauss-Seidel (ours)", "jacobi": "our master, Jacobi",
-             "direct": "direct-call baseline (no FMI)", "reference": "reference simulation",
+             "direct": "direct-call baseline (t3nwr's steps, no FMI)",
+             "slaves": "our FMU classes called in Python (no FMI)",
+             "reference": "reference simulation",
              "libcosim": "libcosim engine, same FMUs"}
     for key, wall in b["engines_wall_s"].items():
         lines.append(f"{'  ' + names[key]:52s} {wall:9.3f} {wall / gs:9.2f}")
     lines += [f"  master overhead (wall outside FMU calls): "
               f"{100 * b['master_overhead_fraction']:.1f} % of the Gauss-Seidel wall",
-              f"  direct-call baseline equals the co-simulation to "
-              f"{b['direct_equals_cosim']:.1e}", "",
+              f"  direct-call baseline and FMU classes equal the co-simulation to "
+              f"{b['direct_equals_cosim']:.1e} and {b['slaves_equal_cosim']:.1e}", "",
               f"{'fuzzy sets per input (rules)':32s} {'wall [s]':>9s} {'controller us':>14s}"]
     for n, r in b["sets"].items():
         lines.append(f"  {n} ({int(n) ** 3}){'':24s} {r['wall_s']:9.3f} "

@@ -69,14 +69,18 @@ class T3Controller:
         values = self.rates_into(t, z, x, dz)
         return dz, dict(zip(self.OUTPUTS, values))
 
-    def rates_into(self, t, z, x, dz):
+    def rates_into(self, t, z, x, dz, error=None):
         """Write dz/dt at time t for the measured plant state x (three floats) into dz and
-        return the OUTPUTS' values.  Plain floats and preallocated arrays: the FMU calls this
+        return the OUTPUTS' values; with x None, the measurement is xd + error (the sampled
+        error of sampled_step).  Plain floats and preallocated arrays: the FMU calls this
         four times per RK4 step (harness/bench.py)."""
         p = self.p
         u1, u2, eta, x1d, x2d, x3d, phi_lag, x1_hat, x2_hat = z[:N_FIXED].tolist()
         (u1d, du1d, _), (u2d, du2d, _) = self.ref.inputs(t)
-        m1, m2, m3 = float(x[0]), float(x[1]), float(x[2])
+        if x is None:
+            m1, m2, m3 = x1d + error[0], x2d + error[1], x3d + error[2]
+        else:
+            m1, m2, m3 = float(x[0]), float(x[1]), float(x[2])
         y1, y2 = (x1_hat, x2_hat) if p.measurement_filter_rate > 0 else (m1, m2)
         e1, e2, e3 = y1 - x1d, y2 - x2d, m3 - x3d
         w1, w2 = u1 - u1d, u2 - u2d
@@ -140,10 +144,6 @@ class T3Controller:
         x1d, x2d, x3d = z[3:6].tolist()
         if lead:
             x1d, x2d, x3d = rk4_over(self.ref.derivatives, t, z[3:6].copy(), h, max_step)
-        e1, e2, e3 = x[0] - x1d, x[1] - x2d, x[2] - x3d
-
-        def rates_into(tau, zz, dz):
-            xd = zz[3:6].tolist()
-            self.rates_into(tau, zz, (xd[0] + e1, xd[1] + e2, xd[2] + e3), dz)
-
-        return integrator.over(rates_into, t, z, h, max_step, out, None if lead else k1)
+        error = (x[0] - x1d, x[1] - x2d, x[2] - x3d)
+        return integrator.over(lambda tau, zz, dz: self.rates_into(tau, zz, None, dz, error),
+                               t, z, h, max_step, out, None if lead else k1)

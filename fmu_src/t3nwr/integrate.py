@@ -36,7 +36,8 @@ class RK4:
 
     def over(self, rates_into, t, y, h, max_step, out, k1=None):
         """Integrate from t to t + h by equal substeps of at most max_step into out (not y).
-        k1, if given, holds y' at (t, y), already evaluated by the caller."""
+        k1, if given, holds y' at (t, y), already evaluated by the caller (it may be the
+        buffer self.kj[0] itself: then nothing is copied)."""
         n = max(1, math.ceil(h / max_step - 1e-9))
         dt = h / n
         if dt != self._dt:
@@ -45,7 +46,8 @@ class RK4:
         for i in range(n):
             ti = t + i * dt
             if i == 0 and k1 is not None:
-                k[0][:] = k1
+                if k1 is not k[0]:
+                    k[0][:] = k1
             else:
                 rates_into(ti, y, k[0])
             # positional outputs: numpy parses out= slower than it adds arrays this small
