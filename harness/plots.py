@@ -52,8 +52,12 @@ def plot_all(results_csv, out_dir, controller="controller", plant="plant"):
     save("fig5_trajectories.png",
          [[(f"x{i}", d[f"{p}x{i}"], "-"), (f"x{i}d", d[f"{c}x{i}d"], "--")] for i in (1, 2, 3)],
          ["x1 [-]", "x2 [-]", "x3 [-]"], "Trajectories and reference (cf. paper Fig. 5)")
-    save("fig6_errors.png", [[(f"x{i}e", d[f"{c}e{i}"], "-")] for i in (1, 2, 3)],
-         ["x1e [-]", "x2e [-]", "x3e [-]"], "Tracking errors (cf. paper Fig. 6)")
+    # plant minus reference at one instant: the controller's e_i in our masters' rows, but
+    # also right where an engine records e_i before its inputs move (libcosim) or a sensor
+    # adds noise to them
+    save("fig6_errors.png",
+         [[(f"x{i}e", d[f"{p}x{i}"] - d[f"{c}x{i}d"], "-")] for i in (1, 2, 3)],
+         ["x1e [-]", "x2e [-]", "x3e [-]"], "Tracking errors x_i - x_id (cf. paper Fig. 6)")
     save("fig7_controls.png", [[("u1", d[f"{c}u1"], "-")], [("u2", d[f"{c}u2"], "-")]],
          ["u1 [1/s]", "u2 [1/s]"], "Control inputs (cf. paper Fig. 7)")
     surfaces = [n for n in ("s", "psi1", "psi2", "psi3") if f"{c}{n}" in d]

@@ -22,8 +22,10 @@ def test_quick_bench_writes_every_figure(tmp_path):
     assert 0 < b["master_overhead_fraction"] < 1
     # the direct-call baseline runs the very step functions of the FMUs: same trajectory
     assert b["direct_equals_cosim"] < 1e-9
-    assert set(b["engines_wall_s"]) == {"gauss-seidel", "jacobi", "direct", "reference",
-                                        "libcosim"}
+    # and so do the FMU classes driven in Python, without the FMI layer, to the bit
+    assert b["slaves_equal_cosim"] == 0.0
+    assert set(b["engines_wall_s"]) == {"gauss-seidel", "jacobi", "direct", "slaves",
+                                        "reference", "libcosim"}
     assert all(w > 0 for w in b["engines_wall_s"].values())
     assert set(b["sets"]) == {"3", "5", "7"}
     assert all(r["controller_step_us"] > 0 for r in b["sets"].values())
