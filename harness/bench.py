@@ -284,6 +284,30 @@ def growth(stop, step_counts, sets, repeats):
 
 
 # --- the report --------------------------------------------------------------------------------
+def paper_case(stop, step, repeats):
+    """The case on every engine, {engine: [(figures, rows or None), ...]}.  The engines take
+    turns in every round, so that a machine whose speed drifts (a virtual one does, by up to
+    1.5x within minutes) slows them alike and their ratios hold."""
+    def rows_of(run):
+        return lambda: (lambda wall, rows: ({"wall_s": wall}, rows))(*run())
+
+    engines = {"gauss-seidel": lambda: cosim("gauss-seidel", stop, step),
+               "jacobi": lambda: (cosim("jacobi", stop, step)[0], None),
+               "direct": rows_of(lambda: DirectLoop().run(stop, step)),
+               "slaves": rows_of(lambda: SlaveLoop().run(stop, step)),
+               "reference": lambda: ({"wall_s": simulate(stop=stop, step=step).wall_s}, None),
+               "libcosim": lambda: ({"wall_s": libcosim_wall(stop, step)}, None)}
+    runs = {name: [] for name in engines}
+    for _ in range(repeats):
+        for name, run in engines.items():
+            runs[name].append(run())
+    return runs
+
+
+def medians(runs):
+    return {key: statistics.median(r[0][key] for r in runs) for key in runs[0][0]}
+
+
 def measure(args):
     stop = 2.0 if args.quick else 20.0
     step = 1e-3
@@ -291,26 +315,15 @@ def measure(args):
     out = {"machine": machine(), "stop": stop, "step": step, "repeats": args.repeats}
     with tempfile.TemporaryDirectory() as tmp:
         out["floor"] = median_of(args.repeats, lambda: floor(build_noop(tmp), 20000))
-    gs_runs = [cosim("gauss-seidel", stop, step) for _ in range(args.repeats)]
-    columns, rows = gs_runs[0][1]
-    gs = {k: statistics.median(r[0][k] for r in gs_runs) for k in gs_runs[0][0]}
-    jacobi = median_of(args.repeats, lambda: cosim("jacobi", stop, step)[0])
-    loop = DirectLoop()
-    direct_runs = [loop.run(stop, step) for _ in range(args.repeats)]
-    direct_rows = direct_runs[0][1]
+    runs = paper_case(stop, step, args.repeats)
+    (columns, rows), direct_rows = runs["gauss-seidel"][0][1], runs["direct"][0][1]
     same_order = [DirectLoop.COLUMNS.index(c) for c in columns]
     out["direct_equals_cosim"] = float(np.max(np.abs(direct_rows[:, same_order] - rows)))
+    out["slaves_equal_cosim"] = float(np.max(np.abs(runs["slaves"][0][1] - rows)))
     states = rows[:-1, [columns.index(f"plant.x{i}") for i in (1, 2, 3)]]
     out["controller"] = median_of(args.repeats, lambda: controller_replay(states, step))
-    slave_runs = [SlaveLoop().run(stop, step) for _ in range(args.repeats)]
-    out["slaves_equal_cosim"] = float(np.max(np.abs(slave_runs[0][1] - rows)))
-    reference = median_of(args.repeats, lambda: {"wall_s": simulate(stop=stop, step=step).wall_s})
-    engines = {"gauss-seidel": gs["wall_s"], "jacobi": jacobi["wall_s"],
-               "direct": statistics.median(r[0] for r in direct_runs),
-               "slaves": statistics.median(r[0] for r in slave_runs),
-               "reference": reference["wall_s"]}
-    engines["libcosim"] = statistics.median(libcosim_wall(stop, step)
-                                            for _ in range(args.repeats))
+    gs, jacobi = medians(runs["gauss-seidel"]), medians(runs["jacobi"])
+    engines = {name: medians(r)["wall_s"] for name, r in runs.items()}
     out["engines_wall_s"] = engines
     out["gauss_seidel"], out["jacobi"] = gs, jacobi
     counts = (1000, 10000) if args.quick else (1000, 10000, 100000, 1000000)
