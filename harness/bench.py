@@ -98,10 +98,14 @@ def cosim(algorithm, stop, step, settings=None, on_row=None):
     """One run of our master on the paper's system; wall and per-FMU call times."""
     system = load_config(PAPER_CONFIG)
     master = Master(system, algorithm, echo=None)
-    rows = []
+    rows = np.empty((steps_for(stop, step) + 1, len(master.columns))) if on_row is None else None
+
+    def keep(t, row):              # as DirectLoop keeps its rows: into an array made once
+        rows[round(t / step)] = row
+
     try:
         master.initialise(stop, {**system.parameters, **(settings or {})})
-        master.run(stop, step, on_row or (lambda t, row: rows.append(row.copy())))
+        master.run(stop, step, on_row or keep)
         inside = sum(f.step_s + f.io_s for f in master.fmus.values())
         c = master.fmus["controller"]
         result = {"wall_s": master.wall_s, "fmi_s": inside,
@@ -111,7 +115,7 @@ def cosim(algorithm, stop, step, settings=None, on_row=None):
                   "io_us": 1e6 * sum(f.io_s for f in master.fmus.values()) / c.steps}
     finally:
         master.free()
-    return result, (master.columns, np.array(rows) if rows else None)
+    return result, (master.columns, rows)
 
 
 class DirectLoop:
