@@ -198,15 +198,13 @@ class T3Controller(NWRSlave):
 
     def evaluated_outputs(self):
         """{output: value} at the instance's time and inputs, from one evaluation of the law
-        (kept until time, inputs or state change; the next step reuses its rates)."""
+        where the next step's first stage evaluates (kept until time, inputs or state change;
+        that step reuses its rates)."""
         key = (self.time, self.x1, self.x2, self.x3)
         if self._cache[0] != key:
             with np.errstate(all="ignore"):
-                values = dict(zip(ControlLaw.OUTPUTS, self.law.rates_into(
-                    self.time, self.z, self.sampled_measurement(), self._rates)))
-            x1d, x2d, x3d = self.z[3:6].tolist()             # errors as output() gives them
-            values.update(e1=self.x1 - x1d, e2=self.x2 - x2d, e3=self.x3 - x3d)
-            self._cache = (key, values)
+                values = self.law.sampled_outputs(self.time, self.z, key[1:], self._rates)
+            self._cache = (key, dict(zip(ControlLaw.OUTPUTS, values)))
         return self._cache[1]
 
     def _get_reals(self, vrs):
@@ -218,13 +216,6 @@ class T3Controller(NWRSlave):
             return [self.output(names[vr]) for vr in vrs]       # no evaluation needed
         values = self.evaluated_outputs()
         return [values[names[vr]] for vr in vrs]
-
-    def sampled_measurement(self):
-        """x as the first RK4 stage of a step sees it, xd(t) + (x - xd(t)) (t3nwr.controller
-        .T3Controller.sampled_step), so that the rates evaluated for the outputs are that
-        stage's to the bit and the step can reuse them."""
-        xd = self.z[3:6].tolist()
-        return (xd[0] + (self.x1 - xd[0]), xd[1] + (self.x2 - xd[1]), xd[2] + (self.x3 - xd[2]))
 
     # --- stepping --------------------------------------------------------------------------
     def advance(self, t, h):

@@ -145,12 +145,9 @@ class DirectLoop:
         start = time.perf_counter()
         for k in range(n + 1):
             t = k * step
-            xd = z[3:6].tolist()
-            sampled = tuple(xd[i] + (x[i] - xd[i]) for i in range(3))
-            values = law.rates_into(t, z, sampled, rates)
+            values = law.sampled_outputs(t, z, x, rates)      # what the FMU's outputs are
             if keep_rows:
                 rows[k, :-3] = values
-                rows[k, 5:8] = (x[0] - xd[0], x[1] - xd[1], x[2] - xd[2])
                 rows[k, -3:] = x
             if k == n:
                 break
@@ -230,8 +227,7 @@ def controller_replay(states, step):
     direct_s = 0.0
     for k, x in enumerate(states):
         x = tuple(x)
-        xd = z[3:6].tolist()
-        law.rates_into(k * step, z, tuple(xd[i] + (x[i] - xd[i]) for i in range(3)), rates)
+        law.sampled_outputs(k * step, z, x, rates)
         start = time.perf_counter()
         z, z_next = law.sampled_step(k * step, z, x, step, CONTROLLER_MAX_STEP, 0, z_next,
                                      direct.rk4, rates), z

@@ -87,12 +87,12 @@ class FmuInstance:
         self._do_step, self._get, self._set = dll.fmi2DoStep, dll.fmi2GetReal, dll.fmi2SetReal
         self._component = self.slave.component
         self._output_vr = (c_uint * len(self.output_vrs))(*self.output_vrs)
-        self._row = None
+        self.recorded = None        # its outputs in the master's row, as ctypes doubles
 
     # --- the stepping loop's calls: prepared arrays, status checked here -----------------
     def record_into(self, row, offset):
         """Outputs are read into row[offset:offset + len(outputs)] (a numpy array)."""
-        self._row = (c_double * len(self.outputs)).from_address(row.ctypes.data + 8 * offset)
+        self.recorded = (c_double * len(self.outputs)).from_address(row.ctypes.data + 8 * offset)
 
     def output_state(self):
         return self.version, self.input_version if self.feedthrough else 0
@@ -105,7 +105,7 @@ class FmuInstance:
         if self.outputs_read():
             return
         start = time.perf_counter()
-        status = self._get(self._component, self._output_vr, len(self.outputs), self._row)
+        status = self._get(self._component, self._output_vr, len(self.outputs), self.recorded)
         self.io_s += time.perf_counter() - start
         if status > 1:
             self.failed("fmi2GetReal", status)
@@ -254,7 +254,7 @@ class Wire:
             src.read_outputs()
         if src.outputs_read():
             for i, k in enumerate(self.row_index):
-                self.values[i] = src._row[k]
+                self.values[i] = src.recorded[k]
         else:
             src.get_reals(self.src_arr, self.values)
         self.dst.set_reals(self.dst_arr, self.values)

@@ -134,6 +134,15 @@ class T3Controller:
         return (u1, u2, x1d, x2d, x3d, m1 - x1d, m2 - x2d, e3, s, psi[0], psi[1], psi[2],
                 f_hat, phi_hat, v1, v2)
 
+    def sampled_outputs(self, t, z, x, rates):
+        """The OUTPUTS at (t, z) for the measured x (three floats), with e_i = x_i - xd_i,
+        evaluated where the first stage of sampled_step(t, z, x, ...) with lead 0 evaluates
+        (at xd + (x - xd)), so that its rates, written into `rates`, can be that stage's."""
+        x1d, x2d, x3d = z[3:6].tolist()
+        error = (x[0] - x1d, x[1] - x2d, x[2] - x3d)
+        values = self.rates_into(t, z, None, rates, error)
+        return values[:5] + error + values[8:]
+
     def sampled_step(self, t, z, x, h, max_step, lead, out, integrator, k1=None):
         """The FMU's doStep in the package (t3_controller_fmu.py): integrate z over [t, t + h]
         into out with the tracking error sampled once, e = x - xd(t + lead h) for the measured
