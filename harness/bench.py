@@ -56,7 +56,11 @@ def machine():
 
 def median_of(repeats, run):
     """run() -> dict of numbers, repeated; the median of each."""
-    results = [run() for _ in range(repeats)]
+    return medians([run() for _ in range(repeats)])
+
+
+def medians(results):
+    """The median of each number over a list of dicts with the same keys."""
     return {key: statistics.median(r[key] for r in results) for key in results[0]}
 
 
@@ -304,10 +308,6 @@ def paper_case(stop, step, repeats):
     return runs
 
 
-def medians(runs):
-    return {key: statistics.median(r[0][key] for r in runs) for key in runs[0][0]}
-
-
 def measure(args):
     stop = 2.0 if args.quick else 20.0
     step = 1e-3
@@ -322,8 +322,9 @@ def measure(args):
     out["slaves_equal_cosim"] = float(np.max(np.abs(runs["slaves"][0][1] - rows)))
     states = rows[:-1, [columns.index(f"plant.x{i}") for i in (1, 2, 3)]]
     out["controller"] = median_of(args.repeats, lambda: controller_replay(states, step))
-    gs, jacobi = medians(runs["gauss-seidel"]), medians(runs["jacobi"])
-    engines = {name: medians(r)["wall_s"] for name, r in runs.items()}
+    figures = {name: medians([r[0] for r in rs]) for name, rs in runs.items()}
+    gs, jacobi = figures["gauss-seidel"], figures["jacobi"]
+    engines = {name: f["wall_s"] for name, f in figures.items()}
     out["engines_wall_s"] = engines
     out["gauss_seidel"], out["jacobi"] = gs, jacobi
     counts = (1000, 10000) if args.quick else (1000, 10000, 100000, 1000000)

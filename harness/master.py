@@ -94,8 +94,11 @@ class FmuInstance:
         """Outputs are read into row[offset:offset + len(outputs)] (a numpy array)."""
         self.recorded = (c_double * len(self.outputs)).from_address(row.ctypes.data + 8 * offset)
 
-    def output_state(self):
-        return self.version, self.input_version if self.feedthrough else 0
+    def output_state(self, feedthrough=None):
+        """What the outputs (or those with the given feedthrough) are a function of: the
+        steps taken, and the inputs set when they depend on them directly."""
+        depends = self.feedthrough if feedthrough is None else feedthrough
+        return self.version, self.input_version if depends else 0
 
     def outputs_read(self):
         """Whether the recorded row holds this FMU's outputs as they are now."""
@@ -247,7 +250,7 @@ class Wire:
         """Set the destination's inputs from the source's outputs, if those can have changed
         since the last time."""
         src = self.src
-        state = (src.version, src.input_version if self.feedthrough else 0)
+        state = src.output_state(self.feedthrough)
         if state == self.sent:
             return
         if not src.feedthrough:     # nothing set later changes them: read them for the row

@@ -1,5 +1,5 @@
-"""Fixed-step classical Runge-Kutta integration: the one integrator of the controllers, the
-plant and the reference simulation."""
+"""Fixed-step classical Runge-Kutta integration of the controllers and the reference
+simulation (the plant's step, t3nwr.model.Plant.step, is RK4 written out for eq. 53)."""
 import math
 
 import numpy as np
@@ -14,10 +14,15 @@ def rk4_step(rhs, t, y, h):
     return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
+def substeps(h, max_step):
+    """(n, dt): the fewest equal substeps of at most max_step that make up h."""
+    n = max(1, math.ceil(h / max_step - 1e-9))
+    return n, h / n
+
+
 def rk4_over(rhs, t, y, h, max_step):
     """Integrate y' = rhs(t, y) from t to t + h by equal RK4 substeps of at most max_step."""
-    n = max(1, math.ceil(h / max_step - 1e-9))
-    dt = h / n
+    n, dt = substeps(h, max_step)
     for i in range(n):
         y = rk4_step(rhs, t + i * dt, y, dt)
     return y
@@ -38,8 +43,7 @@ class RK4:
         """Integrate from t to t + h by equal substeps of at most max_step into out (not y).
         k1, if given, holds y' at (t, y), already evaluated by the caller (it may be the
         buffer self.kj[0] itself: then nothing is copied)."""
-        n = max(1, math.ceil(h / max_step - 1e-9))
-        dt = h / n
+        n, dt = substeps(h, max_step)
         if dt != self._dt:
             self._dt, self._weights = dt, np.array([1.0, 2.0, 2.0, 1.0]) * (dt / 6.0)
         k, stage, half = self.kj, self.stage, 0.5 * dt

@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from .integrate import substeps
+
 
 @dataclass
 class ChainedModel:
@@ -71,8 +73,7 @@ class Plant:
         the plant FMU's doStep (harness/bench.py).  Under the held u, x1 and x2 are linear in
         time, which RK4 integrates exactly, so only x3 needs the four stages; the
         disturbance is evaluated once per distinct stage time."""
-        n = max(1, math.ceil(h / max_step - 1e-9))
-        dt = h / n
+        n, dt = substeps(h, max_step)
         x1, x2, x3 = (float(v) for v in x)
         phi = self.disturbance(t)
         for i in range(n):
