@@ -96,6 +96,7 @@ class T3Controller(NWRSlave):
                    "chained-form wheeled robot (inputs x, outputs u)")
     STATE_ARRAYS = ("z",)
     STATE_ATTRS = ("filter_started",)
+    NUMPY_IN_STEP = False      # advance() refuses a non-finite state: no numpy error state
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -123,6 +124,7 @@ class T3Controller(NWRSlave):
         self._output_vrs = set(self._output_of_vr)
         self._unevaluated_vrs = {vr for vr, name in self._output_of_vr.items()
                                  if name in STATE_OUTPUTS or name in ERROR_OUTPUTS}
+        self._positions = {}            # tuple of output vrs -> _output_positions(vrs)
         self.filter_started = False
         self._configured_for = None     # settings() the law was last built from, before init
 
@@ -161,6 +163,7 @@ class T3Controller(NWRSlave):
         self._rk4 = RK4(len(self.z))
         self._z_next = np.empty_like(self.z)
         self._rates = self._rk4.kj[0]       # dz/dt where the outputs were evaluated
+        self._ones = np.ones_like(self.z)
         self._cache = (None, None)
 
     def initial_values(self):
@@ -194,28 +197,46 @@ class T3Controller(NWRSlave):
         if name in ERROR_OUTPUTS:
             i = ERROR_OUTPUTS[name]
             return getattr(self, f"x{i + 1}") - float(self.z[3 + i])
-        return self.evaluated_outputs()[name]
+        return self.evaluated_outputs()[ControlLaw.OUTPUTS.index(name)]
 
     def evaluated_outputs(self):
-        """{output: value} at the instance's time and inputs, from one evaluation of the law
-        where the next step's first stage evaluates (kept until time, inputs or state change;
-        that step reuses its rates)."""
+        """The OUTPUTS' values (a list in ControlLaw.OUTPUTS' order) at the instance's time
+        and inputs, from one evaluation of the law where the next step's first stage
+        evaluates (kept until time, inputs or state change; that step reuses its rates)."""
         key = (self.time, self.x1, self.x2, self.x3)
         if self._cache[0] != key:
-            with np.errstate(all="ignore"):
+            if math.isfinite(self.x1 + self.x2 + self.x3):
                 values = self.law.sampled_outputs(self.time, self.z, key[1:], self._rates)
-            self._cache = (key, dict(zip(ControlLaw.OUTPUTS, values)))
+            else:                       # NaN outputs, quietly (do_step names the input)
+                with np.errstate(all="ignore"):
+                    values = self.law.sampled_outputs(self.time, self.z, key[1:], self._rates)
+            self._cache = (key, list(values))
         return self._cache[1]
 
     def _get_reals(self, vrs):
         """Outputs asked together (what a master does every step) take one look-up each."""
-        names = self._output_of_vr
-        if not (self.initialised and self.law is not None and self._output_vrs.issuperset(vrs)):
+        if not (self.initialised and self.law is not None):
             return super()._get_reals(vrs)
-        if self._unevaluated_vrs.issuperset(vrs):
-            return [self.output(names[vr]) for vr in vrs]       # no evaluation needed
+        positions = self._positions.get(tuple(vrs))
+        if positions is None:
+            positions = self._output_positions(vrs)
+            if len(self._positions) < 64:       # a master asks for a few sets, again and again
+                self._positions[tuple(vrs)] = positions
+        if positions is False:
+            return super()._get_reals(vrs)
+        if not positions[1]:            # states and errors need no evaluation
+            return [self.output(self._output_of_vr[vr]) for vr in vrs]
         values = self.evaluated_outputs()
-        return [values[names[vr]] for vr in vrs]
+        return [values[i] for i in positions[0]]
+
+    def _output_positions(self, vrs):
+        """(where in ControlLaw.OUTPUTS each of vrs is, whether they need an evaluation),
+        or False if vrs are not all outputs."""
+        names = self._output_of_vr
+        if not self._output_vrs.issuperset(vrs):
+            return False
+        return ([ControlLaw.OUTPUTS.index(names[vr]) for vr in vrs],
+                not self._unevaluated_vrs.issuperset(vrs))
 
     # --- stepping --------------------------------------------------------------------------
     def advance(self, t, h):
@@ -234,7 +255,9 @@ class T3Controller(NWRSlave):
         z = self.law.sampled_step(t, self.z, x, h, self.max_internal_step, lead,
                                   self._z_next, self._rk4, k1)
         self._cache = (None, None)          # the rates buffer now holds the step's
-        if not np.isfinite(z).all():
+        # a floating-point error shows as a NaN or inf in z, and so in this sum (which
+        # overflows only for a state beyond 1e306)
+        if not math.isfinite(z.dot(self._ones)):
             return "the controller state became non-finite"
         self.z, self._z_next = z, self.z
         return ""

@@ -103,7 +103,8 @@ class T3FLS:
         centre = np.concatenate(self.centres)
         n_sets = len(centre)
         # [x, 1] -> d = x - C for every set, repeated for every row, twice; divided by -left
-        # and by right, the larger of the two is r = |d| over the spread on d's side
+        # and by right, the larger of the two is r = |d| over the spread on d's side (the
+        # division comes after the product, so that r is exactly 1 at a neighbouring centre)
         pick = np.repeat(np.hstack([np.eye(3)[owner], -centre[:, None]]), n_rows, axis=0)
         self._distance = np.vstack([pick, pick])
         self._spread = np.concatenate([np.repeat(-np.concatenate(self.left), n_rows),
@@ -127,12 +128,11 @@ class T3FLS:
         self._f1, self._f2, self._f3 = (self._factors[i * self.n_rules:(i + 1) * self.n_rules]
                                         for i in range(3))
         self._beta_t = np.empty((self.n_rules, n_rows))    # firing: (rule, row)
-        # row sums -> the sum of upper and lower firings of the row's level (eqs. 15, 16)
-        self._row_sums = np.empty(n_rows)
-        self._ones_rules = np.ones(self.n_rules)
-        self._level_sum = np.kron(np.eye(n_lev), np.ones((2, 2)))
+        self._beta_flat = self._beta_t.reshape(self.n_rules * n_rows)
+        # firings -> the sum of upper and lower firings of each row's level over all rules
+        # (eqs. 15, 16), one product: (rule, row) -> row, summed by levels
+        self._level_sum = np.tile(np.kron(np.eye(n_lev), np.ones((2, 2))), (self.n_rules, 1))
         self._per_level = np.empty(n_rows)
-        # sigma_i / sum(sigma) of eq. 14, for both rows of level i
         self._weight = np.repeat(self.sigma / np.sum(self.sigma), 2)
         self._coef = np.empty(n_rows)
         # Omega = blocks @ beta: block rows [lo at sig_lo, lo at sig_up, up at sig_lo, up at
@@ -181,8 +181,7 @@ class T3FLS:
         beta_t = np.multiply(self._f1, self._f2, self._beta_t)
         np.multiply(beta_t, self._f3, beta_t)
         # sigma_i / sum(sigma) / (sum of upper + lower firings at level i) (eqs. 14-16)
-        self._ones_rules.dot(beta_t, self._row_sums)
-        self._level_sum.dot(self._row_sums, self._per_level)
+        self._beta_flat.dot(self._level_sum, self._per_level)
         np.divide(self._weight, self._per_level, self._coef)
         self._scatter.dot(self._coef, self._blocks)
         self._blocks_2d.dot(beta_t.T, self._omega_2d)
