@@ -38,7 +38,7 @@ FMUS = {"t3_controller_fmu.py": "T3Controller", "nwr_plant_fmu.py": "NWRPlant",
         "sensor_fmu.py": "Sensor", "actuator_fmu.py": "Actuator",
         "smc_controller_fmu.py": "SMCController", "mpc_controller_fmu.py": "MPCController",
         "t3flc_controller_fmu.py": "T3FLCController"}
-SHARED = ("t3nwr", "nwr_fmu_base.py", "sampled_controller_base.py")
+SHARED = ("t3nwr", "nwr_fmu_base.py", "sampled_controller_base.py", "value_cache.py")
 HASH_ENTRY = "resources/source_hash.txt"
 # the SI base-unit exponents of the units our FMUs use
 UNITS = {"1": {}, "s": {"s": "1"}, "1/s": {"s": "-1"}, "1/s2": {"s": "-2"}, "s2": {"s": "2"},

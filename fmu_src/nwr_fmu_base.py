@@ -5,6 +5,8 @@
 * Errors never escape into the FMI layer: under pythonfmu 0.7 an exception becomes fmi2Fatal,
   so a bad parameter, input or step is logged at error level and do_step returns False
   (fmi2Discard) until the cause is fixed or the instance is reset (../shared/INTERFACE.md).
+* Under our loader, sets of inputs and gets of current outputs are answered in C from a value
+  cache that the class keeps true (value_cache.py).
 * FMU state covers every registered variable and the numpy arrays named in STATE_ARRAYS, as
   plain lists of floats: JSON-serialisable and restored bit for bit.
 """
@@ -17,6 +19,8 @@ import numpy as np
 from pythonfmu import (DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave,
                        Fmi2Variability, Real)
 from pythonfmu.enums import Fmi2Status
+
+from value_cache import FEEDTHROUGH, INPUT, OUTPUT, ValueCache, loader_of
 
 # pythonfmu 0.7's fmi2Instantiate releases one reference to the slave module's globals that it
 # does not own, once per process (docs/fmi-notes.md).  Unpaid, that frees the globals one
@@ -60,6 +64,8 @@ class NWRSlave(Fmi2Slave):
         self.terminated = False
         self.rejected = {}     # fixed parameters set after initialisation: name -> value
         self._real_getters = self._real_setters = None     # {value reference: function}
+        self._loader = loader_of(self.resources, self.modelName)    # None: no value cache
+        self.value_cache = None         # attached at initialisation (value_cache.py)
 
     # --- variables -----------------------------------------------------------------------
     def add_real(self, name, causality, unit, description, getter=None, depends_on=()):
@@ -160,8 +166,28 @@ class NWRSlave(Fmi2Slave):
         self.fault = self.configure()
         if self.fault:
             self.log_error(self.fault)
+        elif self._loader is not None:
+            self._attach_value_cache()
+
+    def _attach_value_cache(self):
+        slots = []
+        for vr, v in self.vars.items():
+            if isinstance(v, Real) and v.causality == Fmi2Causality.input:
+                slots.append((vr, v.name, INPUT))
+            elif isinstance(v, Real) and v.causality == Fmi2Causality.output:
+                slots.append((vr, v.name, FEEDTHROUGH if self.depends[v.name] else OUTPUT))
+        if not slots:
+            return
+        cache = ValueCache(self._loader, slots)
+        self._stepped_vrs = [vr for vr, _, kind in slots if kind == OUTPUT]
+        cache.write_inputs(self)
+        cache.write(self._stepped_vrs, self.stepped_outputs())     # valid from now on
+        cache.attach()
+        self.value_cache = cache
 
     def do_step(self, current_time, step_size):
+        if self.value_cache is not None:
+            self.value_cache.read_inputs(self)
         problem = (self.fault or self.step_problem(current_time, step_size)
                    or self.input_problem() or self.rejected_problem())
         if problem:
@@ -180,7 +206,14 @@ class NWRSlave(Fmi2Slave):
                            f"discarded: {problem}", current_time)
             return False
         self.time = current_time + step_size
+        if self.value_cache is not None:    # outputs that only a step changes, at the new time
+            self.value_cache.stepped(self._stepped_vrs, self.stepped_outputs())
         return True
+
+    def stepped_outputs(self):
+        """The outputs that depend on no input, in the order they were registered: what the
+        value cache holds after a step (a subclass may know them faster)."""
+        return self._get_reals(self._stepped_vrs)
 
     # --- get and set: a wrong value reference or type is logged, never raised ---------------
     def _guarded(self, what, function, vrs, *args, fill=None):
@@ -191,7 +224,15 @@ class NWRSlave(Fmi2Slave):
             return None if fill is None else [fill] * len(vrs)
 
     def get_real(self, vrs):
-        return self._guarded("fmi2GetReal", self._get_reals, vrs, fill=math.nan)
+        cache = self.value_cache
+        if cache is None:
+            return self._guarded("fmi2GetReal", self._get_reals, vrs, fill=math.nan)
+        cache.read_inputs(self)
+        values = self._guarded("fmi2GetReal", self._get_reals, vrs)
+        if values is None:
+            return [math.nan] * len(vrs)
+        cache.write(vrs, values)        # the loader answers the next get of these
+        return values
 
     def _get_reals(self, vrs):
         """Fmi2Slave.get_real with the getters of the Reals looked up once: the master calls
@@ -218,7 +259,12 @@ class NWRSlave(Fmi2Slave):
         self._guarded("fmi2SetString", super().set_string, vrs, values)
 
     def set_real(self, vrs, values):
+        cache = self.value_cache
+        if cache is not None:
+            cache.read_inputs(self)
         self._guarded("fmi2SetReal", self._set_reals, vrs, values)
+        if cache is not None:
+            cache.write_inputs(self)
 
     def _set_reals(self, vrs, values):
         """Fmi2Slave.set_real with the setters of the Reals looked up once."""
@@ -278,6 +324,8 @@ class NWRSlave(Fmi2Slave):
 
     # --- FMU state -------------------------------------------------------------------------
     def _get_fmu_state(self):
+        if self.value_cache is not None:
+            self.value_cache.read_inputs(self)
         state = {var.name: getattr(self, var.name) for var in self.vars.values()
                  if var.causality != Fmi2Causality.output}
         for name in self.STATE_ARRAYS:       # None before the model is built
@@ -297,6 +345,9 @@ class NWRSlave(Fmi2Slave):
                 value = copy.deepcopy(value)
             setattr(self, name, value)
         self.state_restored()
+        if self.value_cache is not None:
+            self.value_cache.write_inputs(self)
+            self.value_cache.mark_stale(self.value_cache.outputs)
 
     def state_restored(self):
         """Drop anything cached from the state before a set FMU state."""

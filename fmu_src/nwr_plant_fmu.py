@@ -57,6 +57,9 @@ class NWRPlant(NWRSlave):
             return getattr(self, f"x{i + 1}_start")
         return float(self.state[i])
 
+    def stepped_outputs(self):
+        return list(self.state)             # x1, x2, x3
+
     def configure(self):
         for name in PARAMETERS:
             if not math.isfinite(getattr(self, name)):

@@ -125,6 +125,7 @@ class T3Controller(NWRSlave):
         self._unevaluated_vrs = {vr for vr, name in self._output_of_vr.items()
                                  if name in STATE_OUTPUTS or name in ERROR_OUTPUTS}
         self._positions = {}            # tuple of output vrs -> _output_positions(vrs)
+        self._stepped_index = [STATE_OUTPUTS[name] for name in OUTPUTS if name in STATE_OUTPUTS]
         self.filter_started = False
         self._configured_for = None     # settings() the law was last built from, before init
 
@@ -237,6 +238,9 @@ class T3Controller(NWRSlave):
             return False
         return ([ControlLaw.OUTPUTS.index(names[vr]) for vr in vrs],
                 not self._unevaluated_vrs.issuperset(vrs))
+
+    def stepped_outputs(self):
+        return self.z[self._stepped_index].tolist()     # u1, u2, x1d, x2d, x3d
 
     # --- stepping --------------------------------------------------------------------------
     def advance(self, t, h):

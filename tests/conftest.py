@@ -18,11 +18,14 @@ def dist(tmp_path_factory):
     return out
 
 
-def run_child(case, dist, *args, timeout=300):
-    """Run tests/fmu_child.py CASE in a child process; the host must exit cleanly."""
+def run_child(case, dist, *args, timeout=300, env=None):
+    """Run tests/fmu_child.py CASE in a child process (env: variables to add to its
+    environment); the host must exit cleanly."""
     import json
+    import os
 
     r = subprocess.run([sys.executable, str(ROOT / "tests" / "fmu_child.py"), case, str(dist),
-                        *map(str, args)], capture_output=True, text=True, timeout=timeout)
+                        *map(str, args)], capture_output=True, text=True, timeout=timeout,
+                       env={**os.environ, **(env or {})})
     assert r.returncode == 0, f"child exited with {r.returncode}:\n{r.stderr[-3000:]}"
     return json.loads(r.stdout.strip().splitlines()[-1])

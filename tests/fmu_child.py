@@ -447,9 +447,71 @@ def case_libcosim_ssp(dist, ssp, steps):
             "values": values}
 
 
+def case_values(dist, model, ops_file):
+    """The sequences on one instance, reset between them: every status, and the values of
+    every get ("get" ops of spec["outputs"], "getsome" of the names listed), as text so that
+    NaN compares; for the same sequences with and without the value cache."""
+    spec = json.loads(Path(ops_file).read_text())
+    f = Fmu(dist / f"{model}.fmu", "f", [])
+    seen = []
+    for ops in spec["sequences"]:
+        saved = None
+        for op in ops:
+            if op[0] == "getsome":
+                try:
+                    seen.append(repr(f.get(*op[1])))
+                except FMICallException as exc:
+                    seen.append(f"status {exc.status}")
+                continue
+            if op[0] in ("save", "restore"):    # run_ops keeps a state within one call
+                if op[0] == "save":
+                    saved = f.s.getFMUstate()
+                elif saved is not None:
+                    f.s.setFMUstate(saved)
+                continue
+            statuses, _ = run_ops(f, [op])
+            seen.append(statuses)
+            if op[0] == "get":
+                seen.append(repr(f.get(*spec["outputs"])))
+        f.s.reset()
+    f.free()
+    return seen
+
+
+def case_python_calls(dist, steps):
+    """How often the controller's and the plant's Python set_real, get_real and do_step run
+    while a Gauss-Seidel loop written here makes its FMI calls (set x, get every output, step
+    the controller, get u, set u on the plant, step it, get x)."""
+    c, p = (Fmu(dist / f"{m}.fmu", m, []) for m in ("T3Controller", "NWRPlant"))
+    c.init()
+    p.init()
+    counts = {}
+    for module in ("t3_controller_fmu", "nwr_plant_fmu"):
+        cls = next(v for v in vars(sys.modules[module]).values()
+                   if isinstance(v, type) and v.__module__ == module)
+        for method in ("set_real", "get_real", "do_step"):
+            def counted(self, *args, _f=getattr(cls, method), _key=f"{cls.__name__}.{method}"):
+                counts[_key] = counts.get(_key, 0) + 1
+                return _f(self, *args)
+            setattr(cls, method, counted)
+    outputs = [v.name for v in c.md.modelVariables if v.causality == "output"]
+    x = p.get("x1", "x2", "x3")
+    for k in range(int(steps)):
+        c.s.setReal([c.vr[n] for n in ("x1", "x2", "x3")], x)
+        c.get(*outputs)
+        c.step(k * 1e-3, 1e-3)
+        p.s.setReal([p.vr["u1"], p.vr["u2"]], c.get("u1", "u2"))
+        p.step(k * 1e-3, 1e-3)
+        x = p.get("x1", "x2", "x3")
+    c.free()
+    p.free()
+    return counts
+
+
 CASES = {"beside_stock": case_beside_stock, "sensor_actuator": case_sensor_actuator, "instances": case_instances, "sequences": case_sequences, "rollback": case_rollback, "reset": case_reset, "two_instances": case_two_instances,
          "bad_inputs": case_bad_inputs, "initial_outputs": case_initial_outputs,
-         "loop": case_loop, "libcosim_ssp": case_libcosim_ssp}
+         "loop": case_loop, "libcosim_ssp": case_libcosim_ssp, "values": case_values,
+         "python_calls": case_python_calls}
 
 if __name__ == "__main__":
     case, dist, *rest = sys.argv[1:]

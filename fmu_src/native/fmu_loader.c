@@ -31,6 +31,18 @@
  * instantiates pythonfmu's FMU with logging on and hands it its own logger, which formats each
  * message and passes it on to the host's logger when the host asked for logging.
  *
+ * The value cache: fmi2SetReal of inputs and fmi2GetReal of current outputs without Python.
+ * pythonfmu enters Python for every call (a GIL round trip, lists built, a method looked up by
+ * name, its log queue read), 1.5 to 2.5 us each, where a master makes 7 calls per step.  Our
+ * FMUs' Python class (fmu_src/nwr_fmu_base.py) gives the loader, after initialisation, arrays
+ * it owns: a slot per Real input and output, the slots' values, and whether each output's
+ * value is current.  The loader then stores a set of inputs in their slots (marking the outputs
+ * that depend on inputs stale, and the inputs as set, which the class reads on its next call)
+ * and answers a get of outputs that are all current from their slots.  Any other call, or a
+ * get of a stale output, goes to pythonfmu as before, and the class refreshes the slots.
+ * Python finds this loader's instance through t3nwr_instance_being_made() while its constructor
+ * runs, inside fmi2Instantiate or fmi2Reset.
+ *
  * Build facts come from loader.py (called by build_fmu.py) as macros: REAL_LIBRARY, LIBPYTHON, LIBPYTHON_SONAME,
  * PYTHON_EXECUTABLE, PYTHON_VERSION, PYSTATE_OFFSET.
  */
@@ -204,8 +216,21 @@ static void hold_interpreter_state(void)
 }
 
 /* ---- instances: pythonfmu's, with the host's callbacks and a name for diagnostics ---- */
+enum { CACHED_INPUT = 1, CACHED_OUTPUT = 2, CACHED_FEEDTHROUGH = 3 };   /* a slot's kind */
+
+typedef struct {              /* the value cache (see the top); the arrays are the class's */
+    unsigned n_refs;          /* the value references 0 .. n_refs - 1 have a slot entry; 0: off */
+    unsigned n_slots;
+    const int *slot;          /* value reference -> slot, -1: none */
+    const unsigned char *kind;          /* per slot: CACHED_* */
+    double *value;                      /* per slot */
+    unsigned char *current;             /* per output slot: value is the output now */
+    int *inputs_set;                    /* 1: an input was stored here since the class read them */
+} ValueCache;
+
 typedef struct {
     fmi2Component real;                 /* pythonfmu's instance */
+    ValueCache cache;
     fmi2CallbackFunctions host;         /* what the host gave */
     fmi2CallbackFunctions ours;         /* what pythonfmu gets: our logger, the host's memory */
     int host_logging;                   /* the host's loggingOn, or its last fmi2SetDebugLogging */
@@ -252,6 +277,57 @@ static void step_finished(fmi2ComponentEnvironment environment, fmi2Status statu
         instance->host.stepFinished(instance->host.componentEnvironment, status);
 }
 
+/* ---- the value cache ---- */
+static __thread void *being_made;      /* the Instance whose Python class is being constructed */
+
+EXPORT void *t3nwr_instance_being_made(void) { return being_made; }
+
+/* Called by the class (ctypes) with its arrays, or with n_refs 0 to switch the cache off. */
+EXPORT void t3nwr_attach_value_cache(void *handle, unsigned n_refs, unsigned n_slots,
+                                     const int *slot, const unsigned char *kind, double *value,
+                                     unsigned char *current, int *inputs_set)
+{
+    Instance *instance = handle;
+    ValueCache cache = {n_refs, n_slots, slot, kind, value, current, inputs_set};
+    if (!slot || !kind || !value || !current || !inputs_set) cache.n_refs = 0;
+    instance->cache = cache;
+}
+
+/* The slot of vr if it has one of kind (CACHED_OUTPUT: either output kind), else -1. */
+static int slot_of(const ValueCache *cache, fmi2ValueReference vr, int kind)
+{
+    if (vr >= cache->n_refs) return -1;
+    int s = cache->slot[vr];
+    if (s < 0) return -1;
+    int k = cache->kind[s];
+    return (k == kind || (kind == CACHED_OUTPUT && k == CACHED_FEEDTHROUGH)) ? s : -1;
+}
+
+/* Store the inputs if every vr is a cached input; 1 if done. */
+static int cached_set(ValueCache *cache, const fmi2ValueReference vr[], size_t n, const fmi2Real v[])
+{
+    if (!cache->n_refs) return 0;
+    for (size_t i = 0; i < n; i++)
+        if (slot_of(cache, vr[i], CACHED_INPUT) < 0) return 0;
+    for (size_t i = 0; i < n; i++) cache->value[cache->slot[vr[i]]] = v[i];
+    for (unsigned s = 0; s < cache->n_slots; s++)
+        if (cache->kind[s] == CACHED_FEEDTHROUGH) cache->current[s] = 0;
+    *cache->inputs_set = 1;
+    return 1;
+}
+
+/* Read the outputs if every vr is a current cached output; 1 if done. */
+static int cached_get(const ValueCache *cache, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
+{
+    if (!cache->n_refs) return 0;
+    for (size_t i = 0; i < n; i++) {
+        int s = slot_of(cache, vr[i], CACHED_OUTPUT);
+        if (s < 0 || !cache->current[s]) return 0;
+    }
+    for (size_t i = 0; i < n; i++) v[i] = cache->value[cache->slot[vr[i]]];
+    return 1;
+}
+
 /* ---- the FMI functions ---- */
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
@@ -281,8 +357,10 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     instance->ours.componentEnvironment = instance;
     snprintf(instance->name, sizeof instance->name, "%s", instanceName ? instanceName : "");
     instance->host_logging = loggingOn;
+    being_made = instance;
     instance->real = real(instanceName, fmuType, guid, resourceLocation, &instance->ours, visible,
                           loggingOn || echo_to_stderr());
+    being_made = NULL;
     if (!instance->real) {
         free(instance);
         return NULL;
@@ -322,15 +400,16 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint
 }
 
 /* Every other function takes the instance first and returns a status: forward it. */
-#define FORWARD(name, params, args)                                           \
-    EXPORT fmi2Status name params                                             \
+#define FORWARD_AS(scope, name, real_name, params, args)                       \
+    scope fmi2Status name params                                              \
     {                                                                         \
         static fmi2Status (*real) params;                                     \
-        if (!real) real = (fmi2Status (*) params)real_function(#name);        \
+        if (!real) real = (fmi2Status (*) params)real_function(#real_name);   \
         if (!c || !real) return fmi2Error;                                    \
         c = ((Instance *)c)->real;                                            \
         return real args;                                                     \
     }
+#define FORWARD(name, params, args) FORWARD_AS(EXPORT, name, name, params, args)
 
 EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
                                       const fmi2String categories[])
@@ -350,28 +429,55 @@ FORWARD(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean toleranceDefined, fmi
 FORWARD(fmi2EnterInitializationMode, (fmi2Component c), (c))
 FORWARD(fmi2ExitInitializationMode, (fmi2Component c), (c))
 FORWARD(fmi2Terminate, (fmi2Component c), (c))
-FORWARD(fmi2Reset, (fmi2Component c), (c))
+
+/* pythonfmu's reset makes a new Python instance: the old one's arrays go with it */
+EXPORT fmi2Status fmi2Reset(fmi2Component c)
+{
+    static fmi2Status (*real)(fmi2Component);
+    if (!real) real = (fmi2Status (*)(fmi2Component))real_function("fmi2Reset");
+    if (!c || !real) return fmi2Error;
+    Instance *instance = c;
+    instance->cache.n_refs = 0;
+    being_made = instance;
+    fmi2Status status = real(instance->real);
+    being_made = NULL;
+    return status;
+}
 /* The getters also fill their output with a harmless value when there is no instance: a host
  * that ignores a failed fmi2Instantiate (ecos does) then reads NaN or "" instead of crashing on
  * uninitialised memory. */
-#define FORWARD_GET(name, type, empty)                                                     \
-    EXPORT fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t n, type v[]) \
+#define FORWARD_GET_AS(scope, name, real_name, type, empty)                                 \
+    scope fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t n, type v[])  \
     {                                                                                      \
         static fmi2Status (*real)(fmi2Component, const fmi2ValueReference[], size_t, type[]); \
         if (c && !real)                                                                    \
             real = (fmi2Status (*)(fmi2Component, const fmi2ValueReference[], size_t, type[])) \
-                real_function(#name);                                                      \
+                real_function(#real_name);                                                 \
         if (c && real) return real(((Instance *)c)->real, vr, n, v);                       \
         for (size_t i = 0; v && i < n; i++) v[i] = empty;                                  \
         return fmi2Error;                                                                  \
     }
+#define FORWARD_GET(name, type, empty) FORWARD_GET_AS(EXPORT, name, name, type, empty)
 
-FORWARD_GET(fmi2GetReal, fmi2Real, __builtin_nan(""))
+FORWARD_GET_AS(static, forward_get_real, fmi2GetReal, fmi2Real, __builtin_nan(""))
+
+EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
+{
+    if (c && cached_get(&((Instance *)c)->cache, vr, n, v)) return fmi2OK;
+    return forward_get_real(c, vr, n, v);
+}
 FORWARD_GET(fmi2GetInteger, fmi2Integer, 0)
 FORWARD_GET(fmi2GetBoolean, fmi2Boolean, 0)
 FORWARD_GET(fmi2GetString, fmi2String, "")
-FORWARD(fmi2SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]),
-        (c, vr, n, v))
+FORWARD_AS(static, forward_set_real, fmi2SetReal, (fmi2Component c, const fmi2ValueReference vr[],
+           size_t n, const fmi2Real v[]), (c, vr, n, v))
+
+EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                              const fmi2Real v[])
+{
+    if (c && cached_set(&((Instance *)c)->cache, vr, n, v)) return fmi2OK;
+    return forward_set_real(c, vr, n, v);
+}
 FORWARD(fmi2SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
         const fmi2Integer v[]), (c, vr, n, v))
 FORWARD(fmi2SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n,

@@ -1,0 +1,132 @@
+"""The FMU side of the loader's value cache (fmu_src/native/fmu_loader.c, "The value cache").
+
+Under our loader a master's fmi2SetReal of inputs and fmi2GetReal of current outputs are
+answered in C from arrays that this class owns, without entering Python.  The slave keeps them
+true: it reads the inputs the loader stored before it uses its inputs, writes its inputs back
+after a set that reached Python, and writes each output it computes, marked current.  The
+loader marks the outputs that depend on inputs stale when it stores an input; a step marks
+them stale and refreshes the others.
+
+Without our loader (stock pythonfmu binaries, the class driven directly in Python), or with
+T3NWR_VALUE_CACHE=0 in the environment, there is no cache and every call is Python's.
+"""
+import ctypes
+import os
+import sys
+from pathlib import Path
+
+INPUT, OUTPUT, FEEDTHROUGH = 1, 2, 3      # a slot's kind, as the loader's CACHED_*
+
+
+def loader_of(resources, model):
+    """Our loader's library for an instance being made from `resources`, or None."""
+    if (not resources or not sys.platform.startswith("linux")
+            or os.environ.get("T3NWR_VALUE_CACHE", "1") == "0"):
+        return None
+    path = Path(resources).parent / "binaries" / "linux64" / f"{model}.so"
+    try:
+        library = ctypes.CDLL(str(path))    # loaded already: dlopen finds it
+        made = library.t3nwr_instance_being_made
+    except (OSError, AttributeError):       # pythonfmu's own binary: no cache
+        return None
+    made.restype = ctypes.c_void_p
+    handle = made()
+    return (library, handle) if handle else None
+
+
+class ValueCache:
+    """Slots for the Real inputs and outputs of a slave, shared with the loader."""
+
+    def __init__(self, loader, slots):
+        """slots: [(value reference, name, kind)]."""
+        self.library, self.handle = loader
+        self.names = [name for _, name, _ in slots]
+        n_refs = max(vr for vr, _, _ in slots) + 1
+        self.slot = (ctypes.c_int * n_refs)(*([-1] * n_refs))
+        for i, (vr, _, _) in enumerate(slots):
+            self.slot[vr] = i
+        kinds = [kind for _, _, kind in slots]
+        self.kind = (ctypes.c_ubyte * len(slots))(*kinds)
+        self.value = (ctypes.c_double * len(slots))()
+        self.current = (ctypes.c_ubyte * len(slots))()
+        self.inputs_set = (ctypes.c_int * 1)()
+        self.inputs = [(i, name) for i, (_, name, kind) in enumerate(slots) if kind == INPUT]
+        self.outputs = [i for i, kind in enumerate(kinds) if kind != INPUT]
+        self.feedthrough = [i for i, kind in enumerate(kinds) if kind == FEEDTHROUGH]
+        self.n_refs = n_refs
+        self._plans = {}                    # tuple of value references -> _plan()
+        self._ones, self._zeros = bytes([1] * len(slots)), bytes(len(slots))
+        self._feedthrough_runs = self._runs(self.feedthrough)
+
+    def attach(self):
+        self._call(self.n_refs)
+
+    def detach(self):
+        self._call(0)
+
+    def _call(self, n_refs):
+        self.library.t3nwr_attach_value_cache(
+            ctypes.c_void_p(self.handle), ctypes.c_uint(n_refs), ctypes.c_uint(len(self.kind)),
+            self.slot, self.kind, self.value, self.current, self.inputs_set)
+
+    def read_inputs(self, slave):
+        """Give the slave the inputs the loader stored since the last read."""
+        if self.inputs_set[0]:
+            value = self.value
+            for i, name in self.inputs:
+                setattr(slave, name, value[i])
+            self.inputs_set[0] = 0
+
+    def write_inputs(self, slave):
+        """After inputs were set in Python: their slots, and outputs that depend on them stale."""
+        for i, name in self.inputs:
+            self.value[i] = getattr(slave, name)
+        self.mark_stale(self.feedthrough)
+
+    def write(self, vrs, values):
+        """Outputs just computed (and inputs asked for: ignored), now current."""
+        plan = self._plans.get(tuple(vrs))
+        if plan is None:
+            plan = self._plan(vrs)
+            if len(self._plans) < 64:       # a master asks for a few sets, again and again
+                self._plans[tuple(vrs)] = plan
+        if isinstance(plan, slice):         # outputs in slot order: two slice copies
+            self.value[plan] = values
+            self.current[plan] = self._ones[:plan.stop - plan.start]
+            return
+        value, current = self.value, self.current
+        for i, slot in plan:
+            value[slot] = values[i]
+            current[slot] = 1
+
+    def _plan(self, vrs):
+        """Where the outputs among vrs go: a slice of slots if they fill one in order, else
+        [(position in vrs, slot)]."""
+        slots = [(i, self.slot[vr]) for i, vr in enumerate(vrs)
+                 if 0 <= vr < self.n_refs and self.slot[vr] >= 0
+                 and self.kind[self.slot[vr]] != INPUT]
+        first = slots[0][1] if slots else 0
+        if len(slots) == len(vrs) and all(s == first + i for i, s in slots):
+            return slice(first, first + len(slots))
+        return slots
+
+    def mark_stale(self, slots):
+        for run in self._runs(slots):
+            self.current[run] = self._zeros[:run.stop - run.start]
+
+    def stepped(self, vrs, values):
+        """After a step: the outputs that depend on inputs stale, the others (vrs) current."""
+        for run in self._feedthrough_runs:
+            self.current[run] = self._zeros[:run.stop - run.start]
+        self.write(vrs, values)
+
+    @staticmethod
+    def _runs(slots):
+        """Ascending slots as slices of consecutive ones."""
+        runs = []
+        for i in sorted(slots):
+            if runs and runs[-1].stop == i:
+                runs[-1] = slice(runs[-1].start, i + 1)
+            else:
+                runs.append(slice(i, i + 1))
+        return runs
