@@ -179,9 +179,8 @@ class NWRSlave(Fmi2Slave):
         if not slots:
             return
         cache = ValueCache(self._loader, slots)
-        self._stepped_vrs = [vr for vr, _, kind in slots if kind == OUTPUT]
         cache.write_inputs(self)
-        cache.write(self._stepped_vrs, self.stepped_outputs())     # valid from now on
+        cache.stepped(self.stepped_outputs(cache.stepped_vrs))     # valid from now on
         cache.attach()
         self.value_cache = cache
 
@@ -206,14 +205,16 @@ class NWRSlave(Fmi2Slave):
                            f"discarded: {problem}", current_time)
             return False
         self.time = current_time + step_size
-        if self.value_cache is not None:    # outputs that only a step changes, at the new time
-            self.value_cache.stepped(self._stepped_vrs, self.stepped_outputs())
+        cache = self.value_cache
+        if cache is not None:               # outputs that only a step changes, at the new time
+            cache.stepped(self.stepped_outputs(cache.stepped_vrs))
         return True
 
-    def stepped_outputs(self):
-        """The outputs that depend on no input, in the order they were registered: what the
-        value cache holds after a step (a subclass may know them faster)."""
-        return self._get_reals(self._stepped_vrs)
+    def stepped_outputs(self, vrs):
+        """The values of vrs, the outputs that depend on no input, in the order they were
+        registered: what the value cache holds after a step (a subclass may know them
+        faster)."""
+        return self._get_reals(vrs)
 
     # --- get and set: a wrong value reference or type is logged, never raised ---------------
     def _guarded(self, what, function, vrs, *args, fill=None):
@@ -224,15 +225,9 @@ class NWRSlave(Fmi2Slave):
             return None if fill is None else [fill] * len(vrs)
 
     def get_real(self, vrs):
-        cache = self.value_cache
-        if cache is None:
-            return self._guarded("fmi2GetReal", self._get_reals, vrs, fill=math.nan)
-        cache.read_inputs(self)
-        values = self._guarded("fmi2GetReal", self._get_reals, vrs)
-        if values is None:
-            return [math.nan] * len(vrs)
-        cache.write(vrs, values)        # the loader answers the next get of these
-        return values
+        if self.value_cache is not None:
+            self.value_cache.read_inputs(self)
+        return self._guarded("fmi2GetReal", self._get_reals, vrs, fill=math.nan)
 
     def _get_reals(self, vrs):
         """Fmi2Slave.get_real with the getters of the Reals looked up once: the master calls

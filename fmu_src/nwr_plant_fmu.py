@@ -57,7 +57,7 @@ class NWRPlant(NWRSlave):
             return getattr(self, f"x{i + 1}_start")
         return float(self.state[i])
 
-    def stepped_outputs(self):
+    def stepped_outputs(self, vrs):
         return list(self.state)             # x1, x2, x3
 
     def configure(self):

@@ -239,8 +239,9 @@ class T3Controller(NWRSlave):
         return ([ControlLaw.OUTPUTS.index(names[vr]) for vr in vrs],
                 not self._unevaluated_vrs.issuperset(vrs))
 
-    def stepped_outputs(self):
-        return self.z[self._stepped_index].tolist()     # u1, u2, x1d, x2d, x3d
+    def stepped_outputs(self, vrs):
+        head = self.z[:6].tolist()
+        return [head[i] for i in self._stepped_index]   # u1, u2, x1d, x2d, x3d
 
     # --- stepping --------------------------------------------------------------------------
     def advance(self, t, h):

@@ -2,10 +2,10 @@
 
 Under our loader a master's fmi2SetReal of inputs and fmi2GetReal of current outputs are
 answered in C from arrays that this class owns, without entering Python.  The slave keeps them
-true: it reads the inputs the loader stored before it uses its inputs, writes its inputs back
-after a set that reached Python, and writes each output it computes, marked current.  The
-loader marks the outputs that depend on inputs stale when it stores an input; a step marks
-them stale and refreshes the others.
+true: it reads the inputs the loader stored before it uses its inputs, and writes its inputs
+back after a set that reached Python.  The outputs that depend on no input change only in a
+step: after each the class writes them, marked current, and marks the others stale, as the
+loader does when it stores an input.  A get of a stale output goes to Python.
 
 Without our loader (stock pythonfmu binaries, the class driven directly in Python), or with
 T3NWR_VALUE_CACHE=0 in the environment, there is no cache and every call is Python's.
@@ -54,9 +54,11 @@ class ValueCache:
         self.outputs = [i for i, kind in enumerate(kinds) if kind != INPUT]
         self.feedthrough = [i for i, kind in enumerate(kinds) if kind == FEEDTHROUGH]
         self.n_refs = n_refs
-        self._plans = {}                    # tuple of value references -> _plan()
         self._ones, self._zeros = bytes([1] * len(slots)), bytes(len(slots))
         self._feedthrough_runs = self._runs(self.feedthrough)
+        stepped = [i for i, kind in enumerate(kinds) if kind == OUTPUT]
+        self.stepped_vrs = [slots[i][0] for i in stepped]
+        self._stepped_runs = [(run, stepped.index(run.start)) for run in self._runs(stepped)]
 
     def attach(self):
         self._call(self.n_refs)
@@ -83,42 +85,18 @@ class ValueCache:
             self.value[i] = getattr(slave, name)
         self.mark_stale(self.feedthrough)
 
-    def write(self, vrs, values):
-        """Outputs just computed (and inputs asked for: ignored), now current."""
-        plan = self._plans.get(tuple(vrs))
-        if plan is None:
-            plan = self._plan(vrs)
-            if len(self._plans) < 64:       # a master asks for a few sets, again and again
-                self._plans[tuple(vrs)] = plan
-        if isinstance(plan, slice):         # outputs in slot order: two slice copies
-            self.value[plan] = values
-            self.current[plan] = self._ones[:plan.stop - plan.start]
-            return
-        value, current = self.value, self.current
-        for i, slot in plan:
-            value[slot] = values[i]
-            current[slot] = 1
-
-    def _plan(self, vrs):
-        """Where the outputs among vrs go: a slice of slots if they fill one in order, else
-        [(position in vrs, slot)]."""
-        slots = [(i, self.slot[vr]) for i, vr in enumerate(vrs)
-                 if 0 <= vr < self.n_refs and self.slot[vr] >= 0
-                 and self.kind[self.slot[vr]] != INPUT]
-        first = slots[0][1] if slots else 0
-        if len(slots) == len(vrs) and all(s == first + i for i, s in slots):
-            return slice(first, first + len(slots))
-        return slots
-
     def mark_stale(self, slots):
         for run in self._runs(slots):
             self.current[run] = self._zeros[:run.stop - run.start]
 
-    def stepped(self, vrs, values):
-        """After a step: the outputs that depend on inputs stale, the others (vrs) current."""
+    def stepped(self, values):
+        """After a step (or initialisation): the outputs that depend on inputs stale, the
+        others current with `values` (in slot order)."""
         for run in self._feedthrough_runs:
             self.current[run] = self._zeros[:run.stop - run.start]
-        self.write(vrs, values)
+        for run, first in self._stepped_runs:
+            self.value[run] = values[first:first + run.stop - run.start]
+            self.current[run] = self._ones[:run.stop - run.start]
 
     @staticmethod
     def _runs(slots):

@@ -14,7 +14,7 @@ outputs straight into the recorded row, and transfers a connection only when its
 outputs can have changed (the source stepped, or an input that the outputs depend on
 directly was set).  harness/bench.py measures what is left of the master's own cost.
 """
-from ctypes import byref, c_double, c_uint
+from ctypes import addressof, byref, c_double, c_uint
 from dataclasses import dataclass, field
 import math
 import sys
@@ -242,6 +242,11 @@ class Wire:
         self.src_arr, self.dst_arr = (c_uint * n)(*self.src_vrs), (c_uint * n)(*self.dst_vrs)
         self.values = (c_double * n)()
         self.row_index = [self.src.output_vrs.index(vr) for vr in self.src_vrs]
+        first = self.row_index[0]
+        # outputs side by side in the row are set straight from it, not copied first
+        side_by_side = self.row_index == list(range(first, first + n))
+        self.row_values = ((c_double * n).from_address(addressof(self.src.recorded) + 8 * first)
+                           if side_by_side else None)
         names = {v.valueReference: v.name for v in self.src.outputs}
         self.feedthrough = any(self.src.direct_inputs(names[vr]) for vr in self.src_vrs)
         self.sent = None            # the source's output state when last transferred
@@ -255,12 +260,16 @@ class Wire:
             return
         if not src.feedthrough:     # nothing set later changes them: read them for the row
             src.read_outputs()
-        if src.outputs_read():
+        if src.outputs_read() and self.row_values is not None:
+            values = self.row_values
+        elif src.outputs_read():
+            values = self.values
             for i, k in enumerate(self.row_index):
-                self.values[i] = src.recorded[k]
+                values[i] = src.recorded[k]
         else:
-            src.get_reals(self.src_arr, self.values)
-        self.dst.set_reals(self.dst_arr, self.values)
+            values = self.values
+            src.get_reals(self.src_arr, values)
+        self.dst.set_reals(self.dst_arr, values)
         self.sent = state
 
 
