@@ -22,7 +22,7 @@ from the estimator and the model:
 """
 from dataclasses import dataclass, fields
 
-from .powers import sig_pow, DEFAULT_GUARD
+from .powers import sig_pow, sig_pow_value, DEFAULT_GUARD
 
 
 @dataclass
@@ -101,7 +101,7 @@ def x1_law(e1, w1, u1d_dot, p):
     g, dg, _ = sig_pow(e1, p.x1_power, p.power_guard)
     sigma = w1 + p.x1_surface_gain * g
     return (u1d_dot - p.x1_surface_gain * dg * w1
-            - p.x1_reaching_gain * sig_pow(sigma, p.x1_power, p.power_guard)[0])
+            - p.x1_reaching_gain * sig_pow_value(sigma, p.x1_power, p.power_guard))
 
 
 def x23_law(e3, d1, d2, gain_ratio, u2d_dot, s, p):
@@ -118,7 +118,7 @@ def x23_law(e3, d1, d2, gain_ratio, u2d_dot, s, p):
     psi2_dot = d2 + p.rho1 * dq1 * d1
     q2, dq2, _ = sig_pow(psi2, p.a2 / p.b2, z0)
     psi3 = psi2_dot + p.rho2 * q2 + p.s_weight * s
-    q3 = sig_pow(psi3, p.a3 / p.b3, z0)[0]
+    q3 = sig_pow_value(psi3, p.a3 / p.b3, z0)
     known = p.rho1 * (ddq1 * d1 * d1 + dq1 * d2) + p.rho2 * dq2 * psi2_dot
     ratio = max(gain_ratio, p.min_gain_ratio)
     v2 = u2d_dot + (-p.delta * psi3 - p.zeta * q3 - known) / ratio

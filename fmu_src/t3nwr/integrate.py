@@ -30,13 +30,17 @@ def rk4_over(rhs, t, y, h, max_step):
 
 class RK4:
     """rk4_over for a state of n floats, into buffers made once: for the FMUs' hot path,
-    which steps thousands of times a second.  rates_into(t, y, dy) writes y' into dy."""
+    which steps thousands of times a second.  rates_into(t, y, dy) writes y' into dy.
+
+    y and the four stages' rates are the rows of one array, so that each stage's state
+    y + c k and the step's y + dt/6 (k1 + 2 k2 + 2 k3 + k4) is one product with a row of
+    weights (on arrays this small, numpy's per-call cost is most of the time)."""
 
     def __init__(self, n):
-        self.k = np.empty((4, n))
+        self.rows = np.empty((5, n))        # y, k1, k2, k3, k4
+        self.k = self.rows[1:]
         self.kj = list(self.k)              # the rows k[0] .. k[3], as views made once
         self.stage = np.empty(n)
-        self.sum = np.empty(n)
         self._dt, self._weights = None, None
 
     def over(self, rates_into, t, y, h, max_step, out, k1=None):
@@ -45,22 +49,29 @@ class RK4:
         buffer self.kj[0] itself: then nothing is copied)."""
         n, dt = substeps(h, max_step)
         if dt != self._dt:
-            self._dt, self._weights = dt, np.array([1.0, 2.0, 2.0, 1.0]) * (dt / 6.0)
-        k, stage, half = self.kj, self.stage, 0.5 * dt
+            half = 0.5 * dt
+            self._dt, self._weights = dt, np.array([   # rows of [y, k1, k2, k3, k4]
+                [1.0, half, 0.0, 0.0, 0.0], [1.0, 0.0, half, 0.0, 0.0],
+                [1.0, 0.0, 0.0, dt, 0.0], [1.0, dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0]])
+        k, rows, stage, (w2, w3, w4, w_out) = self.kj, self.rows, self.stage, self._weights
+        rows[0] = y
         for i in range(n):
             ti = t + i * dt
             if i == 0 and k1 is not None:
                 if k1 is not k[0]:
                     k[0][:] = k1
             else:
-                rates_into(ti, y, k[0])
-            # positional outputs: numpy parses out= slower than it adds arrays this small
-            np.add(y, np.multiply(k[0], half, stage), stage)
-            rates_into(ti + half, stage, k[1])
-            np.add(y, np.multiply(k[1], half, stage), stage)
-            rates_into(ti + half, stage, k[2])
-            np.add(y, np.multiply(k[2], dt, stage), stage)
+                rates_into(ti, rows[0], k[0])
+            # positional outputs: numpy parses out= slower than it multiplies arrays this small
+            w2.dot(rows, stage)
+            rates_into(ti + 0.5 * dt, stage, k[1])
+            w3.dot(rows, stage)
+            rates_into(ti + 0.5 * dt, stage, k[2])
+            w4.dot(rows, stage)
             rates_into(ti + dt, stage, k[3])
-            np.add(y, self._weights.dot(self.k, self.sum), out)
-            y = out
+            if i == n - 1:
+                w_out.dot(rows, out)
+            else:                           # the next substep's y (not written over rows)
+                w_out.dot(rows, stage)
+                rows[0] = stage
         return out

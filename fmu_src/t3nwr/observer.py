@@ -12,12 +12,12 @@ f_hat, which the controller knows, and drop the domination (docs/paper-deviation
 """
 import math
 
-from .powers import sig_pow
+from .powers import sig_pow_value
 
 
 def correction(s, p):
     """k s + mu tanh(s) + epsilon sig(s)^(a0/b0): the observer's injection."""
-    return p.k * s + p.mu * math.tanh(s) + p.epsilon * sig_pow(s, p.a0 / p.b0, p.power_guard)[0]
+    return p.k * s + p.mu * math.tanh(s) + p.epsilon * sig_pow_value(s, p.a0 / p.b0, p.power_guard)
 
 
 def eta_rate(phi_hat, f_hat, x2, u1):

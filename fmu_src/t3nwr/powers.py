@@ -20,6 +20,19 @@ def sig_pow(z, p, z0=DEFAULT_GUARD):
         # plain floats and math: this runs several times per controller evaluation
         ap = a ** p
         return math.copysign(ap, z), p * ap / a, p * (p - 1.0) * ap / (a * z)
-    b = 0.5 * (p - 1.0) * z0 ** (p - 3.0)
-    lin = 0.5 * (3.0 - p) * z0 ** (p - 1.0)
+    lin, b = _guard_cubic(p, z0)
     return lin * z + b * z ** 3, lin + 3.0 * b * z * z, 6.0 * b * z
+
+
+def sig_pow_value(z, p, z0=DEFAULT_GUARD):
+    """sig_pow(z, p, z0)[0] alone (the laws need only the value of most of their powers)."""
+    a = abs(z)
+    if a >= z0 or p >= 1.0:
+        return math.copysign(a ** p, z)
+    lin, b = _guard_cubic(p, z0)
+    return lin * z + b * z ** 3
+
+
+def _guard_cubic(p, z0):
+    """(A, B) of the cubic A z + B z^3 that matches sig(z)^p in value and slope at z0."""
+    return 0.5 * (3.0 - p) * z0 ** (p - 1.0), 0.5 * (p - 1.0) * z0 ** (p - 3.0)
