@@ -71,7 +71,8 @@ class FmuInstance:
         # outputs that depend on an input without delay make the outputs stale when an
         # input is set; without any, only a step does
         self.feedthrough = any(self.direct_inputs(v.name) for v in self.outputs)
-        self.version = self.input_version = 0      # bumped by each step / each input set
+        # bumped by each step / by each step and, when outputs depend on inputs, each input set
+        self.version = self.changes = 0
         self.io_s = 0.0                             # wall time in fmi2Get/SetReal of the loop
         self._read_at = None
         self.unzipdir = extract_once(path)
@@ -95,14 +96,14 @@ class FmuInstance:
         self.recorded = (c_double * len(self.outputs)).from_address(row.ctypes.data + 8 * offset)
 
     def output_state(self, feedthrough=None):
-        """What the outputs (or those with the given feedthrough) are a function of: the
-        steps taken, and the inputs set when they depend on them directly."""
+        """What the outputs (or those with the given feedthrough) are a function of, as a
+        count: the steps taken, and the inputs set when they depend on them directly."""
         depends = self.feedthrough if feedthrough is None else feedthrough
-        return self.version, self.input_version if depends else 0
+        return self.changes if depends else self.version
 
     def outputs_read(self):
         """Whether the recorded row holds this FMU's outputs as they are now."""
-        return self._read_at == self.output_state()
+        return self._read_at == self.changes
 
     def read_outputs(self):
         if self.outputs_read():
@@ -112,7 +113,7 @@ class FmuInstance:
         self.io_s += time.perf_counter() - start
         if status > 1:
             self.failed("fmi2GetReal", status)
-        self._read_at = self.output_state()
+        self._read_at = self.changes
 
     def do_step(self, t, h):
         self.time = t
@@ -123,6 +124,7 @@ class FmuInstance:
         if status > 1:
             self.failed("fmi2DoStep", status)
         self.version += 1
+        self.changes += 1
 
     def get_reals(self, vrs, values):
         start = time.perf_counter()
@@ -137,7 +139,8 @@ class FmuInstance:
         self.io_s += time.perf_counter() - start
         if status > 1:
             self.failed("fmi2SetReal", status)
-        self.input_version += 1
+        if self.feedthrough:
+            self.changes += 1
 
     def failed(self, what, status):
         """Raise the CosimError of a non-OK status (what call() raises for fmpy's calls)."""

@@ -45,6 +45,23 @@ def test_rk4_uses_given_first_stage_instead_of_evaluating():
     assert np.array_equal(with_k1, RK4(3).over(rates_into, 0.0, y0, 1e-2, 1e-2, np.empty(3)))
 
 
+def test_rk4_step_reads_only_what_it_wrote():
+    """NaN and inf left in the buffers (never written, or from a step that failed) change
+    nothing: a stage's state is a product of weights with the buffer's rows, where a row this
+    step has not written would give 0 * inf = NaN."""
+    def rates_into(t, y, dy):
+        dy[:] = -y + t
+
+    y0 = np.array([1.0, -2.0, 0.5])
+    clean = RK4(3).over(rates_into, 0.0, y0, 1e-2, 2.5e-3, np.empty(3))
+    for k1 in (None, -y0):
+        dirty = RK4(3)
+        dirty.rows[:] = np.nan
+        dirty.rows[2:] = np.inf
+        got = dirty.over(rates_into, 0.0, y0, 1e-2, 2.5e-3, np.empty(3), k1)
+        assert np.array_equal(got, clean)
+
+
 @pytest.mark.parametrize("unmodelled,max_step", [(0.0, 2.5e-4), (2.0, 1e-3), (0.0, 1e-2)])
 def test_plant_step_is_rk4_of_eq53(unmodelled, max_step):
     plant = Plant(unmodelled_amplitude=unmodelled, disturbance=paper_plus_sine(1.5, 0.3, 2.0))

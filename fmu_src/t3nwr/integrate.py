@@ -40,6 +40,9 @@ class RK4:
         self.rows = np.empty((5, n))        # y, k1, k2, k3, k4
         self.k = self.rows[1:]
         self.kj = list(self.k)              # the rows k[0] .. k[3], as views made once
+        # each stage reads only the rows this step has written: a row left from an earlier
+        # step (or never written) may hold anything, and 0 * inf is NaN
+        self.heads = [self.rows[:m] for m in (2, 3, 4, 5)]
         self.stage = np.empty(n)
         self._dt, self._weights = None, None
 
@@ -50,10 +53,11 @@ class RK4:
         n, dt = substeps(h, max_step)
         if dt != self._dt:
             half = 0.5 * dt
-            self._dt, self._weights = dt, np.array([   # rows of [y, k1, k2, k3, k4]
-                [1.0, half, 0.0, 0.0, 0.0], [1.0, 0.0, half, 0.0, 0.0],
-                [1.0, 0.0, 0.0, dt, 0.0], [1.0, dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0]])
-        k, rows, stage, (w2, w3, w4, w_out) = self.kj, self.rows, self.stage, self._weights
+            self._dt, self._weights = dt, [np.array(w) for w in (   # rows of [y, k1, .., k4]
+                [1.0, half], [1.0, 0.0, half], [1.0, 0.0, 0.0, dt],
+                [1.0, dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0])]
+        k, rows, stage = self.kj, self.rows, self.stage
+        (w2, w3, w4, w_out), (r2, r3, r4, r5) = self._weights, self.heads
         rows[0] = y
         for i in range(n):
             ti = t + i * dt
@@ -63,15 +67,15 @@ class RK4:
             else:
                 rates_into(ti, rows[0], k[0])
             # positional outputs: numpy parses out= slower than it multiplies arrays this small
-            w2.dot(rows, stage)
+            w2.dot(r2, stage)
             rates_into(ti + 0.5 * dt, stage, k[1])
-            w3.dot(rows, stage)
+            w3.dot(r3, stage)
             rates_into(ti + 0.5 * dt, stage, k[2])
-            w4.dot(rows, stage)
+            w4.dot(r4, stage)
             rates_into(ti + dt, stage, k[3])
             if i == n - 1:
-                w_out.dot(rows, out)
+                w_out.dot(r5, out)
             else:                           # the next substep's y (not written over rows)
-                w_out.dot(rows, stage)
+                w_out.dot(r5, stage)
                 rows[0] = stage
         return out
