@@ -225,18 +225,22 @@ class T3Controller(NWRSlave):
                 self._positions[tuple(vrs)] = positions
         if positions is False:
             return super()._get_reals(vrs)
-        if not positions[1]:            # states and errors need no evaluation
+        where, evaluate = positions
+        if not evaluate:                # states and errors need no evaluation
             return [self.output(self._output_of_vr[vr]) for vr in vrs]
         values = self.evaluated_outputs()
-        return [values[i] for i in positions[0]]
+        if where is None:               # all of them, in order (pythonfmu only reads the list)
+            return values
+        return [values[i] for i in where]
 
     def _output_positions(self, vrs):
-        """(where in ControlLaw.OUTPUTS each of vrs is, whether they need an evaluation),
-        or False if vrs are not all outputs."""
+        """(where in ControlLaw.OUTPUTS each of vrs is, None if they are all of them in
+        order; whether they need an evaluation), or False if vrs are not all outputs."""
         names = self._output_of_vr
         if not self._output_vrs.issuperset(vrs):
             return False
-        return ([ControlLaw.OUTPUTS.index(names[vr]) for vr in vrs],
+        where = [ControlLaw.OUTPUTS.index(names[vr]) for vr in vrs]
+        return (None if where == list(range(len(ControlLaw.OUTPUTS))) else where,
                 not self._unevaluated_vrs.issuperset(vrs))
 
     def stepped_outputs(self, vrs):

@@ -302,6 +302,10 @@ class Master:
             wire.prepare(self.fmus[name])
         order = system.order if algorithm == "gauss-seidel" else list(self.fmus)
         self.stepping = [self.fmus[name] for name in order]     # the order they step in
+        # [(FMU, the connections set just before it steps)]: Gauss-Seidel sets each FMU's
+        # inputs from the FMUs stepped before it; Jacobi steps all from the values at t
+        self.plan = [(fmu, self.wires[fmu.name] if algorithm == "gauss-seidel" and i else [])
+                     for i, fmu in enumerate(self.stepping)]
 
     def _wire(self):
         """Check every connection (names, causality, type, one driver per input) and group
@@ -386,10 +390,6 @@ class Master:
             leads[(name, "input_sample_lead")] = 1.0 if lead else 0.0
         return leads
 
-    def set_inputs(self, name):
-        for wire in self.wires[name]:
-            wire.transfer()
-
     def read_outputs(self):
         """The row of every FMU's outputs now (the master's array: copy it to keep it)."""
         for fmu in self.fmus.values():
@@ -398,13 +398,13 @@ class Master:
 
     def step(self, t, h):
         """One communication step from t; afterwards every input holds the values at t + h."""
-        gauss_seidel = self.algorithm == "gauss-seidel"
-        for i, fmu in enumerate(self.stepping):
-            if gauss_seidel and i > 0:
-                self.set_inputs(fmu.name)
+        for fmu, wires in self.plan:
+            for wire in wires:
+                wire.transfer()
             fmu.do_step(t, h)
+        t_next = t + h
         for fmu in self.stepping:
-            fmu.time = t + h
+            fmu.time = t_next
         self.propagate()
 
     def propagate(self):
