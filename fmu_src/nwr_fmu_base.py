@@ -157,6 +157,8 @@ class NWRSlave(Fmi2Slave):
         self.terminated = True
 
     def exit_initialization_mode(self):
+        if self.value_cache is not None:    # a cache from before a restored pre-init state
+            self.value_cache.read_inputs(self)
         if self.initialised:
             self.log_error("exitInitializationMode called again: ignored (reset first)")
             return

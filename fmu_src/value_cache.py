@@ -61,10 +61,9 @@ class ValueCache:
         self._stepped_runs = [(run, stepped.index(run.start)) for run in self._runs(stepped)]
 
     def attach(self):
+        """Only the live instance attaches (at its initialisation): an instance that pythonfmu
+        has dropped may outlive the loader's, through reference cycles."""
         self._call(self.n_refs)
-
-    def detach(self):
-        self._call(0)
 
     def _call(self, n_refs):
         self.library.t3nwr_attach_value_cache(

@@ -11,7 +11,8 @@ from hypothesis import HealthCheck, Phase, given, settings, strategies as st
 from conftest import run_child
 from test_fmi_behaviour import SPECS, concrete, op_strategy
 
-CACHED = ["T3Controller", "NWRPlant", "Sensor", "Actuator"]
+CACHED = ["T3Controller", "NWRPlant", "Sensor", "Actuator", "SMCController", "MPCController",
+          "T3FLCController"]
 
 
 def with_partial_gets(spec):
@@ -60,3 +61,20 @@ def test_only_steps_and_stale_outputs_reach_python(dist):
     # with it: the steps, and the controller's outputs after each set of x (they depend on x)
     assert cached == {"T3Controller.get_real": steps, "T3Controller.do_step": steps,
                       "NWRPlant.do_step": steps}
+
+
+@pytest.mark.parametrize("model", ["T3Controller", "NWRPlant"])
+def test_inputs_set_after_restoring_a_state_from_before_initialisation(model, tmp_path, dist):
+    """A state saved before initialisation, restored after it: the cache of the first
+    initialisation is still attached, so the next sets land in C, and the next
+    exitInitializationMode must take them (found by review: it built from the old inputs)."""
+    spec = SPECS[model]
+    name, nominal = sorted(spec.inputs.items())[0]
+    ops = [["save"], ["init"], ["step", 0.0, 1e-3], ["restore"], ["set", name, nominal + 0.5],
+           ["init"], ["getsome", spec.outputs + [name]], ["step", 0.0, 1e-3], ["get", spec.outputs]]
+    path = tmp_path / "ops.json"
+    path.write_text(json.dumps({"sequences": [ops], "outputs": spec.outputs}))
+    cached = run_child("values", dist, model, path)
+    assert cached == run_child("values", dist, model, path, env={"T3NWR_VALUE_CACHE": "0"})
+    first_get = next(v for v in cached if isinstance(v, str))
+    assert repr(nominal + 0.5) in first_get         # the input set after the restore counts
