@@ -146,10 +146,11 @@ class DirectLoop:
         z = law.initial_state(InitialState(), x)
         z_next, rates = np.empty_like(z), np.empty_like(z)
         rows = np.empty((n + 1, len(T3Controller.OUTPUTS) + 3)) if keep_rows else None
+        clock = 0.0          # the FMU's time: the last step's t + h (k h up to rounding)
         start = time.perf_counter()
         for k in range(n + 1):
             t = k * step
-            values = law.sampled_outputs(t, z, x, rates)      # what the FMU's outputs are
+            values = law.sampled_outputs(clock, z, x, rates)  # what the FMU's outputs are
             if keep_rows:
                 rows[k, :-3] = values
                 rows[k, -3:] = x
@@ -158,6 +159,7 @@ class DirectLoop:
             z, z_next = law.sampled_step(t, z, x, step, CONTROLLER_MAX_STEP, 0, z_next, rk4,
                                          rates), z
             x = plant.step(t, x, float(z[0]), float(z[1]), step, PLANT_MAX_STEP)
+            clock = t + step
         return time.perf_counter() - start, rows
 
 
