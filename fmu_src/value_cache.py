@@ -40,7 +40,6 @@ class ValueCache:
     def __init__(self, loader, slots):
         """slots: [(value reference, name, kind)]."""
         self.library, self.handle = loader
-        self.names = [name for _, name, _ in slots]
         n_refs = max(vr for vr, _, _ in slots) + 1
         self.slot = (ctypes.c_int * n_refs)(*([-1] * n_refs))
         for i, (vr, _, _) in enumerate(slots):
@@ -63,12 +62,10 @@ class ValueCache:
     def attach(self):
         """Only the live instance attaches (at its initialisation): an instance that pythonfmu
         has dropped may outlive the loader's, through reference cycles."""
-        self._call(self.n_refs)
-
-    def _call(self, n_refs):
         self.library.t3nwr_attach_value_cache(
-            ctypes.c_void_p(self.handle), ctypes.c_uint(n_refs), ctypes.c_uint(len(self.kind)),
-            self.slot, self.kind, self.value, self.current, self.inputs_set)
+            ctypes.c_void_p(self.handle), ctypes.c_uint(self.n_refs),
+            ctypes.c_uint(len(self.kind)), self.slot, self.kind, self.value, self.current,
+            self.inputs_set)
 
     def read_inputs(self, slave):
         """Give the slave the inputs the loader stored since the last read."""
@@ -84,15 +81,14 @@ class ValueCache:
             self.value[i] = getattr(slave, name)
         self.mark_stale(self.feedthrough)
 
-    def mark_stale(self, slots):
-        for run in self._runs(slots):
+    def mark_stale(self, slots, runs=None):
+        for run in runs or self._runs(slots):
             self.current[run] = self._zeros[:run.stop - run.start]
 
     def stepped(self, values):
         """After a step (or initialisation): the outputs that depend on inputs stale, the
         others current with `values` (in slot order)."""
-        for run in self._feedthrough_runs:
-            self.current[run] = self._zeros[:run.stop - run.start]
+        self.mark_stale(self.feedthrough, self._feedthrough_runs)
         for run, first in self._stepped_runs:
             self.value[run] = values[first:first + run.stop - run.start]
             self.current[run] = self._ones[:run.stop - run.start]

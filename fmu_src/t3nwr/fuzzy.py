@@ -133,6 +133,7 @@ class T3FLS:
         # (eqs. 15, 16), one product: (rule, row) -> row, summed by levels
         self._level_sum = np.tile(np.kron(np.eye(n_lev), np.ones((2, 2))), (self.n_rules, 1))
         self._per_level = np.empty(n_rows)
+        # sigma_i / sum(sigma) of eq. 14, for both rows of level i
         self._weight = np.repeat(self.sigma / np.sum(self.sigma), 2)
         self._coef = np.empty(n_rows)
         # Omega = blocks @ beta: block rows [lo at sig_lo, lo at sig_up, up at sig_lo, up at
