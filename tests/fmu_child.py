@@ -508,10 +508,47 @@ def case_python_calls(dist, steps):
     return counts
 
 
+def case_bad_resources(dist, model):
+    """fmi2Instantiate with resource locations that are not the FMU's resources folder (pythonfmu
+    0.7 alone crashes the host on them): each gives NULL and an error message; a good one after
+    them still instantiates."""
+    from ctypes import byref
+
+    from fmpy.fmi2 import (FMU2Slave, defaultCallbacks, fmi2CallbackFunctions,
+                           fmi2CallbackLoggerTYPE, fmi2CoSimulation)
+    from fmpy.logging import addLoggerProxy     # formats the message's printf arguments
+
+    path = dist / f"{model}.fmu"
+    md = read_model_description(str(path))
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract_once(path),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bad")
+    messages = []
+
+    def logger(env, instance, status, category, message):
+        messages.append((status, (message or b"").decode()))
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = defaultCallbacks.allocateMemory
+    callbacks.freeMemory = defaultCallbacks.freeMemory
+    addLoggerProxy(byref(callbacks))
+    out = {}
+    good = Path(extract_once(path), "resources").as_uri()
+    for location in ("file:///nonexistent/resources", "", good + "/missing", good):
+        messages.clear()
+        c = s.fmi2Instantiate(b"bad", fmi2CoSimulation, md.guid.encode(), location.encode(),
+                              byref(callbacks), 0, 1)
+        out[location] = {"null": not c, "errors": [m for st, m in messages if st == 3]}
+        if c:
+            s.fmi2FreeInstance(c)
+    out["good"] = good
+    return out
+
+
 CASES = {"beside_stock": case_beside_stock, "sensor_actuator": case_sensor_actuator, "instances": case_instances, "sequences": case_sequences, "rollback": case_rollback, "reset": case_reset, "two_instances": case_two_instances,
          "bad_inputs": case_bad_inputs, "initial_outputs": case_initial_outputs,
          "loop": case_loop, "libcosim_ssp": case_libcosim_ssp, "values": case_values,
-         "python_calls": case_python_calls}
+         "python_calls": case_python_calls, "bad_resources": case_bad_resources}
 
 if __name__ == "__main__":
     case, dist, *rest = sys.argv[1:]

@@ -135,3 +135,17 @@ def test_another_master_in_each_ordering_tracks(dist, ordering):
     r = run_child("loop", dist, ordering, 12.0)
     assert "failed_at" not in r, r
     assert max(r["late_max"]) < 0.1, r
+
+
+@pytest.mark.parametrize("model", ["T3Controller", "NWRPlant"])
+def test_a_wrong_resource_location_is_refused_not_a_crash(model, dist):
+    """pythonfmu 0.7 alone crashes the host (a segmentation fault) on a resource location
+    without the FMU's slavemodule.txt; the loader refuses it with a message naming it."""
+    out = run_child("bad_resources", dist, model)
+    good = out.pop("good")
+    for location, result in out.items():
+        if location == good:
+            assert not result["null"] and result["errors"] == []
+        else:
+            assert result["null"], location
+            assert len(result["errors"]) == 1 and repr(location) in result["errors"][0]

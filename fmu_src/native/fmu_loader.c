@@ -328,6 +328,30 @@ static int cached_get(const ValueCache *cache, const fmi2ValueReference vr[], si
     return 1;
 }
 
+/* Whether the resource location holds the FMU's slavemodule.txt, read the way pythonfmu reads it
+ * (each "%20" a space, the first "file://" dropped): without it pythonfmu's instantiation
+ * crashes the host (a segmentation fault, pythonfmu 0.7).  If not, why says so. */
+static int resources_found(fmi2String location, char *why, size_t size)
+{
+    char path[4096];
+    size_t n = 0;
+    const char *from = location ? location : "";
+    const char *scheme = strstr(from, "file://");
+    for (const char *c = from; *c && n + 1 < sizeof path; c++) {
+        if (c == scheme) { c += 6; continue; }
+        if (c[0] == '%' && c[1] == '2' && c[2] == '0') { path[n++] = ' '; c += 2; continue; }
+        path[n++] = *c;
+    }
+    path[n] = '\0';
+    if (n + sizeof "/slavemodule.txt" <= sizeof path) {
+        strcat(path, "/slavemodule.txt");
+        if (access(path, R_OK) == 0) return 1;
+    }
+    snprintf(why, size, "resource location '%s' is not this FMU's resources folder (no readable "
+             "%s): pass the URI of the unzipped FMU's resources folder", from, path);
+    return 0;
+}
+
 /* ---- the FMI functions ---- */
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
@@ -340,12 +364,14 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     typedef fmi2Component (*instantiate_fn)(fmi2String, fmi2Type, fmi2String, fmi2String,
                                             const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
     instantiate_fn real = (instantiate_fn)real_function("fmi2Instantiate");
-    if (!real) {
-        if (!*load_error) fail("pythonfmu's library has no fmi2Instantiate");
-        fprintf(stderr, "t3nwr FMU loader: %s: %s\n", instanceName ? instanceName : "?", load_error);
+    if (!real && !*load_error) fail("pythonfmu's library has no fmi2Instantiate");
+    char why[5000];
+    snprintf(why, sizeof why, "%s", load_error);
+    if (!real || !resources_found(resourceLocation, why, sizeof why)) {
+        fprintf(stderr, "t3nwr FMU loader: %s: %s\n", instanceName ? instanceName : "?", why);
         if (functions && functions->logger)
             functions->logger(functions->componentEnvironment, instanceName, fmi2Error,
-                              "logStatusError", "%s", load_error);
+                              "logStatusError", "%s", why);
         return NULL;
     }
     Instance *instance = calloc(1, sizeof *instance);
