@@ -344,7 +344,7 @@ class NWRSlave(Fmi2Slave):
         self.state_restored()
         if self.value_cache is not None:
             self.value_cache.write_inputs(self)
-            self.value_cache.mark_stale(self.value_cache.outputs)
+            self.value_cache.all_stale()
 
     def state_restored(self):
         """Drop anything cached from the state before a set FMU state."""

@@ -9,6 +9,7 @@ reference moves (SCENARIO.md, defect 7).  `input_sample_lead` says when x_k was 
 0 at t (Jacobi, controller-first Gauss-Seidel: the FMI convention), 1 at t + h (a master that
 steps the plant first and passes its new state to this step).
 """
+from contextlib import nullcontext
 from dataclasses import fields, replace
 import math
 
@@ -23,6 +24,7 @@ from t3nwr.integrate import RK4
 from t3nwr.simulate import PAPER_X0
 
 P, OUT = Fmi2Causality.parameter, Fmi2Causality.output
+NO_CONTEXT = nullcontext()
 MIN_SETS, MAX_SETS = 2, 9          # 8 to 729 rules: beyond, a step costs milliseconds
 
 PARAMETERS = {   # name: (unit, description); defaults are ControllerParams'
@@ -206,11 +208,11 @@ class T3Controller(NWRSlave):
         evaluates (kept until time, inputs or state change; that step reuses its rates)."""
         key = (self.time, self.x1, self.x2, self.x3)
         if self._cache[0] != key:
-            if math.isfinite(self.x1 + self.x2 + self.x3):
+            # non-finite inputs give NaN outputs, quietly (do_step names the input); numpy's
+            # error state costs 1.3 us, so finite ones go without
+            finite = math.isfinite(self.x1 + self.x2 + self.x3)
+            with NO_CONTEXT if finite else np.errstate(all="ignore"):
                 values = self.law.sampled_outputs(self.time, self.z, key[1:], self._rates)
-            else:                       # NaN outputs, quietly (do_step names the input)
-                with np.errstate(all="ignore"):
-                    values = self.law.sampled_outputs(self.time, self.z, key[1:], self._rates)
             self._cache = (key, list(values))
         return self._cache[1]
 

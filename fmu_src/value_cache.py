@@ -50,11 +50,11 @@ class ValueCache:
         self.current = (ctypes.c_ubyte * len(slots))()
         self.inputs_set = (ctypes.c_int * 1)()
         self.inputs = [(i, name) for i, (_, name, kind) in enumerate(slots) if kind == INPUT]
-        self.outputs = [i for i, kind in enumerate(kinds) if kind != INPUT]
-        self.feedthrough = [i for i, kind in enumerate(kinds) if kind == FEEDTHROUGH]
         self.n_refs = n_refs
         self._ones, self._zeros = bytes([1] * len(slots)), bytes(len(slots))
-        self._feedthrough_runs = self._runs(self.feedthrough)
+        self._output_runs = self._runs([i for i, kind in enumerate(kinds) if kind != INPUT])
+        self._feedthrough_runs = self._runs([i for i, kind in enumerate(kinds)
+                                             if kind == FEEDTHROUGH])
         stepped = [i for i, kind in enumerate(kinds) if kind == OUTPUT]
         self.stepped_vrs = [slots[i][0] for i in stepped]
         self._stepped_runs = [(run, stepped.index(run.start)) for run in self._runs(stepped)]
@@ -79,16 +79,20 @@ class ValueCache:
         """After inputs were set in Python: their slots, and outputs that depend on them stale."""
         for i, name in self.inputs:
             self.value[i] = getattr(slave, name)
-        self.mark_stale(self.feedthrough)
+        self._mark_stale(self._feedthrough_runs)
 
-    def mark_stale(self, slots, runs=None):
-        for run in runs or self._runs(slots):
+    def all_stale(self):
+        """Every output stale (after the slave's state was set)."""
+        self._mark_stale(self._output_runs)
+
+    def _mark_stale(self, runs):
+        for run in runs:
             self.current[run] = self._zeros[:run.stop - run.start]
 
     def stepped(self, values):
         """After a step (or initialisation): the outputs that depend on inputs stale, the
         others current with `values` (in slot order)."""
-        self.mark_stale(self.feedthrough, self._feedthrough_runs)
+        self._mark_stale(self._feedthrough_runs)
         for run, first in self._stepped_runs:
             self.value[run] = values[first:first + run.stop - run.start]
             self.current[run] = self._ones[:run.stop - run.start]

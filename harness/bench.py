@@ -391,14 +391,16 @@ def table(b):
 
 
 def verdicts(b):
-    gs, engines = b["cosim_wall_s"], b["engines_wall_s"]
-    checks = [("co-simulation <= 1.25 x direct-call baseline", gs / engines["direct"],
-               gs <= 1.25 * engines["direct"]),
-              ("master overhead <= 10 % of the wall", b["master_overhead_fraction"],
-               b["master_overhead_fraction"] <= 0.10),
-              ("controller fmi2DoStep <= 50 us at 27 rules", b["controller_step_us"],
-               b["controller_step_us"] <= 50.0),
-              ("20 s loop < 2 s", gs, gs < 2.0 or b["stop"] != 20.0),
+    gs, engines, target = b["cosim_wall_s"], b["engines_wall_s"], TARGETS
+    checks = [(f"co-simulation <= {target['cosim / direct']:g} x direct-call baseline",
+               gs / engines["direct"], gs <= target["cosim / direct"] * engines["direct"]),
+              (f"master overhead <= {100 * target['master overhead']:g} % of the wall",
+               b["master_overhead_fraction"],
+               b["master_overhead_fraction"] <= target["master overhead"]),
+              (f"controller fmi2DoStep <= {target['controller step [us]']:g} us at 27 rules",
+               b["controller_step_us"], b["controller_step_us"] <= target["controller step [us]"]),
+              (f"20 s loop < {target['20 s loop [s]']:g} s", gs,
+               gs < target["20 s loop [s]"] or b["stop"] != 20.0),
               ("faster than libcosim", engines["libcosim"] / gs, gs < engines["libcosim"])]
     # where every FMU does one internal RK4 step per communication step, a step costs the
     # same: so the wall must grow with the count alone

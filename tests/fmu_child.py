@@ -261,18 +261,21 @@ def case_loop(dist, ordering, stop, *plant_settings):
     return {"rmse": [math.sqrt(s / rows) for s in sq], "late_max": late}
 
 
-def run_ops(f, ops, outputs=()):
+def run_ops(f, ops, outputs=(), seen=None):
     """Apply ops to an instance; return each op's status (0 ok, else the fmpy status), and
-    how many OK steps left a non-finite output among `outputs`."""
+    how many OK steps left a non-finite output among `outputs`.  The values of each "get"
+    (or "getsome": the same) go into `seen` as text, so that NaN compares."""
     statuses, saved, nonfinite = [], None, 0
     for op in ops:
         kind = op[0]
         try:
             if kind == "set":
                 f.set(op[1], op[2])
-            elif kind == "get":
+            elif kind in ("get", "getsome"):
                 values = f.get(*op[1])
                 assert all(isinstance(v, float) for v in values)
+                if seen is not None:
+                    seen.append(repr(values))
             elif kind == "step":
                 statuses.append(f.step(op[1], op[2]))
                 if statuses[-1] == 0 and outputs:
@@ -448,31 +451,13 @@ def case_libcosim_ssp(dist, ssp, steps):
 
 
 def case_values(dist, model, ops_file):
-    """The sequences on one instance, reset between them: every status, and the values of
-    every get ("get" ops of spec["outputs"], "getsome" of the names listed), as text so that
-    NaN compares; for the same sequences with and without the value cache."""
+    """The sequences on one instance, reset between them: the values of every get, and the
+    statuses; for the same sequences with and without the value cache."""
     spec = json.loads(Path(ops_file).read_text())
     f = Fmu(dist / f"{model}.fmu", "f", [])
     seen = []
     for ops in spec["sequences"]:
-        saved = None
-        for op in ops:
-            if op[0] == "getsome":
-                try:
-                    seen.append(repr(f.get(*op[1])))
-                except FMICallException as exc:
-                    seen.append(f"status {exc.status}")
-                continue
-            if op[0] in ("save", "restore"):    # run_ops keeps a state within one call
-                if op[0] == "save":
-                    saved = f.s.getFMUstate()
-                elif saved is not None:
-                    f.s.setFMUstate(saved)
-                continue
-            statuses, _ = run_ops(f, [op])
-            seen.append(statuses)
-            if op[0] == "get":
-                seen.append(repr(f.get(*spec["outputs"])))
+        seen.append(run_ops(f, ops, seen=seen)[0])
         f.s.reset()
     f.free()
     return seen

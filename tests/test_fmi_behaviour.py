@@ -152,7 +152,8 @@ def concrete(ops, spec):
             saved = copy.deepcopy(model)
         if op[0] == "restore" and saved is not None:
             model = copy.deepcopy(saved)
-        allowed.append(model.apply(op) if op[0] not in ("save", "restore", "get") else {0})
+        reads = ("save", "restore", "get", "getsome")
+        allowed.append({0} if op[0] in reads else model.apply(op))
         out.append(list(op))
     return out, allowed
 

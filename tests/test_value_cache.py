@@ -34,16 +34,9 @@ def test_same_statuses_and_values_with_and_without_the_cache(model, tmp_path_fac
                     max_size=6))
     def check(sequences):
         sequences = [seq + [("get",)] for seq in sequences]     # every sequence reads
-        ops = [concrete([op for op in seq if op[0] != "getsome"], spec)[0] for seq in sequences]
-        # put the partial gets back where they were, between the prepared operations
-        merged = []
-        for seq, prepared in zip(sequences, ops):
-            it, out = iter(prepared), []
-            for op in seq:
-                out.append(list(op) if op[0] == "getsome" else next(it))
-            merged.append(out)
+        ops = [concrete(seq, spec)[0] for seq in sequences]
         path = tmp_path_factory.mktemp("ops") / "ops.json"
-        path.write_text(json.dumps({"sequences": merged, "outputs": spec.outputs}))
+        path.write_text(json.dumps({"sequences": ops, "outputs": spec.outputs}))
         cached = run_child("values", dist, model, path)
         plain = run_child("values", dist, model, path, env={"T3NWR_VALUE_CACHE": "0"})
         assert cached == plain
