@@ -20,7 +20,7 @@ from pythonfmu import (DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave,
                        Fmi2Variability, Real)
 from pythonfmu.enums import Fmi2Status
 
-from value_cache import FEEDTHROUGH, INPUT, OUTPUT, ValueCache, loader_of
+from value_cache import INPUT, OUTPUT, ValueCache, loader_of
 
 # pythonfmu 0.7's fmi2Instantiate releases one reference to the slave module's globals that it
 # does not own, once per process (docs/fmi-notes.md).  Unpaid, that frees the globals one
@@ -176,8 +176,9 @@ class NWRSlave(Fmi2Slave):
         for vr, v in self.vars.items():
             if isinstance(v, Real) and v.causality == Fmi2Causality.input:
                 slots.append((vr, v.name, INPUT))
-            elif isinstance(v, Real) and v.causality == Fmi2Causality.output:
-                slots.append((vr, v.name, FEEDTHROUGH if self.depends[v.name] else OUTPUT))
+            elif (isinstance(v, Real) and v.causality == Fmi2Causality.output
+                  and not self.depends[v.name]):    # those that depend on inputs: Python's
+                slots.append((vr, v.name, OUTPUT))
         if not slots:
             return
         cache = ValueCache(self._loader, slots)

@@ -78,7 +78,7 @@ class NWRPlant(NWRSlave):
 
     def advance(self, t, h):
         x = self.plant.step(t, self.state, self.u1, self.u2, h, self.max_internal_step)
-        if not all(map(math.isfinite, x)):
+        if not math.isfinite(x[0] + x[1] + x[2]):     # (finite states beyond 1e307 may sum to inf)
             return "the plant state became non-finite"
         self.state = x
         return ""

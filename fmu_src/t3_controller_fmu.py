@@ -18,9 +18,8 @@ from pythonfmu import Boolean, Fmi2Causality, Integer
 
 from nwr_fmu_base import NWRSlave
 from t3nwr.control import ControllerParams
-from t3nwr.controller import InitialState, T3Controller as ControlLaw
+from t3nwr.controller import InitialState, SampledStep, T3Controller as ControlLaw
 from t3nwr.fuzzy import T3FLS, T3FLSConfig
-from t3nwr.integrate import RK4
 from t3nwr.simulate import PAPER_X0
 
 P, OUT = Fmi2Causality.parameter, Fmi2Causality.output
@@ -130,6 +129,7 @@ class T3Controller(NWRSlave):
         self._stepped_index = [STATE_OUTPUTS[name] for name in OUTPUTS if name in STATE_OUTPUTS]
         self.filter_started = False
         self._configured_for = None     # settings() the law was last built from, before init
+        self._last_h = None             # the last step's length: the next is likely the same
 
     # --- set-up ----------------------------------------------------------------------------
     def params(self):
@@ -163,9 +163,8 @@ class T3Controller(NWRSlave):
 
     def _make_buffers(self):
         """What a step works in, made once: the step allocates nothing (harness/bench.py)."""
-        self._rk4 = RK4(len(self.z))
+        self._step = SampledStep(self.law)   # keeps what the outputs' evaluation is for the step
         self._z_next = np.empty_like(self.z)
-        self._rates = self._rk4.kj[0]       # dz/dt where the outputs were evaluated
         self._ones = np.ones_like(self.z)
         self._cache = (None, None)
 
@@ -205,14 +204,16 @@ class T3Controller(NWRSlave):
     def evaluated_outputs(self):
         """The OUTPUTS' values (a list in ControlLaw.OUTPUTS' order) at the instance's time
         and inputs, from one evaluation of the law where the next step's first stage
-        evaluates (kept until time, inputs or state change; that step reuses its rates)."""
+        evaluates (kept until time, inputs or state change; a step of the last step's length
+        reuses it)."""
         key = (self.time, self.x1, self.x2, self.x3)
         if self._cache[0] != key:
             # non-finite inputs give NaN outputs, quietly (do_step names the input); numpy's
             # error state costs 1.3 us, so finite ones go without
             finite = math.isfinite(self.x1 + self.x2 + self.x3)
             with NO_CONTEXT if finite else np.errstate(all="ignore"):
-                values = self.law.sampled_outputs(self.time, self.z, key[1:], self._rates)
+                values = self._step.outputs(self.time, self.z, key[1:], self._last_h,
+                                            self.max_internal_step)
             self._cache = (key, list(values))
         return self._cache[1]
 
@@ -262,15 +263,14 @@ class T3Controller(NWRSlave):
         key = self._cache[0]
         reuse = (not lead and key is not None and key[1:] == x
                  and abs(key[0] - t) <= 1e-12 * max(1.0, abs(t)))
-        k1 = self._rates if reuse else None
-        z = self.law.sampled_step(t, self.z, x, h, self.max_internal_step, lead,
-                                  self._z_next, self._rk4, k1)
-        self._cache = (None, None)          # the rates buffer now holds the step's
+        z = self._step.step(t, self.z, x, h, self.max_internal_step, lead, self._z_next, reuse)
+        self._cache = (None, None)          # what the outputs' evaluation kept is gone
         # a floating-point error shows as a NaN or inf in z, and so in this sum (which
         # overflows only for a state beyond 1e306)
         if not math.isfinite(z.dot(self._ones)):
             return "the controller state became non-finite"
         self.z, self._z_next = z, self.z
+        self._last_h = h
         return ""
 
     def state_restored(self):

@@ -3,9 +3,9 @@
 Under our loader a master's fmi2SetReal of inputs and fmi2GetReal of current outputs are
 answered in C from arrays that this class owns, without entering Python.  The slave keeps them
 true: it reads the inputs the loader stored before it uses its inputs, and writes its inputs
-back after a set that reached Python.  The outputs that depend on no input change only in a
-step: after each the class writes them, marked current, and marks the others stale, as the
-loader does when it stores an input.  A get of a stale output goes to Python.
+back after a set that reached Python.  Only the outputs that depend on no input have slots:
+they change only in a step, after which the class writes them.  A get of any other output,
+or of one whose slot is stale (after a set FMU state, until the next step), goes to Python.
 
 Without our loader (stock pythonfmu binaries, the class driven directly in Python), or with
 T3NWR_VALUE_CACHE=0 in the environment, there is no cache and every call is Python's.
@@ -15,7 +15,7 @@ import os
 import sys
 from pathlib import Path
 
-INPUT, OUTPUT, FEEDTHROUGH = 1, 2, 3      # a slot's kind, as the loader's CACHED_*
+INPUT, OUTPUT = 1, 2      # a slot's kind, as the loader's CACHED_*
 
 
 def loader_of(resources, model):
@@ -38,26 +38,23 @@ class ValueCache:
     """Slots for the Real inputs and outputs of a slave, shared with the loader."""
 
     def __init__(self, loader, slots):
-        """slots: [(value reference, name, kind)]."""
+        """slots: [(value reference, name, kind)]; the inputs' slots come first, then the
+        outputs' in the order given."""
         self.library, self.handle = loader
+        slots = sorted(slots, key=lambda slot: slot[2])
         n_refs = max(vr for vr, _, _ in slots) + 1
         self.slot = (ctypes.c_int * n_refs)(*([-1] * n_refs))
         for i, (vr, _, _) in enumerate(slots):
             self.slot[vr] = i
-        kinds = [kind for _, _, kind in slots]
-        self.kind = (ctypes.c_ubyte * len(slots))(*kinds)
+        self.kind = (ctypes.c_ubyte * len(slots))(*(kind for _, _, kind in slots))
         self.value = (ctypes.c_double * len(slots))()
         self.current = (ctypes.c_ubyte * len(slots))()
         self.inputs_set = (ctypes.c_int * 1)()
         self.inputs = [(i, name) for i, (_, name, kind) in enumerate(slots) if kind == INPUT]
         self.n_refs = n_refs
-        self._ones, self._zeros = bytes([1] * len(slots)), bytes(len(slots))
-        self._output_runs = self._runs([i for i, kind in enumerate(kinds) if kind != INPUT])
-        self._feedthrough_runs = self._runs([i for i, kind in enumerate(kinds)
-                                             if kind == FEEDTHROUGH])
-        stepped = [i for i, kind in enumerate(kinds) if kind == OUTPUT]
-        self.stepped_vrs = [slots[i][0] for i in stepped]
-        self._stepped_runs = [(run, stepped.index(run.start)) for run in self._runs(stepped)]
+        self.stepped_vrs = [vr for vr, _, kind in slots if kind == OUTPUT]
+        self._outputs = slice(len(self.inputs), len(slots))
+        self._stale = True              # the outputs' slots are not current (until stepped())
 
     def attach(self):
         """Only the live instance attaches (at its initialisation): an instance that pythonfmu
@@ -76,34 +73,19 @@ class ValueCache:
             self.inputs_set[0] = 0
 
     def write_inputs(self, slave):
-        """After inputs were set in Python: their slots, and outputs that depend on them stale."""
+        """After inputs were set in Python: their slots."""
         for i, name in self.inputs:
             self.value[i] = getattr(slave, name)
-        self._mark_stale(self._feedthrough_runs)
 
     def all_stale(self):
-        """Every output stale (after the slave's state was set)."""
-        self._mark_stale(self._output_runs)
-
-    def _mark_stale(self, runs):
-        for run in runs:
-            self.current[run] = self._zeros[:run.stop - run.start]
+        """Every output's slot stale (after the slave's state was set)."""
+        self.current[self._outputs] = bytes(len(self.stepped_vrs))
+        self._stale = True
 
     def stepped(self, values):
-        """After a step (or initialisation): the outputs that depend on inputs stale, the
-        others current with `values` (in slot order)."""
-        self._mark_stale(self._feedthrough_runs)
-        for run, first in self._stepped_runs:
-            self.value[run] = values[first:first + run.stop - run.start]
-            self.current[run] = self._ones[:run.stop - run.start]
-
-    @staticmethod
-    def _runs(slots):
-        """Ascending slots as slices of consecutive ones."""
-        runs = []
-        for i in sorted(slots):
-            if runs and runs[-1].stop == i:
-                runs[-1] = slice(runs[-1].start, i + 1)
-            else:
-                runs.append(slice(i, i + 1))
-        return runs
+        """After a step (or initialisation): the outputs' slots hold `values` (in slot order),
+        current."""
+        self.value[self._outputs] = values
+        if self._stale:
+            self.current[self._outputs] = bytes([1] * len(self.stepped_vrs))
+            self._stale = False

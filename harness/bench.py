@@ -24,7 +24,7 @@ import statistics
 import sys
 import tempfile
 import time
-from ctypes import c_double, c_uint
+from ctypes import c_double
 from pathlib import Path
 
 import numpy as np
@@ -32,10 +32,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from harness.config import DIST, PAPER_CONFIG, load_config  # noqa: E402
-from harness.master import FmuInstance, Master, run_and_exit, steps_for  # noqa: E402
+from harness.master import FmuInstance, Master, run_and_exit, steps_for, value_refs  # noqa: E402
 from t3nwr.control import ControllerParams  # noqa: E402
-from t3nwr.controller import InitialState, T3Controller  # noqa: E402
-from t3nwr.integrate import RK4  # noqa: E402
+from t3nwr.controller import InitialState, SampledStep, T3Controller  # noqa: E402
 from t3nwr.model import Plant  # noqa: E402
 from t3nwr.simulate import PAPER_X0, simulate  # noqa: E402
 
@@ -82,8 +81,8 @@ def floor(noop, calls):
     """Microseconds per fmi2DoStep, fmi2GetReal(3) and fmi2SetReal(3) of the noop FMU."""
     fmu = initialised("noop", noop)
     inputs = [v.valueReference for v in fmu.md.modelVariables if v.causality == "input"]
-    vrs, values = (c_uint * 3)(*inputs), (c_double * 3)(1.0, 2.0, 3.0)
-    out_vrs = (c_uint * 3)(*fmu.output_vrs)
+    vrs, values = value_refs(inputs), (c_double * 3)(1.0, 2.0, 3.0)
+    out_vrs = value_refs(fmu.output_vrs)
     timed = {"do_step": lambda k: fmu.do_step(k * 1e-3, 1e-3),
              "get_real": lambda k: fmu.get_reals(out_vrs, values),
              "set_real": lambda k: fmu.set_reals(vrs, values)}
@@ -124,8 +123,9 @@ def cosim(algorithm, stop, step, settings=None, on_row=None):
 
 class DirectLoop:
     """The paper's loop with no FMI in between: the step functions the two FMUs call
-    (t3nwr.controller.T3Controller.sampled_step with the rates the outputs were computed
-    from, t3nwr.model.Plant.step), in Gauss-Seidel order, the same row recorded per step."""
+    (t3nwr.controller.SampledStep's outputs and step, which reuses what the outputs' evaluation
+    kept, and t3nwr.model.Plant.step), in Gauss-Seidel order, the same row recorded per
+    step."""
 
     def __init__(self, sets_per_input=3):
         from t3nwr.fuzzy import T3FLS, T3FLSConfig
@@ -134,32 +134,31 @@ class DirectLoop:
         self.law = T3Controller(ControllerParams(), fuzzy=T3FLS(T3FLSConfig(
             sets_per_input=sets_per_input)), reference=Reference())
         self.plant = Plant(ChainedModel(), disturbance=paper_plus_sine())
-        self.rk4 = RK4(self.law.n_state)
+        self.stepper = SampledStep(self.law)
 
     COLUMNS = [f"controller.{name}" for name in T3Controller.OUTPUTS] + [
         f"plant.x{i}" for i in (1, 2, 3)]
 
     def run(self, stop, step, keep_rows=True):
-        law, plant, rk4 = self.law, self.plant, self.rk4
+        law, plant, stepper = self.law, self.plant, self.stepper
         n = steps_for(stop, step)
         x = PAPER_X0
         z = law.initial_state(InitialState(), x)
-        z_next, rates = np.empty_like(z), np.empty_like(z)
+        z_next, h_last = np.empty_like(z), None
         rows = np.empty((n + 1, len(T3Controller.OUTPUTS) + 3)) if keep_rows else None
         clock = 0.0          # the FMU's time: the last step's t + h (k h up to rounding)
         start = time.perf_counter()
         for k in range(n + 1):
             t = k * step
-            values = law.sampled_outputs(clock, z, x, rates)  # what the FMU's outputs are
+            values = stepper.outputs(clock, z, x, h_last, CONTROLLER_MAX_STEP)  # the FMU's
             if keep_rows:
                 rows[k, :-3] = values
                 rows[k, -3:] = x
             if k == n:
                 break
-            z, z_next = law.sampled_step(t, z, x, step, CONTROLLER_MAX_STEP, 0, z_next, rk4,
-                                         rates), z
+            z, z_next = stepper.step(t, z, x, step, CONTROLLER_MAX_STEP, 0, z_next, True), z
             x = plant.step(t, x, float(z[0]), float(z[1]), step, PLANT_MAX_STEP)
-            clock = t + step
+            clock, h_last = t + step, step
         return time.perf_counter() - start, rows
 
 
@@ -211,10 +210,10 @@ class SlaveLoop:
 def controller_replay(states, step):
     """Microseconds per controller step on a recorded plant trajectory: the FMU's
     fmi2DoStep (after the master's set of x and read of the outputs, as in a run) and the
-    package's sampled_step called directly after the same output evaluation."""
+    package's SampledStep.step called directly after the same output evaluation."""
     fmu = initialised("controller", DIST / "T3Controller.fmu")
     inputs = [fmu.vars[f"x{i}"].valueReference for i in (1, 2, 3)]
-    vrs, values = (c_uint * 3)(*inputs), (c_double * 3)()
+    vrs, values = value_refs(inputs), (c_double * 3)()
     row = np.empty(len(fmu.outputs))
     fmu.record_into(row, 0)
     fmu_s = 0.0
@@ -227,17 +226,17 @@ def controller_replay(states, step):
         fmu_s += time.perf_counter() - start
     fmu.free()
     direct = DirectLoop()
-    law = direct.law
-    z = law.initial_state(InitialState(), tuple(states[0]))
-    z_next, rates = np.empty_like(z), np.empty_like(z)
+    z = direct.law.initial_state(InitialState(), tuple(states[0]))
+    z_next, h_last = np.empty_like(z), None
     direct_s = 0.0
     for k, x in enumerate(states):
         x = tuple(x)
-        law.sampled_outputs(k * step, z, x, rates)
+        direct.stepper.outputs(k * step, z, x, h_last, CONTROLLER_MAX_STEP)
         start = time.perf_counter()
-        z, z_next = law.sampled_step(k * step, z, x, step, CONTROLLER_MAX_STEP, 0, z_next,
-                                     direct.rk4, rates), z
+        z, z_next = direct.stepper.step(k * step, z, x, step, CONTROLLER_MAX_STEP, 0, z_next,
+                                        True), z
         direct_s += time.perf_counter() - start
+        h_last = step
     return {"fmu_step_us": 1e6 * fmu_s / len(states),
             "direct_step_us": 1e6 * direct_s / len(states)}
 
@@ -357,7 +356,7 @@ def table(b):
              f"{b['controller_step_us']:9.1f} {b['controller_step_us'] / floor_us:9.1f}",
              f"{'  T3Controller fmi2DoStep, replayed inputs':52s} "
              f"{b['controller']['fmu_step_us']:9.1f} {b['controller']['fmu_step_us'] / floor_us:9.1f}",
-             f"{'  t3nwr sampled_step called directly, same inputs':52s} "
+             f"{'  t3nwr SampledStep.step called directly, same inputs':52s} "
              f"{b['controller']['direct_step_us']:9.1f} "
              f"{b['controller']['direct_step_us'] / floor_us:9.1f}",
              "",

@@ -14,7 +14,7 @@ outputs straight into the recorded row, and transfers a connection only when its
 outputs can have changed (the source stepped, or an input that the outputs depend on
 directly was set).  harness/bench.py measures what is left of the master's own cost.
 """
-from ctypes import addressof, byref, c_double, c_uint
+from ctypes import CDLL, addressof, byref, c_double, c_int, c_size_t, c_uint, c_void_p
 from dataclasses import dataclass, field
 import math
 import sys
@@ -38,6 +38,11 @@ def extract_once(path):
         _EXTRACTED[key] = extract(key)
     return _EXTRACTED[key]
 STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+
+
+def value_refs(vrs):
+    """(value references, their count) as the ctypes objects FMI's get and set functions take."""
+    return (c_uint * len(vrs))(*vrs), c_size_t(len(vrs))
 
 
 class CosimError(Exception):
@@ -84,10 +89,13 @@ class FmuInstance:
         self.time = 0.0
         self.call("fmi2Instantiate", self.slave.instantiate, callbacks=self._callbacks,
                   loggingOn=True)
-        dll = self.slave.dll        # fmpy has set the argument types of these
+        # the loop's functions without argument types: ctypes then passes the ctypes objects
+        # it is given as they are, where converting each argument to its declared type costs
+        # more than the call (fmpy's own function objects keep theirs)
+        dll = CDLL(self.slave.dll._name, handle=self.slave.dll._handle)
         self._do_step, self._get, self._set = dll.fmi2DoStep, dll.fmi2GetReal, dll.fmi2SetReal
-        self._component = self.slave.component
-        self._output_vr = (c_uint * len(self.output_vrs))(*self.output_vrs)
+        self._component, self._true = c_void_p(self.slave.component), c_int(1)
+        self._outputs_refs = value_refs(self.output_vrs)
         self.recorded = None        # its outputs in the master's row, as ctypes doubles
 
     # --- the stepping loop's calls: prepared arrays, status checked here -----------------
@@ -109,7 +117,7 @@ class FmuInstance:
         if self.outputs_read():
             return
         start = time.perf_counter()
-        status = self._get(self._component, self._output_vr, len(self.outputs), self.recorded)
+        status = self._get(self._component, *self._outputs_refs, self.recorded)
         self.io_s += time.perf_counter() - start
         if status > 1:
             self.failed("fmi2GetReal", status)
@@ -118,7 +126,7 @@ class FmuInstance:
     def do_step(self, t, h):
         self.time = t
         start = time.perf_counter()
-        status = self._do_step(self._component, t, h, 1)
+        status = self._do_step(self._component, c_double(t), c_double(h), self._true)
         self.step_s += time.perf_counter() - start
         self.steps += 1
         if status > 1:
@@ -126,16 +134,17 @@ class FmuInstance:
         self.version += 1
         self.changes += 1
 
-    def get_reals(self, vrs, values):
+    def get_reals(self, refs, values):
+        """Get the Reals of refs (from value_refs) into values (ctypes doubles)."""
         start = time.perf_counter()
-        status = self._get(self._component, vrs, len(vrs), values)
+        status = self._get(self._component, *refs, values)
         self.io_s += time.perf_counter() - start
         if status > 1:
             self.failed("fmi2GetReal", status)
 
-    def set_reals(self, vrs, values):
+    def set_reals(self, refs, values):
         start = time.perf_counter()
-        status = self._set(self._component, vrs, len(vrs), values)
+        status = self._set(self._component, *refs, values)
         self.io_s += time.perf_counter() - start
         if status > 1:
             self.failed("fmi2SetReal", status)
@@ -242,7 +251,7 @@ class Wire:
         """Arrays for the loop, and whether the outputs wired depend on a source input."""
         n = len(self.src_vrs)
         self.dst = dst
-        self.src_arr, self.dst_arr = (c_uint * n)(*self.src_vrs), (c_uint * n)(*self.dst_vrs)
+        self.src_refs, self.dst_refs = value_refs(self.src_vrs), value_refs(self.dst_vrs)
         self.values = (c_double * n)()
         self.row_index = [self.src.output_vrs.index(vr) for vr in self.src_vrs]
         first = self.row_index[0]
@@ -271,8 +280,8 @@ class Wire:
                 values[i] = src.recorded[k]
         else:
             values = self.values
-            src.get_reals(self.src_arr, values)
-        self.dst.set_reals(self.dst_arr, values)
+            src.get_reals(self.src_refs, values)
+        self.dst.set_reals(self.dst_refs, values)
         self.sent = state
 
 

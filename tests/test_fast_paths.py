@@ -6,60 +6,14 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from t3nwr.controller import InitialState, T3Controller
+from t3nwr.control import ControllerParams
+from t3nwr.controller import InitialState, SampledStep, T3Controller
 from t3nwr.fuzzy import T3FLS, T3FLSConfig
-from t3nwr.integrate import RK4, rk4_over
+from t3nwr.integrate import rk4_over
 from t3nwr.model import Plant, paper_plus_sine
 from t3nwr.simulate import PAPER_X0
 
 RNG = np.random.default_rng(11)
-
-
-def test_rk4_buffers_integrate_as_rk4_over():
-    a = RNG.normal(size=(6, 6))
-
-    def rhs(t, y):
-        return np.tanh(a @ y) + math.sin(3 * t)
-
-    def rates_into(t, y, dy):
-        dy[:] = rhs(t, y)
-
-    y0 = RNG.normal(size=6)
-    for h, max_step in ((1e-2, 1e-2), (1e-2, 2.5e-3), (3e-3, 1e-3)):
-        expected = rk4_over(rhs, 0.7, y0, h, max_step)
-        got = RK4(6).over(rates_into, 0.7, y0, h, max_step, np.empty(6))
-        assert np.allclose(got, expected, rtol=1e-14, atol=1e-15)
-
-
-def test_rk4_uses_given_first_stage_instead_of_evaluating():
-    calls = []
-
-    def rates_into(t, y, dy):
-        calls.append(t)
-        dy[:] = -y
-
-    y0 = np.ones(3)
-    k1 = -y0
-    with_k1 = RK4(3).over(rates_into, 0.0, y0, 1e-2, 1e-2, np.empty(3), k1)
-    assert calls == [5e-3, 5e-3, 1e-2]
-    assert np.array_equal(with_k1, RK4(3).over(rates_into, 0.0, y0, 1e-2, 1e-2, np.empty(3)))
-
-
-def test_rk4_step_reads_only_what_it_wrote():
-    """NaN and inf left in the buffers (never written, or from a step that failed) change
-    nothing: a stage's state is a product of weights with the buffer's rows, where a row this
-    step has not written would give 0 * inf = NaN."""
-    def rates_into(t, y, dy):
-        dy[:] = -y + t
-
-    y0 = np.array([1.0, -2.0, 0.5])
-    clean = RK4(3).over(rates_into, 0.0, y0, 1e-2, 2.5e-3, np.empty(3))
-    for k1 in (None, -y0):
-        dirty = RK4(3)
-        dirty.rows[:] = np.nan
-        dirty.rows[2:] = np.inf
-        got = dirty.over(rates_into, 0.0, y0, 1e-2, 2.5e-3, np.empty(3), k1)
-        assert np.array_equal(got, clean)
 
 
 @pytest.mark.parametrize("unmodelled,max_step", [(0.0, 2.5e-4), (2.0, 1e-3), (0.0, 1e-2)])
@@ -71,19 +25,92 @@ def test_plant_step_is_rk4_of_eq53(unmodelled, max_step):
                        rtol=1e-13, atol=1e-13)
 
 
-@pytest.mark.parametrize("lead", [0, 1])
-def test_sampled_step_is_rk4_of_the_law_with_the_error_held(lead):
+def random_law_state(law):
+    z = law.initial_state(InitialState(), PAPER_X0)
+    z[:9] += RNG.normal(0.0, 0.3, 9)
+    z[9:] = RNG.normal(0.0, 0.5, z.size - 9)
+    return z
+
+
+PARAMS = [ControllerParams(), ControllerParams(measurement_filter_rate=0.0),
+          ControllerParams(use_fuzzy=False)]
+
+
+@pytest.mark.parametrize("params", PARAMS, ids=["paper", "no filter", "no T3-FLS"])
+@pytest.mark.parametrize("lead,h,max_step", [(0, 1e-3, 1e-3), (1, 1e-3, 1e-3), (0, 2e-3, 5e-4)])
+def test_sampled_step_is_rk4_of_the_law_with_the_error_held(params, lead, h, max_step):
     """What the controller FMU did before it had buffers: RK4 of evaluate() with the error
     e = x - xd(t + lead h) held, the measurement inside the step taken as xd(tau) + e."""
-    law = T3Controller()
-    z = law.initial_state(InitialState(), PAPER_X0)
-    z[9:] = RNG.normal(0.0, 0.5, z.size - 9)
-    x, t, h = (2.56, 0.47, 0.61), 0.4, 1e-3
-    xd = rk4_over(law.ref.derivatives, t, z[3:6].copy(), h, h) if lead else z[3:6]
+    law = T3Controller(params)
+    z = random_law_state(law)
+    x, t = (2.56, 0.47, 0.61), 0.4
+    xd = rk4_over(law.ref.derivatives, t, z[3:6].copy(), h, max_step) if lead else z[3:6]
     e = np.array(x) - xd
-    expected = rk4_over(lambda tau, zz: law.evaluate(tau, zz, zz[3:6] + e)[0], t, z, h, h)
-    got = law.sampled_step(t, z, x, h, h, lead, np.empty_like(z), RK4(z.size))
+    expected = rk4_over(lambda tau, zz: law.evaluate(tau, zz, zz[3:6] + e)[0], t, z, h, max_step)
+    got = SampledStep(law).step(t, z, x, h, max_step, lead, np.empty_like(z))
     assert np.allclose(got, expected, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("params", PARAMS, ids=["paper", "no filter", "no T3-FLS"])
+def test_what_the_outputs_keep_for_the_step_changes_nothing(params):
+    """A step after outputs() reuses its first stage (and, for a step of the length it was
+    told, the T3-FLS of the second): to the bit what a step that evaluates them gives, so that
+    reading the FMU's outputs never changes its results."""
+    law = T3Controller(params)
+    z, x, t = random_law_state(law), (2.56, 0.47, 0.61), 0.4
+    alone = SampledStep(law).step(t, z, x, 1e-3, 1e-3, 0, np.empty_like(z))
+    expected_outputs = law.evaluate(t, z, z[3:6] + (np.array(x) - z[3:6]))[1]
+    for told in (1e-3, 2e-3, None):
+        stepper = SampledStep(law)
+        outputs = stepper.outputs(t, z, x, told, 1e-3)
+        assert np.allclose(outputs, [expected_outputs[name] for name in law.OUTPUTS],
+                           rtol=1e-13, atol=1e-12)
+        assert np.array_equal(stepper.step(t, z, x, 1e-3, 1e-3, 0, np.empty_like(z), True),
+                              alone)
+
+
+@pytest.mark.parametrize("rate", [10.0, 0.0])
+def test_tracked_rates_and_fuzzy_inputs_are_what_rates_into_uses(rate):
+    """SampledStep computes a stage's T3-FLS inputs ahead from these: they must be rates_into's
+    to the bit (or the inputs ahead would not be the stage's own)."""
+    law = T3Controller(ControllerParams(measurement_filter_rate=rate))
+    seen = []
+    law.fls.regressor = lambda x: seen.append(tuple(x)) or np.zeros(law.fls.n_params)
+    for _ in range(50):
+        z, t = random_law_state(law), RNG.uniform(0.0, 20.0)
+        error = tuple(RNG.normal(0.0, 0.5, 3))
+        dz = np.empty_like(z)
+        law.rates_into(t, z, None, dz, error)
+        u1, u2, _, x1d, x2d, x3d, _, x1_hat, x2_hat = z[:9].tolist()
+        assert law.tracked_rates(t, u1, u2, x1d, x2d, x1_hat, x2_hat, error) == tuple(
+            dz[[3, 4, 5, 7, 8]].tolist())
+        assert law.fuzzy_inputs(x1d, x2d, x3d, x1_hat, x2_hat, error) == seen[-1]
+
+
+def test_sampled_step_reads_only_what_it_wrote():
+    """NaN and inf left in the buffers (never written, or from a step that failed) change
+    nothing: the step's result is a product of weights with all rows of one buffer, where a
+    row this step had not written would give 0 * inf = NaN."""
+    law = T3Controller()
+    z, x = random_law_state(law), (2.56, 0.47, 0.61)
+    clean = SampledStep(law).step(0.4, z, x, 1e-3, 2.5e-4, 0, np.empty_like(z))
+    dirty = SampledStep(law)
+    dirty.rows[:] = np.nan
+    dirty.rows[2:] = np.inf
+    dirty.stage[:] = np.inf
+    assert np.array_equal(dirty.step(0.4, z, x, 1e-3, 2.5e-4, 0, np.empty_like(z)), clean)
+
+
+@pytest.mark.parametrize("sets", [2, 3, 5])
+def test_regressors_of_two_points_are_each_ones_own(sets):
+    """One evaluation for two inputs (T3FLS.workspace(2)) gives, to the bit, what one
+    evaluation per input gives, inside the sets' ranges and beyond them."""
+    fls = T3FLS(T3FLSConfig(sets_per_input=sets))
+    pair = fls.workspace(2)
+    for _ in range(200):
+        a, b = (tuple(RNG.uniform([-5.0, -10.0, -2e5], [30.0, 30.0, 3e4])) for _ in range(2))
+        om_a, om_b = pair.regressors(a, b)
+        assert np.array_equal(om_a, fls.omega(a)) and np.array_equal(om_b, fls.omega(b))
 
 
 def test_regressor_is_omega_and_reused_buffer():
@@ -114,14 +141,12 @@ def test_controller_step_allocates_no_arrays():
     by well under half of it."""
     law = T3Controller(fuzzy=T3FLS(T3FLSConfig(sets_per_input=5)))
     z = law.initial_state(InitialState(), PAPER_X0)
-    out, rk4, rates = np.empty_like(z), RK4(z.size), np.empty_like(z)
-    x = (2.5, 0.5, 0.5)
-    state = {"t": 0.0, "z": z, "spare": out}
+    stepper, x = SampledStep(law), (2.5, 0.5, 0.5)
+    state = {"t": 0.0, "z": z, "spare": np.empty_like(z)}
 
-    def controller_step():
-        law.rates_into(state["t"], state["z"], x, rates)
-        new = law.sampled_step(state["t"], state["z"], x, 1e-3, 1e-3, 0, state["spare"], rk4,
-                               rates)
+    def controller_step():          # as the FMU steps when a master reads its outputs
+        stepper.outputs(state["t"], state["z"], x, 1e-3, 1e-3)
+        new = stepper.step(state["t"], state["z"], x, 1e-3, 1e-3, 0, state["spare"], True)
         state["z"], state["spare"] = new, state["z"]
         state["t"] += 1e-3
 

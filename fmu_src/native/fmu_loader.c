@@ -35,11 +35,12 @@
  * pythonfmu enters Python for every call (a GIL round trip, lists built, a method looked up by
  * name, its log queue read), 1.5 to 2.5 us each, where a master makes 7 calls per step.  Our
  * FMUs' Python class (fmu_src/nwr_fmu_base.py) gives the loader, after initialisation, arrays
- * it owns: a slot per Real input and output, the slots' values, and whether each output's
- * value is current.  The loader then stores a set of inputs in their slots (marking the outputs
- * that depend on inputs stale, and the inputs as set, which the class reads on its next call)
- * and answers a get of outputs that are all current from their slots.  Any other call, or a
- * get of a stale output, goes to pythonfmu as before, and the class refreshes the slots.
+ * it owns: a slot per Real input and per Real output that depends on no input, the slots'
+ * values, and whether each output's value is current.  The loader then stores a set of inputs
+ * in their slots (marking the inputs as set, which the class reads on its next call) and
+ * answers a get of outputs that all have current slots from them.  Any other call, or a get
+ * of an output without a current slot, goes to pythonfmu as before; after each step the class
+ * writes the outputs' slots.
  * Python finds this loader's instance through t3nwr_instance_being_made() while its constructor
  * runs, inside fmi2Instantiate or fmi2Reset.
  *
@@ -216,7 +217,7 @@ static void hold_interpreter_state(void)
 }
 
 /* ---- instances: pythonfmu's, with the host's callbacks and a name for diagnostics ---- */
-enum { CACHED_INPUT = 1, CACHED_OUTPUT = 2, CACHED_FEEDTHROUGH = 3 };   /* a slot's kind */
+enum { CACHED_INPUT = 1, CACHED_OUTPUT = 2 };   /* a slot's kind */
 
 typedef struct {              /* the value cache (see the top); the arrays are the class's */
     unsigned n_refs;          /* the value references 0 .. n_refs - 1 have a slot entry; 0: off */
@@ -293,14 +294,12 @@ EXPORT void t3nwr_attach_value_cache(void *handle, unsigned n_refs, unsigned n_s
     instance->cache = cache;
 }
 
-/* The slot of vr if it has one of kind (CACHED_OUTPUT: either output kind), else -1. */
+/* The slot of vr if it has one of kind, else -1. */
 static int slot_of(const ValueCache *cache, fmi2ValueReference vr, int kind)
 {
     if (vr >= cache->n_refs) return -1;
     int s = cache->slot[vr];
-    if (s < 0) return -1;
-    int k = cache->kind[s];
-    return (k == kind || (kind == CACHED_OUTPUT && k == CACHED_FEEDTHROUGH)) ? s : -1;
+    return (s >= 0 && cache->kind[s] == kind) ? s : -1;
 }
 
 /* Store the inputs if every vr is a cached input; 1 if done. */
@@ -310,8 +309,6 @@ static int cached_set(ValueCache *cache, const fmi2ValueReference vr[], size_t n
     for (size_t i = 0; i < n; i++)
         if (slot_of(cache, vr[i], CACHED_INPUT) < 0) return 0;
     for (size_t i = 0; i < n; i++) cache->value[cache->slot[vr[i]]] = v[i];
-    for (unsigned s = 0; s < cache->n_slots; s++)
-        if (cache->kind[s] == CACHED_FEEDTHROUGH) cache->current[s] = 0;
     *cache->inputs_set = 1;
     return 1;
 }

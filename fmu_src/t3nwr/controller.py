@@ -25,7 +25,7 @@ from .control import ControllerParams, x1_law, x23_law, printed_x23_law
 from .fuzzy import T3FLS
 from .model import Reference
 from . import observer
-from .integrate import rk4_over
+from .integrate import rk4_over, substeps
 
 N_FIXED = 9
 
@@ -69,11 +69,12 @@ class T3Controller:
         values = self.rates_into(t, z, x, dz)
         return dz, dict(zip(self.OUTPUTS, values))
 
-    def rates_into(self, t, z, x, dz, error=None):
+    def rates_into(self, t, z, x, dz, error=None, om=None):
         """Write dz/dt at time t for the measured plant state x (three floats) into dz and
         return the OUTPUTS' values; with x None, the measurement is xd + error (the sampled
-        error of sampled_step).  Plain floats and preallocated arrays: the FMU calls this
-        four times per RK4 step (harness/bench.py)."""
+        error of SampledStep).  om: the T3-FLS regressor at this state's fuzzy_inputs, when
+        the caller has it.  Plain floats and preallocated arrays: the FMU calls this four
+        times per RK4 step (harness/bench.py)."""
         p = self.p
         u1, u2, eta, x1d, x2d, x3d, phi_lag, x1_hat, x2_hat = z[:N_FIXED].tolist()
         (u1d, du1d, _), (u2d, du2d, _) = self.ref.inputs(t)
@@ -91,7 +92,8 @@ class T3Controller:
         # T3-FLS estimate of f (section 3) and the observer (eqs. 33-35)
         theta = z[N_FIXED:]
         if p.use_fuzzy:
-            om = self.fls.regressor((y1, y2, m3))
+            if om is None:
+                om = self.fls.regressor((y1, y2, m3))
             t3 = float(theta.dot(om))                                          # eq. 17
         else:
             t3, om = 0.0, None
@@ -119,6 +121,7 @@ class T3Controller:
             v2, psi = x23_law(e3 / g_d, e3_dot / g_d, e3_ddot / g_d, g_u / g_d, du2d, s, p)
 
         rate = p.measurement_filter_rate      # the chained structure x1' = u1, x2' = u2 (eq. 53)
+        # entries 3, 4, 5, 7, 8 as tracked_rates gives them (tested to the bit)
         dz[:N_FIXED] = (v1, v2, d_eta, u1d, u2d, f_d + x2d * u1d,               # eq. 54
                         phi_rate, u1 + rate * (m1 - x1_hat) if rate > 0 else 0.0,
                         u2 + rate * (m2 - x2_hat) if rate > 0 else 0.0)
@@ -134,25 +137,125 @@ class T3Controller:
         return (u1, u2, x1d, x2d, x3d, m1 - x1d, m2 - x2d, e3, s, psi[0], psi[1], psi[2],
                 f_hat, phi_hat, v1, v2)
 
-    def sampled_outputs(self, t, z, x, rates):
-        """The OUTPUTS at (t, z) for the measured x (three floats), with e_i = x_i - xd_i,
-        evaluated where the first stage of sampled_step(t, z, x, ...) with lead 0 evaluates
-        (at xd + (x - xd)), so that its rates, written into `rates`, can be that stage's."""
+    def fuzzy_inputs(self, x1d, x2d, x3d, x1_hat, x2_hat, error):
+        """The T3-FLS inputs (y1, y2, m3) that rates_into takes from a state with these
+        entries, for the measurement xd + error."""
+        m3 = x3d + error[2]
+        if self.p.measurement_filter_rate > 0:
+            return x1_hat, x2_hat, m3
+        return x1d + error[0], x2d + error[1], m3
+
+    def tracked_rates(self, t, u1, u2, x1d, x2d, x1_hat, x2_hat, error):
+        """The rates of x1d, x2d, x3d, x1_hat, x2_hat (state entries 3, 4, 5, 7, 8) that
+        rates_into writes at t for the measurement xd + error: they need no T3-FLS, so a
+        stage's fuzzy inputs are known before the stage before it is evaluated."""
+        (u1d, _, _), (u2d, _, _) = self.ref.inputs(t)
+        rate = self.p.measurement_filter_rate
+        if rate > 0:
+            return (u1d, u2d, self.ref.model.f(x1d, x2d) + x2d * u1d,
+                    u1 + rate * (x1d + error[0] - x1_hat), u2 + rate * (x2d + error[1] - x2_hat))
+        return u1d, u2d, self.ref.model.f(x1d, x2d) + x2d * u1d, 0.0, 0.0
+
+
+class SampledStep:
+    """The controller FMU's step (t3_controller_fmu.py) in the package: RK4 of the law over
+    [t, t + h] by equal substeps of at most max_step, with the tracking error sampled once,
+    e = x - xd(t + lead h) for the measured x, so that inside the step the measurement is taken
+    as xd(tau) + e: measurement and reference at the same instant while the reference moves
+    (SCENARIO.md, defect 7).  lead 0: x measured at t; 1: at t + h.
+
+    The T3-FLS of two RK4 stages is one evaluation (T3FLS.workspace(2)), which costs little
+    more than one (numpy's per-call cost is most of it).  A stage's fuzzy inputs are entries of
+    y + c k, whose rates k the law writes without the T3-FLS (tracked_rates): so stage 2's
+    inputs are known with stage 1's, and stage 4's with stage 3's.  The stage states are
+    computed elementwise, so that the inputs computed ahead in floats are the stage's own, to
+    the bit.
+
+    outputs(t, z, x, h, max_step) evaluates the first stage of a step of h from (t, z) with
+    lead 0 and keeps its rates and the T3-FLS of its second stage; step(..., first_kept=True)
+    reuses them (the caller knows that t, z and x are the same).  Buffers are made once: a
+    step allocates nothing (harness/bench.py, tests/test_fast_paths.py).
+    """
+
+    def __init__(self, law):
+        self.law = law
+        self.rows = np.empty((5, law.n_state))     # y, k1, k2, k3, k4
+        self.y, self.k = self.rows[0], list(self.rows[1:])
+        self.stage = np.empty(law.n_state)
+        self._first_pair, self._second_pair = law.fls.workspace(2), law.fls.workspace(2)
+        self._ahead_dt = None       # the substep that the kept second stage's T3-FLS is for
+        self._dt, self._combine = None, None
+
+    def outputs(self, t, z, x, h=None, max_step=None):
+        """The law's OUTPUTS at (t, z) for the measured x (three floats), with e_i = x_i - xd_i,
+        evaluated where the first stage of step(t, z, x, h, max_step, 0) does (at xd + (x -
+        xd)), and kept for that step.  h None: the step is not known yet."""
         x1d, x2d, x3d = z[3:6].tolist()
         error = (x[0] - x1d, x[1] - x2d, x[2] - x3d)
-        values = self.rates_into(t, z, None, rates, error)
+        self._ahead_dt = None if h is None else substeps(h, max_step)[1]
+        values, _ = self._first_stage(t, z, error, self._ahead_dt)
         return values[:5] + error + values[8:]
 
-    def sampled_step(self, t, z, x, h, max_step, lead, out, integrator, k1=None):
-        """The FMU's doStep in the package (t3_controller_fmu.py): integrate z over [t, t + h]
-        into out with the tracking error sampled once, e = x - xd(t + lead h) for the measured
-        x (three floats), so that inside the step the measurement is taken as xd(tau) + e:
-        measurement and reference at the same instant while the reference moves (SCENARIO.md,
-        defect 7).  lead 0: x measured at t; 1: at t + h.  integrator: an RK4 of this size;
-        k1: dz/dt at (t, z, x) when the caller has it (lead 0 only)."""
+    def step(self, t, z, x, h, max_step, lead, out, first_kept=False):
+        """z at t + h into out (not z); first_kept: the last outputs() were of this t, z and
+        x (it counts for lead 0 only)."""
+        law = self.law
         x1d, x2d, x3d = z[3:6].tolist()
         if lead:
-            x1d, x2d, x3d = rk4_over(self.ref.derivatives, t, z[3:6].copy(), h, max_step)
+            x1d, x2d, x3d = rk4_over(law.ref.derivatives, t, z[3:6].copy(), h, max_step)
         error = (x[0] - x1d, x[1] - x2d, x[2] - x3d)
-        return integrator.over(lambda tau, zz, dz: self.rates_into(tau, zz, None, dz, error),
-                               t, z, h, max_step, out, None if lead else k1)
+        n, dt = substeps(h, max_step)
+        if dt != self._dt:          # y + dt/6 (k1 + 2 k2 + 2 k3 + k4) as one product
+            self._dt, self._combine = dt, np.array([1.0, dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0])
+        y, k, stage, half = self.y, self.k, self.stage, 0.5 * dt
+        y[:] = z
+        for i in range(n):
+            ti = t + i * dt
+            if i == 0 and first_kept and not lead:
+                om2 = self._first_pair.omegas[1] if self._ahead_dt == dt else None
+            else:
+                om2 = self._first_stage(ti, y, error, dt)[1]
+            self._next_stage(stage, y, k[0], half)
+            law.rates_into(ti + half, stage, None, k[1], error, om2)
+            self._next_stage(stage, y, k[1], half)
+            om3, om4 = self._pair(self._second_pair, ti + half, stage, y, dt, error)
+            law.rates_into(ti + half, stage, None, k[2], error, om3)
+            self._next_stage(stage, y, k[2], dt)
+            law.rates_into(ti + dt, stage, None, k[3], error, om4)
+            if i == n - 1:
+                self._combine.dot(self.rows, out)
+            else:
+                self._combine.dot(self.rows, stage)
+                y[:] = stage
+        self._ahead_dt = None       # k1's buffer now holds this step's
+        return out
+
+    def _first_stage(self, t, y, error, dt):
+        """Stage 1 at (t, y) into k1, with the T3-FLS of stage 2 of a substep dt (None: not
+        known); returns the OUTPUTS' values and stage 2's regressor (or None)."""
+        if dt is None:
+            return self.law.rates_into(t, y, None, self.k[0], error), None
+        om1, om2 = self._pair(self._first_pair, t, y, y, 0.5 * dt, error)
+        return self.law.rates_into(t, y, None, self.k[0], error, om1), om2
+
+    def _pair(self, workspace, t, stage, y, c, error):
+        """The T3-FLS at the stage (t, stage) and at the next, y + c k (k: this stage's
+        rates), in one evaluation; (None, None) when the law has no T3-FLS."""
+        law = self.law
+        if not law.p.use_fuzzy:
+            return None, None
+        head = stage[:N_FIXED].tolist()
+        b = head if stage is y else y[:N_FIXED].tolist()
+        u1, u2, _, x1d, x2d, x3d, _, x1_hat, x2_hat = head
+        r1d, r2d, r3d, r1_hat, r2_hat = law.tracked_rates(t, u1, u2, x1d, x2d, x1_hat, x2_hat,
+                                                          error)
+        here = law.fuzzy_inputs(x1d, x2d, x3d, x1_hat, x2_hat, error)
+        ahead = law.fuzzy_inputs(b[3] + c * r1d, b[4] + c * r2d, b[5] + c * r3d,
+                                 b[7] + c * r1_hat, b[8] + c * r2_hat, error)
+        return workspace.regressors(here, ahead)
+
+    @staticmethod
+    def _next_stage(stage, y, k, c):
+        """stage = c k + y, elementwise (what _pair computed ahead in floats)."""
+        np.multiply(k, c, stage)
+        np.add(stage, y, stage)

@@ -86,107 +86,26 @@ class T3FLS:
         self.shape = tuple(len(c) for c in self.centres)
         self.n_rules = int(np.prod(self.shape))
         self.n_params = 4 * self.n_rules
-        # Flat copies of all inputs' sets, so memberships of every input take one numpy pass.
-        self._workspace()
-
-    def _workspace(self):
-        """Constant matrices and buffers for regressor(), which allocates nothing: the
-        controller evaluates it four times per RK4 step (harness/bench.py measures it).
-
-        Rows of the membership and firing arrays run over (level, side): up at level 0, lo
-        at level 0, up at level 1, ...  Every step is an elementwise operation on arrays of
-        one shape or a product with a constant 0/1 matrix (exact: it adds zeros), because on
-        arrays this small numpy's broadcasting and keyword out= cost more than the arithmetic.
-        """
-        n_lev, n_rows = len(self.sigma), 2 * len(self.sigma)
-        owner = np.repeat(np.arange(3), self.shape)
-        centre = np.concatenate(self.centres)
-        n_sets = len(centre)
-        # [x, 1] -> d = x - C for every set, repeated for every row, twice; divided by -left
-        # and by right, the larger of the two is r = |d| over the spread on d's side (the
-        # division comes after the product, so that r is exactly 1 at a neighbouring centre)
-        pick = np.repeat(np.hstack([np.eye(3)[owner], -centre[:, None]]), n_rows, axis=0)
-        self._distance = np.vstack([pick, pick])
-        self._spread = np.concatenate([np.repeat(-np.concatenate(self.left), n_rows),
-                                       np.repeat(np.concatenate(self.right), n_rows)])
-        self._x = np.ones(4)                               # [clipped x, 1]
         self._lo, self._hi = self.lo_bound.tolist(), self.hi_bound.tolist()
-        size = n_sets * n_rows
-        self._both = np.empty(2 * size)
-        self._left_side, self._right_side = self._both[:size], self._both[size:]
-        self._ones = np.ones(size)
-        self._r = self._left_side.reshape(n_sets, n_rows)
-        self._p = np.tile(np.column_stack([self.p_up, self.p_lo]).reshape(1, n_rows), (n_sets, 1))
-        self._z = np.empty((n_sets, n_rows))               # memberships: (set, row)
-        self._z_flat = self._z.reshape(size)
-        # z[gather] = [membership in input 1's set of each rule; input 2's; input 3's],
-        # one (rules, rows) block each
-        sets = np.indices(self.shape).reshape(3, -1)       # rule -> set index per input
-        first = np.concatenate([[0], np.cumsum(self.shape)[:-1]])
-        self._gather = np.concatenate([first[i] + sets[i] for i in range(3)])
-        self._factors = np.empty((3 * self.n_rules, n_rows))
-        self._f1, self._f2, self._f3 = (self._factors[i * self.n_rules:(i + 1) * self.n_rules]
-                                        for i in range(3))
-        self._beta_t = np.empty((self.n_rules, n_rows))    # firing: (rule, row)
-        self._beta_flat = self._beta_t.reshape(self.n_rules * n_rows)
-        # firings -> the sum of upper and lower firings of each row's level over all rules
-        # (eqs. 15, 16), one product: (rule, row) -> row, summed by levels
-        self._level_sum = np.tile(np.kron(np.eye(n_lev), np.ones((2, 2))), (self.n_rules, 1))
-        self._per_level = np.empty(n_rows)
-        # sigma_i / sum(sigma) of eq. 14, for both rows of level i
-        self._weight = np.repeat(self.sigma / np.sum(self.sigma), 2)
-        self._coef = np.empty(n_rows)
-        # Omega = blocks @ beta: block rows [lo at sig_lo, lo at sig_up, up at sig_lo, up at
-        # sig_up] (eq. 19: theta is the same for all slices, so the slices of a side add up);
-        # blocks = pattern * coef, written as a product with a 0/1 matrix
-        n = self.n_slices
-        pattern = np.zeros((4, n_lev, 2))                  # (block, level, up/lo)
-        pattern[0, :n, 1] = pattern[1, n:, 1] = pattern[2, :n, 0] = pattern[3, n:, 0] = 1.0
-        pattern = pattern.reshape(4, n_rows)
-        self._scatter = np.zeros((4 * n_rows, n_rows))
-        for b in range(4):
-            self._scatter[b * n_rows + np.arange(n_rows), np.arange(n_rows)] = pattern[b]
-        self._blocks = np.empty(4 * n_rows)
-        self._blocks_2d = self._blocks.reshape(4, n_rows)
-        self._omega = np.empty(self.n_params)
-        self._omega_2d = self._omega.reshape(4, self.n_rules)
-
-    def _memberships_at(self, x4):
-        """Memberships of every set at every row into self._z; x4 = [x1, x2, x3, 1]."""
-        both = self._both
-        self._distance.dot(x4, both)
-        np.divide(both, self._spread, both)
-        r = np.maximum(self._left_side, self._right_side, out=self._left_side)
-        np.minimum(r, self._ones, out=r)
-        z = np.power(self._r, self._p, self._z)            # r ** p for every row at once
-        np.subtract(self._ones, self._z_flat, self._z_flat)
-        return z
+        self._one = _Workspace(self, 1)
 
     def memberships(self, i, xi):
         """Upper and lower memberships of input i at every level: two arrays (levels, sets)."""
-        x4 = np.append(self.lo_bound, 1.0)
-        x4[i] = xi
-        z = self._memberships_at(x4)
+        x = self.lo_bound.tolist()
+        x[i] = xi
+        z = self._one.memberships_at(x)
         cols = slice(sum(self.shape[:i]), sum(self.shape[:i + 1]))
         return z[cols, 0::2].T.copy(), z[cols, 1::2].T.copy()
 
     def regressor(self, x):
         """Omega(x) (eqs. 18, 20-23), theta^T Omega = type-reduced output (eqs. 14-16), in a
         buffer of this T3-FLS that the next call overwrites."""
-        lo, hi = self._lo, self._hi
-        self._x[:3] = (min(max(x[0], lo[0]), hi[0]), min(max(x[1], lo[1]), hi[1]),
-                       min(max(x[2], lo[2]), hi[2]))
-        self._memberships_at(self._x)
-        # rule firing, the product over the inputs (eqs. 9-12), for every row
-        self._z.take(self._gather, 0, self._factors, mode="wrap")   # raise would buffer
-        beta_t = np.multiply(self._f1, self._f2, self._beta_t)
-        np.multiply(beta_t, self._f3, beta_t)
-        # sigma_i / sum(sigma) / (sum of upper + lower firings at level i) (eqs. 14-16)
-        self._beta_flat.dot(self._level_sum, self._per_level)
-        np.divide(self._weight, self._per_level, self._coef)
-        self._scatter.dot(self._coef, self._blocks)
-        self._blocks_2d.dot(beta_t.T, self._omega_2d)
-        return self._omega
+        return self._one.regressors(x)[0]
+
+    def workspace(self, points):
+        """Buffers of the regressors of `points` inputs at once (one evaluation costs little
+        more than one of a single input: numpy's per-call cost is most of it)."""
+        return _Workspace(self, points)
 
     def omega(self, x):
         """Omega(x) as a new array."""
@@ -202,3 +121,116 @@ class T3FLS:
         """Eq. 24: theta + rate * Omega * (y - y_hat), in place; returns theta."""
         theta += rate * error * om
         return theta
+
+
+class _Workspace:
+    """Constant matrices and buffers for the regressors of `points` inputs at once, which
+    allocate nothing: the controller evaluates them four times per RK4 step
+    (harness/bench.py measures it).
+
+    Rows of the membership and firing arrays run over (point, level, side): point 0's up at
+    level 0, its lo at level 0, its up at level 1, ..., then point 1's.  Every step is an
+    elementwise operation on arrays of one shape or a product with a constant 0/1 matrix
+    (exact: it adds zeros), because on arrays this small numpy's broadcasting and keyword out=
+    cost more than the arithmetic.
+    """
+
+    def __init__(self, fls, points):
+        n_lev = len(fls.sigma)
+        n_rows = points * 2 * n_lev
+        self.fls, self.points = fls, points
+        owner = np.repeat(np.arange(3), fls.shape)
+        centre = np.concatenate(fls.centres)
+        n_sets = len(centre)
+        # [x of every point, 1] -> d = x - C for every set at every row, twice; divided by
+        # -left and by right, the larger of the two is r = |d| over the spread on d's side
+        # (the division comes after the product, so that r is exactly 1 at a neighbouring
+        # centre)
+        pick = np.zeros((n_sets, points, 2 * n_lev, 3 * points + 1))
+        for q in range(points):
+            pick[:, q, :, 3 * q:3 * q + 3] = np.eye(3)[owner][:, None, :]
+        pick[..., -1] = -centre[:, None, None]
+        pick = pick.reshape(n_sets * n_rows, 3 * points + 1)
+        self._distance = np.vstack([pick, pick])
+        self._spread = np.concatenate([np.repeat(-np.concatenate(fls.left), n_rows),
+                                       np.repeat(np.concatenate(fls.right), n_rows)])
+        self._x = np.ones(3 * points + 1)                  # [clipped x of every point, 1]
+        size = n_sets * n_rows
+        self._both = np.empty(2 * size)
+        self._left_side, self._right_side = self._both[:size], self._both[size:]
+        self._ones = np.ones(size)
+        self._r = self._left_side.reshape(n_sets, n_rows)
+        exponents = np.column_stack([fls.p_up, fls.p_lo]).reshape(1, -1)
+        self._p = np.tile(exponents, (n_sets, points))
+        self._z = np.empty((n_sets, n_rows))               # memberships: (set, row)
+        self._z_flat = self._z.reshape(size)
+        # z[gather] = [membership in input 1's set of each rule; input 2's; input 3's],
+        # one (rules, rows) block each
+        n_rules = fls.n_rules
+        sets = np.indices(fls.shape).reshape(3, -1)        # rule -> set index per input
+        first = np.concatenate([[0], np.cumsum(fls.shape)[:-1]])
+        self._gather = np.concatenate([first[i] + sets[i] for i in range(3)])
+        self._factors = np.empty((3 * n_rules, n_rows))
+        self._f1, self._f2, self._f3 = (self._factors[i * n_rules:(i + 1) * n_rules]
+                                        for i in range(3))
+        self._beta_t = np.empty((n_rules, n_rows))         # firing: (rule, row)
+        self._beta_flat = self._beta_t.reshape(n_rules * n_rows)
+        # firings -> the sum of upper and lower firings of each row's level over all rules
+        # (eqs. 15, 16), one product: (rule, row) -> row, summed by levels
+        self._level_sum = np.tile(np.kron(np.eye(points * n_lev), np.ones((2, 2))), (n_rules, 1))
+        self._per_level = np.empty(n_rows)
+        # sigma_i / sum(sigma) of eq. 14, for both rows of level i
+        self._weight = np.tile(np.repeat(fls.sigma / np.sum(fls.sigma), 2), points)
+        self._coef = np.empty(n_rows)
+        # Omega = blocks @ beta: per point, block rows [lo at sig_lo, lo at sig_up, up at
+        # sig_lo, up at sig_up] (eq. 19: theta is the same for all slices, so the slices of a
+        # side add up) over that point's rows; blocks = pattern * coef, written as a product
+        # with a 0/1 matrix
+        n = fls.n_slices
+        pattern = np.zeros((4, n_lev, 2))                  # (block, level, up/lo)
+        pattern[0, :n, 1] = pattern[1, n:, 1] = pattern[2, :n, 0] = pattern[3, n:, 0] = 1.0
+        pattern = pattern.reshape(4, 2 * n_lev)
+        self._scatter = np.zeros((points * 4, n_rows, n_rows))
+        for q in range(points):
+            rows = q * 2 * n_lev + np.arange(2 * n_lev)
+            for b in range(4):
+                self._scatter[4 * q + b, rows, rows] = pattern[b]
+        self._scatter = self._scatter.reshape(points * 4 * n_rows, n_rows)
+        self._blocks = np.empty(points * 4 * n_rows)
+        self._blocks_2d = self._blocks.reshape(points * 4, n_rows)
+        self._omega = np.empty(points * fls.n_params)
+        self._omega_2d = self._omega.reshape(points * 4, n_rules)
+        self.omegas = tuple(self._omega[q * fls.n_params:(q + 1) * fls.n_params]
+                            for q in range(points))
+
+    def memberships_at(self, x):
+        """Memberships of every set at every row into self._z; x: the inputs of every point,
+        one after the other (clipped)."""
+        self._x[:-1] = x
+        both = self._both
+        self._distance.dot(self._x, both)
+        np.divide(both, self._spread, both)
+        r = np.maximum(self._left_side, self._right_side, out=self._left_side)
+        np.minimum(r, self._ones, out=r)
+        z = np.power(self._r, self._p, self._z)            # r ** p for every row at once
+        np.subtract(self._ones, self._z_flat, self._z_flat)
+        return z
+
+    def regressors(self, *points):
+        """Omega at each of the points (three inputs each), as views of one buffer."""
+        (lo1, lo2, lo3), (hi1, hi2, hi3) = self.fls._lo, self.fls._hi
+        clipped = []
+        for x in points:            # written out: a comprehension costs a third more
+            clipped += (min(max(x[0], lo1), hi1), min(max(x[1], lo2), hi2),
+                        min(max(x[2], lo3), hi3))
+        self.memberships_at(clipped)
+        # rule firing, the product over the inputs (eqs. 9-12), for every row
+        self._z.take(self._gather, 0, self._factors, mode="wrap")   # raise would buffer
+        beta_t = np.multiply(self._f1, self._f2, self._beta_t)
+        np.multiply(beta_t, self._f3, beta_t)
+        # sigma_i / sum(sigma) / (sum of upper + lower firings at level i) (eqs. 14-16)
+        self._beta_flat.dot(self._level_sum, self._per_level)
+        np.divide(self._weight, self._per_level, self._coef)
+        self._scatter.dot(self._coef, self._blocks)
+        self._blocks_2d.dot(beta_t.T, self._omega_2d)
+        return self.omegas

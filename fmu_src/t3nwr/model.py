@@ -74,7 +74,7 @@ class Plant:
         time, which RK4 integrates exactly, so only x3 needs the four stages; the
         disturbance is evaluated once per distinct stage time."""
         n, dt = substeps(h, max_step)
-        x1, x2, x3 = (float(v) for v in x)
+        x1, x2, x3 = float(x[0]), float(x[1]), float(x[2])
         phi = self.disturbance(t)
         for i in range(n):
             t_i = t + i * dt
