@@ -97,10 +97,11 @@ def floor(noop, calls):
 
 
 # --- 2. and 3.: co-simulation and the direct-call baseline -------------------------------------
-def cosim(algorithm, stop, step, settings=None, on_row=None):
-    """One run of our master on the paper's system; wall and per-FMU call times."""
+def cosim(algorithm, stop, step, settings=None, on_row=None, native=True):
+    """One run of our master on the paper's system; wall and per-FMU call times.  native
+    False: its Python loop throughout (harness/stepping.py)."""
     system = load_config(PAPER_CONFIG)
-    master = Master(system, algorithm, echo=None)
+    master = Master(system, algorithm, echo=None, native=native)
     rows = np.empty((steps_for(stop, step) + 1, len(master.columns))) if on_row is None else None
 
     def keep(t, row):              # as DirectLoop keeps its rows: into an array made once
@@ -298,6 +299,7 @@ def paper_case(stop, step, repeats):
 
     engines = {"gauss-seidel": lambda: cosim("gauss-seidel", stop, step),
                "jacobi": lambda: (cosim("jacobi", stop, step)[0], None),
+               "python loop": lambda: (cosim("gauss-seidel", stop, step, native=False)[0], None),
                "direct": rows_of(lambda: DirectLoop().run(stop, step)),
                "slaves": rows_of(lambda: SlaveLoop().run(stop, step)),
                "reference": lambda: ({"wall_s": simulate(stop=stop, step=step).wall_s}, None),
@@ -363,6 +365,7 @@ def table(b):
              f"{'the ' + format(b['stop'], 'g') + ' s case at 1 ms':52s} {'wall [s]':>9s} "
              f"{'x ours':>9s}"]
     names = {"gauss-seidel": "our master, Gauss-Seidel (ours)", "jacobi": "our master, Jacobi",
+             "python loop": "our master, Gauss-Seidel, its loop in Python",
              "direct": "direct-call baseline (t3nwr's steps, no FMI)",
              "slaves": "our FMU classes called in Python (no FMI)",
              "reference": "reference simulation",

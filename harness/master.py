@@ -14,6 +14,7 @@ outputs straight into the recorded row, and transfers a connection only when its
 outputs can have changed (the source stepped, or an input that the outputs depend on
 directly was set).  harness/bench.py measures what is left of the master's own cost.
 """
+from contextlib import nullcontext
 from ctypes import CDLL, addressof, byref, c_double, c_int, c_size_t, c_uint, c_void_p
 from dataclasses import dataclass, field
 import math
@@ -27,6 +28,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy.fmi1 import calloc, free
+
+from harness.stepping import CHUNK, STEP, NativeLoop, Recording, library as stepping_library
 
 MASTERS = ("gauss-seidel", "jacobi")
 _EXTRACTED = {}     # FMU file -> its folder, one per process: the library is then loaded once
@@ -103,18 +106,12 @@ class FmuInstance:
         """Outputs are read into row[offset:offset + len(outputs)] (a numpy array)."""
         self.recorded = (c_double * len(self.outputs)).from_address(row.ctypes.data + 8 * offset)
 
-    def output_state(self, feedthrough=None):
-        """What the outputs (or those with the given feedthrough) are a function of, as a
-        count: the steps taken, and the inputs set when they depend on them directly."""
-        depends = self.feedthrough if feedthrough is None else feedthrough
-        return self.changes if depends else self.version
-
     def outputs_read(self):
         """Whether the recorded row holds this FMU's outputs as they are now."""
         return self._read_at == self.changes
 
     def read_outputs(self):
-        if self.outputs_read():
+        if self._read_at == self.changes:       # outputs_read(), written out: every step
             return
         start = time.perf_counter()
         status = self._get(self._component, *self._outputs_refs, self.recorded)
@@ -261,20 +258,23 @@ class Wire:
                            if side_by_side else None)
         names = {v.valueReference: v.name for v in self.src.outputs}
         self.feedthrough = any(self.src.direct_inputs(names[vr]) for vr in self.src_vrs)
-        self.sent = None            # the source's output state when last transferred
+        # what the wired outputs are a function of, as the source's count (its steps, and its
+        # input sets when they depend on inputs directly), when last transferred
+        self.sent = None
 
     def transfer(self):
         """Set the destination's inputs from the source's outputs, if those can have changed
         since the last time."""
         src = self.src
-        state = src.output_state(self.feedthrough)
+        state = src.changes if self.feedthrough else src.version
         if state == self.sent:
             return
         if not src.feedthrough:     # nothing set later changes them: read them for the row
             src.read_outputs()
-        if src.outputs_read() and self.row_values is not None:
+        read = src.outputs_read()
+        if read and self.row_values is not None:
             values = self.row_values
-        elif src.outputs_read():
+        elif read:
             values = self.values
             for i, k in enumerate(self.row_index):
                 values[i] = src.recorded[k]
@@ -288,10 +288,13 @@ class Wire:
 class Master:
     """Instantiate the system's FMUs, initialise them, and step them with a fixed step."""
 
-    def __init__(self, system, algorithm="gauss-seidel", echo=sys.stderr):
+    def __init__(self, system, algorithm="gauss-seidel", echo=sys.stderr, native=True):
         if algorithm not in MASTERS:
             raise CosimError(f"unknown master {algorithm!r}; choose from {', '.join(MASTERS)}")
         self.system, self.algorithm, self.log = system, algorithm, []
+        # the repeating iterations in C (harness/stepping.py), when its library can be built
+        self.native = native and stepping_library() is not None
+        self.native_iterations = 0      # of the last run, stepped in C
         self.wall_s, self.interrupted = 0.0, False
         self.fmus = {}
         try:
@@ -425,28 +428,75 @@ class Master:
         """Step from 0 to stop; on_row(t, values) gets every communication point.  Returns
         the wall time of the stepping loop without on_row; a CosimError stops the run after
         everything up to the last completed step has been passed to on_row.  should_stop()
-        is asked between steps (a Ctrl-C flag: a KeyboardInterrupt raised inside an FMU's
-        Python code would make it fmi2Fatal); when it says yes, run returns early with
-        self.interrupted set."""
+        is asked between steps (every CHUNK steps once the loop runs in C; a Ctrl-C flag: a
+        KeyboardInterrupt raised inside an FMU's Python code would make it fmi2Fatal); when it
+        says yes, run returns early with self.interrupted set.
+
+        Iterations 1 and 2 are recorded; when they made the same FMI calls, the iterations
+        after them up to the last run in C (harness/stepping.py), unless native is off."""
         n = steps_for(stop, step)
         io_s, start = 0.0, time.perf_counter()
+        recorded, native, self.native_iterations = [], None, 0
         try:
             self.propagate()
-            for k in range(n + 1):
-                row = self.read_outputs()
-                t_io = time.perf_counter()
-                on_row(k * step, row)
-                if progress is not None:
-                    progress(k, n)
-                io_s += time.perf_counter() - t_io
-                if k < n and should_stop is not None and should_stop():
-                    self.interrupted = True
-                    break
-                if k < n:
-                    self.step(k * step, step)
+            k = 0
+            while k <= n:
+                if native is not None and k < n:
+                    k, io, failure = self._run_native(native, k, n, step, on_row, progress)
+                    io_s += io
+                    if failure is not None:
+                        fmu, what, status, _ = failure
+                        fmu.failed(what, status)
+                    if k < n and should_stop is not None and should_stop():
+                        self.interrupted = True
+                        break
+                    continue
+                recording = Recording(self.fmus.values()) if k in (1, 2) and self.native else None
+                with recording or nullcontext():
+                    row = self.read_outputs()
+                    reads = len(recording.calls) if recording else 0
+                    t_io = time.perf_counter()
+                    on_row(k * step, row)
+                    if progress is not None:
+                        progress(k, n)
+                    io_s += time.perf_counter() - t_io
+                    if k < n and should_stop is not None and should_stop():
+                        self.interrupted = True
+                        break
+                    if k < n:
+                        self.step(k * step, step)
+                if recording:
+                    recorded.append((recording.calls, reads))
+                    native = self._native_loop(recorded)
+                k += 1
         finally:
             self.wall_s = time.perf_counter() - start - io_s
         return self.wall_s
+
+    def _native_loop(self, recorded):
+        """The loop in C, once two recorded iterations made the same calls (and stepped)."""
+        if len(recorded) < 2 or recorded[0] != recorded[1]:
+            return None
+        calls, reads = recorded[0]
+        if all(kind != STEP for _, kind, *_ in calls[reads:]):
+            return None
+        return NativeLoop(stepping_library(), calls, reads, self.row)
+
+    def _run_native(self, loop, k, n, step, on_row, progress):
+        """Iterations k .. at most k + CHUNK - 1 (not n) in C, their rows passed on: (the next
+        k, the wall time of on_row and progress, the failure or None)."""
+        last = min(k + CHUNK, n)
+        rows, failure = loop.run(k, last, step)
+        self.native_iterations += len(rows)
+        t_io = time.perf_counter()
+        for j, row in enumerate(rows):
+            on_row((k + j) * step, row)
+            if progress is not None:
+                progress(k + j, n)
+        io = time.perf_counter() - t_io
+        for fmu in self.fmus.values():      # as the Python loop leaves them
+            fmu.time = last * step if failure is None else failure[3]
+        return last, io, failure
 
     def free(self):
         for fmu in self.fmus.values():

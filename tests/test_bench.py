@@ -24,8 +24,8 @@ def test_quick_bench_writes_every_figure(tmp_path):
     assert b["direct_equals_cosim"] < 1e-9
     # and so do the FMU classes driven in Python, without the FMI layer, to the bit
     assert b["slaves_equal_cosim"] == 0.0
-    assert set(b["engines_wall_s"]) == {"gauss-seidel", "jacobi", "direct", "slaves",
-                                        "reference", "libcosim"}
+    assert set(b["engines_wall_s"]) == {"gauss-seidel", "jacobi", "python loop", "direct",
+                                        "slaves", "reference", "libcosim"}
     assert all(w > 0 for w in b["engines_wall_s"].values())
     assert set(b["sets"]) == {"3", "5", "7"}
     assert all(r["controller_step_us"] > 0 for r in b["sets"].values())

@@ -1,0 +1,138 @@
+"""The master's stepping loop in C (harness/native/stepping.c), for the iterations that repeat.
+
+With fixed wiring every iteration of Master.run makes the same FMI calls: the same functions
+on the same instances with the same value-reference arrays and value buffers, only the time of
+each fmi2DoStep advancing.  The master records the calls of two iterations (`Recording`); when
+they are the same, `NativeLoop` repeats them in C, a chunk of iterations at a time, and the
+master passes each chunk's rows on as its own loop would.  That leaves out what the Python
+loop costs around each call (harness/bench.py measures it): the results are the same to the
+bit (tests/test_cosim.py).
+
+The library is compiled with cc on first use into dist/native/; without a compiler, or with
+T3NWR_NATIVE_LOOP=0 in the environment, the master runs its Python loop.
+"""
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+from ctypes import addressof, c_double, c_int, c_long, c_size_t, c_void_p
+from pathlib import Path
+
+import numpy as np
+
+SOURCE = Path(__file__).resolve().with_name("native") / "stepping.c"
+BUILD = Path(__file__).resolve().parents[1] / "dist" / "native"
+GET, SET, STEP = 0, 1, 2          # a call's kind, as stepping.c's CALL_*
+CHUNK = 128                       # iterations per run_iterations (rows passed on in between)
+_LIBRARY = []                     # the loaded library, or None when it can not be built
+
+
+class Call(ctypes.Structure):
+    _fields_ = [("kind", c_int), ("function", c_void_p), ("component", c_void_p),
+                ("vr", c_void_p), ("n", c_size_t), ("values", c_void_p), ("seconds", c_double)]
+
+
+def library():
+    """The loop's library, built when missing or older than its source; None without cc."""
+    if not _LIBRARY:
+        _LIBRARY.append(_load())
+    return _LIBRARY[0]
+
+
+def _load():
+    if os.environ.get("T3NWR_NATIVE_LOOP", "1") == "0":
+        return None
+    digest = hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:16]
+    path = BUILD / f"stepping-{digest}.so"
+    if not path.exists():
+        cc = shutil.which("cc")
+        if cc is None:
+            return None
+        BUILD.mkdir(parents=True, exist_ok=True)
+        partial = path.with_suffix(f".{os.getpid()}.tmp")
+        result = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-Wall", "-o", str(partial),
+                                 str(SOURCE)], capture_output=True, text=True)
+        if result.returncode != 0:
+            raise RuntimeError(f"compiling {SOURCE} failed:\n{result.stderr}")
+        partial.replace(path)           # atomic: parallel test workers may build it too
+    lib = ctypes.CDLL(str(path))
+    lib.run_iterations.restype = c_int
+    lib.run_iterations.argtypes = [ctypes.POINTER(Call), c_int, c_int, c_long, c_long,
+                                   c_double, c_void_p, c_size_t, c_void_p,
+                                   ctypes.POINTER(c_int), ctypes.POINTER(c_int)]
+    return lib
+
+
+class Recording:
+    """The FMI calls of the master's loop while it is on: each FmuInstance's _get, _set and
+    _do_step wrapped, the calls noted as (fmu, kind, function, arguments)."""
+
+    def __init__(self, fmus):
+        self.fmus, self.calls = list(fmus), []
+
+    def __enter__(self):
+        for fmu in self.fmus:
+            fmu._get, fmu._set, fmu._do_step = (self._noting(fmu, GET, fmu._get),
+                                                self._noting(fmu, SET, fmu._set),
+                                                self._noting(fmu, STEP, fmu._do_step))
+        return self
+
+    def __exit__(self, *exc):
+        for fmu in self.fmus:
+            fmu._get, fmu._set, fmu._do_step = (fmu._get.function, fmu._set.function,
+                                                fmu._do_step.function)
+
+    def _noting(self, fmu, kind, function):
+        def call(component, *args):
+            if kind == STEP:
+                key = ()
+            else:
+                vr, n, values = args
+                key = (addressof(vr), n.value, addressof(values))
+            self.calls.append((fmu, kind, ctypes.cast(function, c_void_p).value,
+                               component.value, key))
+            return function(component, *args)
+        call.function = function
+        return call
+
+
+class NativeLoop:
+    """The calls of one recorded iteration, to be repeated in C."""
+
+    def __init__(self, lib, calls, n_reads, row):
+        self.lib, self.n_reads, self.row = lib, n_reads, row
+        self.fmus = [fmu for fmu, *_ in calls]
+        self.kinds = [kind for _, kind, *_ in calls]
+        self.calls = (Call * len(calls))()
+        for call, (_, kind, function, component, key) in zip(self.calls, calls):
+            call.kind, call.function, call.component = kind, function, component
+            if key:
+                call.vr, call.n, call.values = key
+        self.rows = np.empty((CHUNK, len(row)))
+        self._failed, self._status = c_int(-1), c_int(0)
+
+    def run(self, first, last, step):
+        """Iterations first .. last - 1 (at most CHUNK): (rows, the failed call's (FMU, FMI
+        function, status, time) or None).  The FMUs' counts of steps and wall times follow."""
+        before = [call.seconds for call in self.calls]
+        done = self.lib.run_iterations(self.calls, len(self.calls), self.n_reads, first, last,
+                                       step, self.row.ctypes.data, len(self.row),
+                                       self.rows.ctypes.data, ctypes.byref(self._failed),
+                                       ctypes.byref(self._status))
+        failed = self._failed.value
+        iterations = done - (failed >= self.n_reads)
+        for i, (call, fmu, kind) in enumerate(zip(self.calls, self.fmus, self.kinds)):
+            seconds = call.seconds - before[i]
+            if kind == STEP:
+                fmu.step_s += seconds
+                fmu.steps += iterations + (0 <= i <= failed)   # a failed step counts
+            else:
+                fmu.io_s += seconds
+        if failed < 0:
+            return self.rows[:done], None
+        k = first + done - (failed >= self.n_reads)
+        after_steps = failed > max(i for i, kind in enumerate(self.kinds) if kind == STEP)
+        what = {GET: "fmi2GetReal", SET: "fmi2SetReal", STEP: "fmi2DoStep"}[self.kinds[failed]]
+        return self.rows[:done], (self.fmus[failed], what, self._status.value,
+                                  (k + after_steps) * step)
