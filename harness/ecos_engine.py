@@ -48,6 +48,7 @@ from harness.results import ResultWriter
 COUPLING = "jacobi"
 LOG_NAME = "ecos.log"
 POLL_S = 0.2
+FLUSH_WAIT_S = 5.0         # after a failed step: how long ecos may run on to write its rows
 TBB_HINT = ("ecos needs the oneTBB runtime, Debian's package libtbb12: "
             "apt-get install -y libtbb12")
 SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
@@ -276,6 +277,8 @@ def simulate(command, work, log_path, components, columns, step, n, writer):
     previous = signal.signal(signal.SIGINT, lambda *_: interrupted.append(True))
     tail, watch = CsvTail(work), LogWatch(log_path, components)
     kept_until = None           # after a failed step: the last row to keep (its start time)
+    stop_by = None              # then: when to stop ecos even before it wrote a later row
+    seen_past = False           # a row after kept_until was read: the kept ones are all in
     start = time.perf_counter()
     try:
         with open(log_path, "w") as log:
@@ -287,13 +290,17 @@ def simulate(command, work, log_path, components, columns, step, n, writer):
             done = process.poll() is not None
             watch.read()
             if watch.failures and kept_until is None:
-                kept_until = watch.failures[0][1]
-                process.terminate()
-            if interrupted and process.poll() is None:
+                # ecos steps on after a failure; its CSV rows up to the failed step may still
+                # be in its buffers, so it is stopped once a later row shows (or soon after)
+                kept_until, stop_by = watch.failures[0][1], time.perf_counter() + FLUSH_WAIT_S
+            if (seen_past or (stop_by is not None and time.perf_counter() > stop_by)
+                    or interrupted) and process.poll() is None:
                 process.terminate()
             for iteration, fields in tail.rows():
                 t = iteration * step
-                if iteration > n or (kept_until is not None and t > kept_until + step / 2):
+                past = kept_until is not None and t > kept_until + step / 2
+                seen_past = seen_past or past
+                if iteration > n or past:
                     continue
                 writer.append(t, [float(fields[c]) for c in columns])
             if done:
