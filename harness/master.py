@@ -433,45 +433,54 @@ class Master:
         says yes, run returns early with self.interrupted set.
 
         Iterations 1 and 2 are recorded; when they made the same FMI calls, the iterations
-        after them up to the last run in C (harness/stepping.py), unless native is off."""
+        after them, up to the last, run in C (harness/stepping.py), unless native is off."""
         n = steps_for(stop, step)
-        io_s, start = 0.0, time.perf_counter()
-        recorded, native, self.native_iterations = [], None, 0
+        ask = should_stop or (lambda: False)
+        self._io_s, start = 0.0, time.perf_counter()
+        self.native_iterations, recorded, native = 0, [], None
         try:
             self.propagate()
             k = 0
             while k <= n:
                 if native is not None and k < n:
-                    k, io, failure = self._run_native(native, k, n, step, on_row, progress)
-                    io_s += io
-                    if failure is not None:
-                        fmu, what, status, _ = failure
-                        fmu.failed(what, status)
-                    if k < n and should_stop is not None and should_stop():
-                        self.interrupted = True
-                        break
-                    continue
-                recording = Recording(self.fmus.values()) if k in (1, 2) and self.native else None
-                with recording or nullcontext():
-                    row = self.read_outputs()
-                    reads = len(recording.calls) if recording else 0
-                    t_io = time.perf_counter()
-                    on_row(k * step, row)
-                    if progress is not None:
-                        progress(k, n)
-                    io_s += time.perf_counter() - t_io
-                    if k < n and should_stop is not None and should_stop():
-                        self.interrupted = True
-                        break
-                    if k < n:
-                        self.step(k * step, step)
-                if recording:
-                    recorded.append((recording.calls, reads))
-                    native = self._native_loop(recorded)
-                k += 1
+                    k = self._run_native(native, k, n, step, on_row, progress)
+                    told = k < n and ask()
+                else:
+                    recording = Recording(self.fmus.values()) if self.native and k in (1, 2) \
+                        else None
+                    told = self._iteration(k, n, step, on_row, progress, ask, recording)
+                    if recording is not None:
+                        recorded.append((recording.calls, recording.reads))
+                        native = self._native_loop(recorded)
+                    k += 1
+                if told:
+                    self.interrupted = True
+                    break
         finally:
-            self.wall_s = time.perf_counter() - start - io_s
+            self.wall_s = time.perf_counter() - start - self._io_s
         return self.wall_s
+
+    def _iteration(self, k, n, step, on_row, progress, ask, recording):
+        """Iteration k in Python: read, pass the row on, step unless k is the last; True when
+        told to stop before the step."""
+        with recording or nullcontext():
+            row = self.read_outputs()
+            if recording is not None:
+                recording.reads = len(recording.calls)
+            self._pass_on(k, n, step, row, on_row, progress)
+            if k < n and ask():
+                return True
+            if k < n:
+                self.step(k * step, step)
+        return False
+
+    def _pass_on(self, k, n, step, row, on_row, progress):
+        """on_row and progress of iteration k; their wall time is not the loop's."""
+        t_io = time.perf_counter()
+        on_row(k * step, row)
+        if progress is not None:
+            progress(k, n)
+        self._io_s += time.perf_counter() - t_io
 
     def _native_loop(self, recorded):
         """The loop in C, once two recorded iterations made the same calls (and stepped)."""
@@ -483,20 +492,19 @@ class Master:
         return NativeLoop(stepping_library(), calls, reads, self.row)
 
     def _run_native(self, loop, k, n, step, on_row, progress):
-        """Iterations k .. at most k + CHUNK - 1 (not n) in C, their rows passed on: (the next
-        k, the wall time of on_row and progress, the failure or None)."""
+        """Iterations k .. at most k + CHUNK - 1 (not n) in C, their rows passed on; returns
+        the next k, or raises the CosimError of a call that failed."""
         last = min(k + CHUNK, n)
         rows, failure = loop.run(k, last, step)
         self.native_iterations += len(rows)
-        t_io = time.perf_counter()
         for j, row in enumerate(rows):
-            on_row((k + j) * step, row)
-            if progress is not None:
-                progress(k + j, n)
-        io = time.perf_counter() - t_io
+            self._pass_on(k + j, n, step, row, on_row, progress)
         for fmu in self.fmus.values():      # as the Python loop leaves them
             fmu.time = last * step if failure is None else failure[3]
-        return last, io, failure
+        if failure is not None:
+            fmu, what, status, _ = failure
+            fmu.failed(what, status)
+        return last
 
     def free(self):
         for fmu in self.fmus.values():

@@ -70,6 +70,7 @@ class Recording:
 
     def __init__(self, fmus):
         self.fmus, self.calls = list(fmus), []
+        self.reads = 0          # how many of the calls read the outputs (the master says)
 
     def __enter__(self):
         for fmu in self.fmus:
