@@ -6,9 +6,10 @@
    FMU (harness/noop_fmu.py), called the way our master calls them.
 2. The controller's step: T3Controller.fmu's fmi2DoStep against that floor, and the same step
    of the algorithm package (t3nwr) called directly in Python, on the same inputs.
-3. The paper's 20 s case at 1 ms: our Gauss-Seidel and Jacobi masters, the direct-call
-   baseline (the very step functions the FMUs call, in a plain Python loop: the floor for our
-   FMUs), the in-process reference simulation and the libcosim engine on the same FMUs.
+3. The paper's 20 s case at 1 ms: our Gauss-Seidel and Jacobi masters (and Gauss-Seidel with
+   its loop in Python throughout), the direct-call baseline (the very step functions the FMUs
+   call, in a plain Python loop: the floor for our FMUs), the in-process reference simulation
+   and the libcosim engine on the same FMUs.
 4. Growth: with the fuzzy sets per input (3, 5, 7: 27, 125, 343 rules) and with the
    communication steps over the same 20 s (1e3 to 1e6), and the memory over the longest run.
 
