@@ -163,7 +163,9 @@ class T3Controller(NWRSlave):
 
     def _make_buffers(self):
         """What a step works in, made once: the step allocates nothing (harness/bench.py)."""
-        self._step = SampledStep(self.law)   # keeps what the outputs' evaluation is for the step
+        # keeps what the outputs' evaluation is for the step; none without a law (a state
+        # restored from a refused initialisation, which neither steps nor evaluates)
+        self._step = SampledStep(self.law) if self.law is not None else None
         self._z_next = np.empty_like(self.z)
         self._ones = np.ones_like(self.z)
         self._cache = (None, None)
@@ -263,8 +265,11 @@ class T3Controller(NWRSlave):
         key = self._cache[0]
         reuse = (not lead and key is not None and key[1:] == x
                  and abs(key[0] - t) <= 1e-12 * max(1.0, abs(t)))
-        z = self._step.step(t, self.z, x, h, self.max_internal_step, lead, self._z_next, reuse)
-        self._cache = (None, None)          # what the outputs' evaluation kept is gone
+        try:
+            z = self._step.step(t, self.z, x, h, self.max_internal_step, lead, self._z_next,
+                                reuse)
+        finally:                # what the outputs' evaluation kept is gone, even if it raised
+            self._cache = (None, None)
         # a floating-point error shows as a NaN or inf in z, and so in this sum (which
         # overflows only for a state beyond 1e306)
         if not math.isfinite(z.dot(self._ones)):

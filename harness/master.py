@@ -483,8 +483,12 @@ class Master:
         self._io_s += time.perf_counter() - t_io
 
     def _native_loop(self, recorded):
-        """The loop in C, once two recorded iterations made the same calls (and stepped)."""
+        """The loop in C, once two recorded iterations made the same calls (and stepped), and
+        no connection copies values in Python (outputs not side by side in the row, in
+        order: Wire.transfer), which the C loop would not repeat."""
         if len(recorded) < 2 or recorded[0] != recorded[1]:
+            return None
+        if any(wire.row_values is None for _, wire in self.propagation):
             return None
         calls, reads = recorded[0]
         if all(kind != STEP for _, kind, *_ in calls[reads:]):
@@ -499,11 +503,13 @@ class Master:
         self.native_iterations += len(rows)
         for j, row in enumerate(rows):
             self._pass_on(k + j, n, step, row, on_row, progress)
-        for fmu in self.fmus.values():      # as the Python loop leaves them
-            fmu.time = last * step if failure is None else failure[3]
         if failure is not None:
-            fmu, what, status, _ = failure
+            fmu, what, status, times = failure
+            for other, t in times.items():
+                other.time = t
             fmu.failed(what, status)
+        for fmu in self.fmus.values():      # as the Python loop leaves them: t + h
+            fmu.time = (last - 1) * step + step
         return last
 
     def free(self):

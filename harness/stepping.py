@@ -4,7 +4,9 @@ With fixed wiring every iteration of Master.run makes the same FMI calls: the sa
 on the same instances with the same value-reference arrays and value buffers, only the time of
 each fmi2DoStep advancing.  The master records the calls of two iterations (`Recording`); when
 they are the same, `NativeLoop` repeats them in C, a chunk of iterations at a time, and the
-master passes each chunk's rows on as its own loop would.  That leaves out what the Python
+master passes each chunk's rows on as its own loop would.  A loop that does more than FMI
+calls is not repeated: a connection whose source outputs are not side by side in the row,
+in order, copies them in Python (Wire.transfer), and keeps the master in its Python loop.  That leaves out what the Python
 loop costs around each call (harness/bench.py measures it): the results are the same to the
 bit (tests/test_cosim.py).
 
@@ -115,7 +117,8 @@ class NativeLoop:
 
     def run(self, first, last, step):
         """Iterations first .. last - 1 (at most CHUNK): (rows, the failed call's (FMU, FMI
-        function, status, time) or None).  The FMUs' counts of steps and wall times follow."""
+        function, status, {FMU: its time}) or None).  The FMUs' counts of steps and wall
+        times follow."""
         before = [call.seconds for call in self.calls]
         done = self.lib.run_iterations(self.calls, len(self.calls), self.n_reads, first, last,
                                        step, self.row.ctypes.data, len(self.row),
@@ -133,7 +136,16 @@ class NativeLoop:
         if failed < 0:
             return self.rows[:done], None
         k = first + done - (failed >= self.n_reads)
-        after_steps = failed > max(i for i, kind in enumerate(self.kinds) if kind == STEP)
         what = {GET: "fmi2GetReal", SET: "fmi2SetReal", STEP: "fmi2DoStep"}[self.kinds[failed]]
         return self.rows[:done], (self.fmus[failed], what, self._status.value,
-                                  (k + after_steps) * step)
+                                  self._times_at(k, failed, step))
+
+    def _times_at(self, k, failed, step):
+        """Each FMU's time as the Python loop leaves it when call `failed` of iteration k
+        fails: t + h after the last step, else t for those that have stepped (or failed to)
+        and the time the last iteration left for the others."""
+        t = k * step
+        if failed > max(i for i, kind in enumerate(self.kinds) if kind == STEP):
+            return {fmu: t + step for fmu in self.fmus}
+        stepped = {self.fmus[i] for i in range(failed + 1) if self.kinds[i] == STEP}
+        return {fmu: t if fmu in stepped else (k - 1) * step + step for fmu in self.fmus}

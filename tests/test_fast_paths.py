@@ -152,3 +152,40 @@ def test_controller_step_allocates_no_arrays():
 
     array_bytes = z.nbytes
     assert peak_bytes_of(controller_step, 200) < array_bytes / 2
+
+
+def test_a_step_that_raises_leaves_nothing_kept_for_the_next(monkeypatch):
+    """The controller FMU's class: outputs read, then a step of two substeps that raises in its
+    second (after k1's buffer and the kept T3-FLS were written over) is discarded; the retry
+    from the same t, z and x must not reuse them (found by review; injected exception)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmu_src"))
+    from t3_controller_fmu import T3Controller as ControllerSlave
+
+    def initialised():
+        slave = ControllerSlave(instance_name="c", resources=None)
+        slave.setup_experiment(0.0)
+        slave.enter_initialization_mode()
+        slave.exit_initialization_mode()
+        assert slave.do_step(0.0, 2e-3)             # the last step: two substeps of 1e-3
+        return slave
+
+    outputs = [vr for vr, v in initialised().vars.items() if v.causality.name == "output"]
+    slave, fresh = initialised(), initialised()
+    slave.get_real(outputs)                         # kept for a step of 2e-3
+    real, calls = slave.law.rates_into, []
+
+    def raising_in_the_second_substep(*args):
+        calls.append(1)
+        if len(calls) == 5:
+            raise OverflowError("injected")
+        return real(*args)
+
+    monkeypatch.setattr(slave.law, "rates_into", raising_in_the_second_substep)
+    assert not slave.do_step(2e-3, 2e-3)
+    monkeypatch.setattr(slave.law, "rates_into", real)
+    assert slave.get_real(outputs) == fresh.get_real(outputs)
+    assert slave.do_step(2e-3, 1e-3) and fresh.do_step(2e-3, 1e-3)
+    assert np.array_equal(slave.z, fresh.z)

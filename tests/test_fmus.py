@@ -149,3 +149,19 @@ def test_a_wrong_resource_location_is_refused_not_a_crash(model, dist):
         else:
             assert result["null"], location
             assert len(result["errors"]) == 1 and repr(location) in result["errors"][0]
+
+
+def test_a_state_saved_after_a_refused_initialisation_restores(dist, tmp_path):
+    """Outputs read before initialisation build the law; a bad parameter then makes
+    exitInitializationMode refuse it.  Saving and restoring that state must work and leave the
+    instance as it was: refusing steps, its outputs NaN (found by review: the restore built
+    the step's buffers for a law there was not)."""
+    import json
+
+    ops = [["getsome", ["v1"]], ["set", "k", -1.0], ["init"], ["save"], ["restore"],
+           ["get", ["v1", "u1"]], ["step", 0.0, 1e-3]]
+    path = tmp_path / "ops.json"
+    path.write_text(json.dumps({"sequences": [ops], "outputs": ["v1", "u1"]}))
+    first_get, after, statuses = run_child("values", dist, "T3Controller", path)
+    assert statuses == [0, 0, 0, 0, 0, 0, 2]       # everything OK until the step: discard
+    assert first_get != "[nan]" and after.startswith("[nan, ")

@@ -3,6 +3,7 @@ the Python loop gives, to the bit, stop where it does with the same error, and k
 FMUs' counts and times."""
 import ctypes
 from ctypes import CFUNCTYPE, POINTER, c_double, c_int, c_size_t, c_uint, c_void_p
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -38,16 +39,33 @@ def run(system, algorithm, stop, native, settings=None):
 
 @pytest.mark.parametrize("config", [PAPER_CONFIG, SENSOR_ACTUATOR], ids=["paper", "sensor"])
 @pytest.mark.parametrize("algorithm", MASTERS)
-def test_the_loop_in_c_gives_the_python_loops_rows(dist, config, algorithm):
+@pytest.mark.parametrize("stop", [1.0, 0.01])   # 0.01: 10 h is not 9 h + h to the bit
+def test_the_loop_in_c_gives_the_python_loops_rows(dist, config, algorithm, stop):
     system = load_config(config, dist)
     settings = {("sensor", "noise_std"): 0.01} if config == SENSOR_ACTUATOR else {}
-    rows, error, counts, in_c = run(system, algorithm, 1.0, True, settings)
-    python_rows, python_error, python_counts, none_in_c = run(system, algorithm, 1.0, False,
+    rows, error, counts, in_c = run(system, algorithm, stop, True, settings)
+    python_rows, python_error, python_counts, none_in_c = run(system, algorithm, stop, False,
                                                               settings)
     assert error is None and python_error is None
-    assert in_c == 1000 - 3 and none_in_c == 0        # all but iterations 0, 1, 2 and the last
+    # all but iterations 0, 1, 2 and the last
+    assert in_c == round(stop / 1e-3) - 3 and none_in_c == 0
     assert np.array_equal(rows, python_rows)
-    assert counts == python_counts
+    assert counts == python_counts          # steps, and times to the bit
+
+
+@pytest.mark.parametrize("algorithm", MASTERS)
+def test_connections_that_copy_in_python_keep_the_python_loop(dist, algorithm):
+    """x2 wired before x1: the controller's inputs are not the plant's outputs side by side in
+    order, so Wire.transfer copies them from the row in Python, which the C loop would not
+    repeat (found by review: it set iteration 2's values ever after).  The master then keeps
+    its Python loop."""
+    system = load_config(PAPER_CONFIG, dist)
+    system = replace(system, connections=sorted(system.connections, key=lambda c: c[0][1] != "x2"))
+    assert system.connections[0][0][1] == "x2"
+    rows, error, counts, in_c = run(system, algorithm, 0.3, True)
+    python_rows, _, python_counts, _ = run(system, algorithm, 0.3, False)
+    assert error is None and in_c == 0
+    assert np.array_equal(rows, python_rows) and counts == python_counts
 
 
 def test_a_failure_in_the_loop_in_c_stops_where_the_python_loop_stops(dist):
@@ -107,9 +125,9 @@ def test_the_loop_times_counts_and_stops_at_the_call_that_fails(fail):
     rows, failure = loop.run(3, 13, 0.5)
     # the failing iteration's k: 8 (get at count 5), 9 (set at count 7: after its step, so at
     # t = (k + 1) h, as the master's propagation), 8 (the 6th step)
-    expected = {"get": (5, (a, "fmi2GetReal", 3, 4.0)), "set after the step":
-                (7, (a, "fmi2SetReal", 2, 5.0)), "step": (6, (b, "fmi2DoStep", 4, 4.0)),
-                None: (10, None)}[fail]
+    expected = {"get": (5, (a, "fmi2GetReal", 3, {a: 4.0, b: 4.0})),
+                "set after the step": (7, (a, "fmi2SetReal", 2, {a: 5.0, b: 5.0})),
+                "step": (6, (b, "fmi2DoStep", 4, {a: 4.0, b: 4.0})), None: (10, None)}[fail]
     assert len(rows) == expected[0] and failure == expected[1]
     assert rows[:, 0].tolist() == list(range(len(rows)))    # each row as its reads left it
     assert state["times"][:3] == [1.5, 2.0, 2.5]             # t = k h from the first k

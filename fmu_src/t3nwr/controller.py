@@ -208,11 +208,14 @@ class SampledStep:
         if dt != self._dt:          # y + dt/6 (k1 + 2 k2 + 2 k3 + k4) as one product
             self._dt, self._combine = dt, np.array([1.0, dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0])
         y, k, stage, half = self.y, self.k, self.stage, 0.5 * dt
+        # what outputs() kept is this step's at most: forgotten now, so that a step that
+        # raises half way can not leave it to the next
+        ahead_dt, self._ahead_dt = self._ahead_dt, None
         y[:] = z
         for i in range(n):
             ti = t + i * dt
             if i == 0 and first_kept and not lead:
-                om2 = self._first_pair.omegas[1] if self._ahead_dt == dt else None
+                om2 = self._first_pair.omegas[1] if ahead_dt == dt else None
             else:
                 om2 = self._first_stage(ti, y, error, dt)[1]
             self._next_stage(stage, y, k[0], half)
@@ -227,7 +230,6 @@ class SampledStep:
             else:
                 self._combine.dot(self.rows, stage)
                 y[:] = stage
-        self._ahead_dt = None       # k1's buffer now holds this step's
         return out
 
     def _first_stage(self, t, y, error, dt):
