@@ -248,9 +248,14 @@ class Wire:
         """Arrays for the loop, and whether the outputs wired depend on a source input."""
         n = len(self.src_vrs)
         self.dst = dst
+        # in the order of the source's outputs, so that outputs side by side in its row are
+        # set straight from it whatever order the connections were listed in
+        position = self.src.output_vrs.index
+        pairs = sorted(zip(self.src_vrs, self.dst_vrs), key=lambda pair: position(pair[0]))
+        self.src_vrs, self.dst_vrs = [s for s, _ in pairs], [d for _, d in pairs]
         self.src_refs, self.dst_refs = value_refs(self.src_vrs), value_refs(self.dst_vrs)
         self.values = (c_double * n)()
-        self.row_index = [self.src.output_vrs.index(vr) for vr in self.src_vrs]
+        self.row_index = [position(vr) for vr in self.src_vrs]
         first = self.row_index[0]
         # outputs side by side in the row are set straight from it, not copied first
         side_by_side = self.row_index == list(range(first, first + n))
@@ -484,8 +489,8 @@ class Master:
 
     def _native_loop(self, recorded):
         """The loop in C, once two recorded iterations made the same calls (and stepped), and
-        no connection copies values in Python (outputs not side by side in the row, in
-        order: Wire.transfer), which the C loop would not repeat."""
+        no connection copies values in Python (outputs not side by side in the row:
+        Wire.transfer), which the C loop would not repeat."""
         if len(recorded) < 2 or recorded[0] != recorded[1]:
             return None
         if any(wire.row_values is None for _, wire in self.propagation):

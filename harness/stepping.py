@@ -5,8 +5,8 @@ on the same instances with the same value-reference arrays and value buffers, on
 each fmi2DoStep advancing.  The master records the calls of two iterations (`Recording`); when
 they are the same, `NativeLoop` repeats them in C, a chunk of iterations at a time, and the
 master passes each chunk's rows on as its own loop would.  A loop that does more than FMI
-calls is not repeated: a connection whose source outputs are not side by side in the row,
-in order, copies them in Python (Wire.transfer), and keeps the master in its Python loop.  That leaves out what the Python
+calls is not repeated: a connection whose source outputs are not side by side in the row
+copies them in Python (Wire.transfer), and keeps the master in its Python loop.  That leaves out what the Python
 loop costs around each call (harness/bench.py measures it): the results are the same to the
 bit (tests/test_cosim.py).
 

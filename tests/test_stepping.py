@@ -53,18 +53,23 @@ def test_the_loop_in_c_gives_the_python_loops_rows(dist, config, algorithm, stop
     assert counts == python_counts          # steps, and times to the bit
 
 
+@pytest.mark.parametrize("wiring", ["x2 listed first", "x2 not wired"])
 @pytest.mark.parametrize("algorithm", MASTERS)
-def test_connections_that_copy_in_python_keep_the_python_loop(dist, algorithm):
-    """x2 wired before x1: the controller's inputs are not the plant's outputs side by side in
-    order, so Wire.transfer copies them from the row in Python, which the C loop would not
-    repeat (found by review: it set iteration 2's values ever after).  The master then keeps
-    its Python loop."""
+def test_connections_in_any_order_and_those_that_copy_in_python(dist, algorithm, wiring):
+    """Connections listed in another order are set in the order of the source's outputs, so
+    x1, x2, x3 still come straight from the row and the loop runs in C.  x1 and x3 alone are
+    not side by side: Wire.transfer copies them in Python, which the C loop would not repeat
+    (found by review: it set iteration 2's values ever after), so the master keeps its Python
+    loop.  Either way the rows are the Python loop's."""
     system = load_config(PAPER_CONFIG, dist)
-    system = replace(system, connections=sorted(system.connections, key=lambda c: c[0][1] != "x2"))
-    assert system.connections[0][0][1] == "x2"
+    if wiring == "x2 listed first":
+        connections = sorted(system.connections, key=lambda c: c[0][1] != "x2")
+    else:
+        connections = [c for c in system.connections if c[0][1] != "x2"]
+    system = replace(system, connections=connections)
     rows, error, counts, in_c = run(system, algorithm, 0.3, True)
     python_rows, _, python_counts, _ = run(system, algorithm, 0.3, False)
-    assert error is None and in_c == 0
+    assert error is None and in_c == (300 - 3 if wiring == "x2 listed first" else 0)
     assert np.array_equal(rows, python_rows) and counts == python_counts
 
 
