@@ -138,7 +138,7 @@ def peak_bytes_of(run, calls):
 def test_controller_step_allocates_no_arrays():
     """With 7 sets per input the controller's state is 1381 floats, 11 KiB: one such array per
     step would lift the peak by that much, the plain floats and tuples that come and go by
-    about 0.5 KiB (and what other threads of a test worker allocate meanwhile, up to 2 KiB
+    about 0.5 KiB (and what else a test worker allocates meanwhile, up to 2 KiB
     seen) by well under half of it."""
     law = T3Controller(fuzzy=T3FLS(T3FLSConfig(sets_per_input=7)))
     z = law.initial_state(InitialState(), PAPER_X0)
