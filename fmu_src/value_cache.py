@@ -60,9 +60,8 @@ class ValueCache:
         """Only the live instance attaches (at its initialisation): an instance that pythonfmu
         has dropped may outlive the loader's, through reference cycles."""
         self.library.t3nwr_attach_value_cache(
-            ctypes.c_void_p(self.handle), ctypes.c_uint(self.n_refs),
-            ctypes.c_uint(len(self.kind)), self.slot, self.kind, self.value, self.current,
-            self.inputs_set)
+            ctypes.c_void_p(self.handle), ctypes.c_uint(self.n_refs), self.slot, self.kind,
+            self.value, self.current, self.inputs_set)
 
     def read_inputs(self, slave):
         """Give the slave the inputs the loader stored since the last read."""

@@ -8,7 +8,7 @@ master passes each chunk's rows on as its own loop would.  A loop that does more
 calls is not repeated: a connection whose source outputs are not side by side in the row
 copies them in Python (Wire.transfer), and keeps the master in its Python loop.  That leaves out what the Python
 loop costs around each call (harness/bench.py measures it): the results are the same to the
-bit (tests/test_cosim.py).
+bit (tests/test_stepping.py).
 
 The library is compiled with cc on first use into dist/native/; without a compiler, or with
 T3NWR_NATIVE_LOOP=0 in the environment, the master runs its Python loop.

@@ -221,7 +221,6 @@ enum { CACHED_INPUT = 1, CACHED_OUTPUT = 2 };   /* a slot's kind */
 
 typedef struct {              /* the value cache (see the top); the arrays are the class's */
     unsigned n_refs;          /* the value references 0 .. n_refs - 1 have a slot entry; 0: off */
-    unsigned n_slots;
     const int *slot;          /* value reference -> slot, -1: none */
     const unsigned char *kind;          /* per slot: CACHED_* */
     double *value;                      /* per slot */
@@ -284,12 +283,12 @@ static __thread void *being_made;      /* the Instance whose Python class is bei
 EXPORT void *t3nwr_instance_being_made(void) { return being_made; }
 
 /* Called by the class (ctypes) with its arrays, or with n_refs 0 to switch the cache off. */
-EXPORT void t3nwr_attach_value_cache(void *handle, unsigned n_refs, unsigned n_slots,
+EXPORT void t3nwr_attach_value_cache(void *handle, unsigned n_refs,
                                      const int *slot, const unsigned char *kind, double *value,
                                      unsigned char *current, int *inputs_set)
 {
     Instance *instance = handle;
-    ValueCache cache = {n_refs, n_slots, slot, kind, value, current, inputs_set};
+    ValueCache cache = {n_refs, slot, kind, value, current, inputs_set};
     if (!slot || !kind || !value || !current || !inputs_set) cache.n_refs = 0;
     instance->cache = cache;
 }

@@ -131,14 +131,14 @@ class _Workspace:
     Rows of the membership and firing arrays run over (point, level, side): point 0's up at
     level 0, its lo at level 0, its up at level 1, ..., then point 1's.  Every step is an
     elementwise operation on arrays of one shape or a product with a constant 0/1 matrix
-    (exact: it adds zeros), because on arrays this small numpy's broadcasting and keyword out=
-    cost more than the arithmetic.
+    (exact: it adds zeros), because on arrays this small numpy's broadcasting costs more than
+    the arithmetic.
     """
 
     def __init__(self, fls, points):
         n_lev = len(fls.sigma)
         n_rows = points * 2 * n_lev
-        self.fls, self.points = fls, points
+        self.fls = fls
         owner = np.repeat(np.arange(3), fls.shape)
         centre = np.concatenate(fls.centres)
         n_sets = len(centre)
