@@ -111,7 +111,7 @@ class FmuInstance:
         return self._read_at == self.changes
 
     def read_outputs(self):
-        if self._read_at == self.changes:       # outputs_read(), written out: every step
+        if self.outputs_read():
             return
         start = time.perf_counter()
         status = self._get(self._component, *self._outputs_refs, self.recorded)

@@ -14,6 +14,7 @@ The library is compiled with cc on first use into dist/native/; without a compil
 T3NWR_NATIVE_LOOP=0 in the environment, the master runs its Python loop.
 """
 import ctypes
+import functools
 import hashlib
 import os
 import shutil
@@ -27,7 +28,6 @@ SOURCE = Path(__file__).resolve().with_name("native") / "stepping.c"
 BUILD = Path(__file__).resolve().parents[1] / "dist" / "native"
 GET, SET, STEP = 0, 1, 2          # a call's kind, as stepping.c's CALL_*
 CHUNK = 128                       # iterations per run_iterations (rows passed on in between)
-_LIBRARY = []                     # the loaded library, or None when it can not be built
 
 
 class Call(ctypes.Structure):
@@ -35,14 +35,10 @@ class Call(ctypes.Structure):
                 ("vr", c_void_p), ("n", c_size_t), ("values", c_void_p), ("seconds", c_double)]
 
 
+@functools.cache
 def library():
-    """The loop's library, built when missing or older than its source; None without cc."""
-    if not _LIBRARY:
-        _LIBRARY.append(_load())
-    return _LIBRARY[0]
-
-
-def _load():
+    """The loop's library, built when missing or older than its source (once per process);
+    None without cc."""
     if os.environ.get("T3NWR_NATIVE_LOOP", "1") == "0":
         return None
     digest = hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:16]

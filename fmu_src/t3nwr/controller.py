@@ -150,11 +150,12 @@ class T3Controller:
         rates_into writes at t for the measurement xd + error: they need no T3-FLS, so a
         stage's fuzzy inputs are known before the stage before it is evaluated."""
         (u1d, _, _), (u2d, _, _) = self.ref.inputs(t)
+        x3d_rate = self.ref.model.f(x1d, x2d) + x2d * u1d                      # eq. 54
         rate = self.p.measurement_filter_rate
         if rate > 0:
-            return (u1d, u2d, self.ref.model.f(x1d, x2d) + x2d * u1d,
-                    u1 + rate * (x1d + error[0] - x1_hat), u2 + rate * (x2d + error[1] - x2_hat))
-        return u1d, u2d, self.ref.model.f(x1d, x2d) + x2d * u1d, 0.0, 0.0
+            return (u1d, u2d, x3d_rate, u1 + rate * (x1d + error[0] - x1_hat),
+                    u2 + rate * (x2d + error[1] - x2_hat))
+        return u1d, u2d, x3d_rate, 0.0, 0.0
 
 
 class SampledStep:
