@@ -29,7 +29,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy.fmi1 import calloc, free
 
-from harness.stepping import CHUNK, STEP, NativeLoop, Recording, library as stepping_library
+from harness.core.stepping import CHUNK, STEP, NativeLoop, Recording, library as stepping_library
 
 MASTERS = ("gauss-seidel", "jacobi")
 _EXTRACTED = {}     # FMU file -> its folder, one per process: the library is then loaded once

@@ -1,4 +1,4 @@
-"""The master's stepping loop in C (harness/native/stepping.c), for the iterations that repeat.
+"""The master's stepping loop in C (harness/core/native/stepping.c), for the iterations that repeat.
 
 With fixed wiring every iteration of Master.run makes the same FMI calls: the same functions
 on the same instances with the same value-reference arrays and value buffers, only the time of
@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 SOURCE = Path(__file__).resolve().with_name("native") / "stepping.c"
-BUILD = Path(__file__).resolve().parents[1] / "dist" / "native"
+BUILD = Path(__file__).resolve().parents[2] / "dist" / "native"
 GET, SET, STEP = 0, 1, 2          # a call's kind, as stepping.c's CALL_*
 CHUNK = 128                       # iterations per run_iterations (rows passed on in between)
 
