@@ -1,200 +1,44 @@
-"""The paper's Table 2 reproduced: every controller FMU of the project (names ending in
-Controller) against the plant FMU on the paper's scenario, same master and step, and the same
-table on harder cases.
+"""The paper's Table 2 reproduced: every controller FMU of the project on the paper's
+scenario, and the same table on harder cases (harness/studies/compare.py).
 
     python harness/compare.py [--out DIR] [--master gauss-seidel|jacobi] [--repeats R]
-                              [--stop S]
+                              [--stop S] [--no-cases]
         writes DIR/compare.json, DIR/compare.csv, DIR/compare_errors.png
 
-RMSE is of the true errors plant.x_i - controller.x_id over every communication point (20 s
-at 1 ms).  Execution time is measured the same way for every controller: the paper case is
-run R times (default 3), one run at a time, each in a fresh process, and the table gives the
-median wall time of the stepping loop and the median over runs of the controller FMU's mean
-fmi2DoStep time.  The harder cases run two at a time and are not timed.
+Execution time is measured the same way for every controller: the paper case is run R times
+(default 3), one run at a time, each in a fresh process; the table gives the median wall time
+of the stepping loop and the median of the controller FMU's mean fmi2DoStep.  The harder cases
+run two at a time and are not timed.
 """
 import argparse
-import csv
-import json
-import multiprocessing
-import platform
-import statistics
-import sys
-from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
-import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import build_fmu  # noqa: E402
-from harness.config import DIST, load_config  # noqa: E402
-from harness.master import MASTERS, CosimError, run_and_exit, simulate_system  # noqa: E402
-from harness.robustness import controllers, tracking  # noqa: E402
-from t3nwr.simulate import PAPER_TABLE2  # noqa: E402
-
-BOUND = 0.2      # the issue's tracking bound for the baselines, after 10 s
-PAPER_ROW = {"T3Controller": "proposed", "T3FLCController": "T3-FLC [40]",
-             "SMCController": "SMC [7]", "MPCController": "predictive [39]"}
-CASES = {
-    "disturbance x2": {("plant", "disturbance_scale"): 2.0},
-    "f linear coefficient -1.3 (+30 %)": {("plant", "f_linear"): -1.3},
-    "f linear coefficient -0.7 (-30 %)": {("plant", "f_linear"): -0.7},
-    "u1d + 0.5 sin t": {("controller", "u1d_sine_amplitude"): 0.5},
-    # no controller can track this one: the reference, made with the nominal f, then needs
-    # x2e ~ -0.3 x2d / 1.3 for x3 to follow (docs/baselines.md)
-    "f coupling coefficient 3.9 (+30 %), reference infeasible": {("plant", "f_coupling"): 3.9},
-}
-
-
-def run_case(job):
-    """(controller, case, settings, stop, master, keep) -> summary dict (with the error
-    trajectories every 10th point when keep); runs in a worker process."""
-    controller, case, settings, stop, master, keep = job
-    system = load_config()
-    system.fmus["controller"] = DIST / f"{controller}.fmu"
-    row = {"controller": controller, "case": case, "master": master}
-    step_us = {}
-    try:
-        t, cols, wall = simulate_system(system, master, stop, 1e-3, settings, step_us)
-    except CosimError as exc:
-        return {**row, "ended": f"error: {exc}", "tracks": False}
-    e, summary = tracking(t, cols, stop, BOUND)
-    row.update(ended="completed", **summary, wall_s=wall, controller_step_us=step_us["controller"],
-               peak_u=[float(np.abs(cols[f"controller.u{i}"]).max()) for i in (1, 2)])
-    if keep:
-        row["trajectory"] = {"time": t[::10].tolist(), "e": e[::10].T.tolist()}
-    return row
-
-
-def pool(workers):
-    return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
-
-
-def run_paper(names, stop, master, repeats):
-    """The paper case, every controller `repeats` times, one run at a time; returns one row
-    per controller with the first run's errors and the medians of the timings."""
-    rows = []
-    with pool(1) as one:
-        for name in names:
-            runs = [one.submit(run_case, (name, "paper", {}, stop, master, i == 0)).result()
-                    for i in range(repeats)]
-            row = runs[0]
-            if row["ended"] == "completed":
-                done = [r for r in runs if r["ended"] == "completed"]
-                row["wall_s_runs"] = [r["wall_s"] for r in done]
-                row["wall_s"] = statistics.median(row["wall_s_runs"])
-                row["controller_step_us"] = statistics.median(
-                    r["controller_step_us"] for r in done)
-            rows.append(row)
-    return rows
-
-
-def run_cases(names, stop, master):
-    jobs = [(name, case, settings, stop, master, False)
-            for case, settings in CASES.items() for name in names]
-    with pool(2) as two:
-        return list(two.map(run_case, jobs))
-
-
-def fmt(row, key):
-    return f"{row['rmse'][key]:.4f}" if row["ended"] == "completed" else "-"
-
-
-def paper_table(rows):
-    lines = ["| controller | x1e | x2e | x3e | wall s (median) | controller step us | "
-             "max abs e after 10 s | paper: x1e | x2e | x3e | execution time s |",
-             "|" + " --- |" * 11]
-    for r in rows:
-        p = PAPER_TABLE2[PAPER_ROW[r["controller"]]] if r["controller"] in PAPER_ROW else [""] * 4
-        if r["ended"] != "completed":
-            lines.append(f"| {r['controller']} | {r['ended']} |" + " |" * 10)
-            continue
-        lines.append(f"| {r['controller']} | {fmt(r, 'x1e')} | {fmt(r, 'x2e')} | "
-                     f"{fmt(r, 'x3e')} | {r['wall_s']:.2f} | {r['controller_step_us']:.0f} | "
-                     f"{r['late_max_abs_e']:.3g} | " + " | ".join(str(v) for v in p) + " |")
-    return "\n".join(lines)
-
-
-def cases_table(rows):
-    lines = ["| case | controller | x1e | x2e | x3e | max abs e after 10 s | tracks (< 0.2) |",
-             "|" + " --- |" * 7]
-    for r in rows:
-        if r["ended"] != "completed":
-            lines.append(f"| {r['case']} | {r['controller']} | | | | | no: {r['ended']} |")
-            continue
-        lines.append(f"| {r['case']} | {r['controller']} | {fmt(r, 'x1e')} | {fmt(r, 'x2e')} "
-                     f"| {fmt(r, 'x3e')} | {r['late_max_abs_e']:.3g} | "
-                     f"{'yes' if r['tracks'] else '**no**'} |")
-    return "\n".join(lines)
-
-
-def plot(rows, path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 8))
-    for r in rows:
-        if "trajectory" not in r:
-            continue
-        t = np.array(r["trajectory"]["time"])
-        for i, ax in enumerate(axes):
-            ax.plot(t, r["trajectory"]["e"][i], linewidth=0.9, label=r["controller"])
-    for i, ax in enumerate(axes):
-        ax.set_ylabel(f"x{i + 1}e [-]")
-        ax.set_yscale("symlog", linthresh=1e-3)
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize=8, ncol=2)
-    axes[0].set_title("Tracking errors x_i - x_id of every controller, paper scenario")
-    axes[-1].set_xlabel("time [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def write(rows, cases, out, args):
-    out.mkdir(parents=True, exist_ok=True)
-    summary = {"master": args.master, "step": 1e-3, "stop": args.stop, "repeats": args.repeats,
-               "machine": {"processor": platform.processor() or platform.machine(),
-                           "python": platform.python_version(), "cpus": multiprocessing.cpu_count()},
-               "paper": [{k: v for k, v in r.items() if k != "trajectory"} for r in rows],
-               "cases": cases}
-    (out / "compare.json").write_text(json.dumps(summary, indent=2) + "\n")
-    with open(out / "compare.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["case", "controller", "x1e", "x2e", "x3e", "late_max_abs_e", "tracks",
-                    "wall_s", "controller_step_us", "ended"])
-        for r in rows + cases:
-            rm = r.get("rmse", {})
-            w.writerow([r["case"], r["controller"], rm.get("x1e"), rm.get("x2e"), rm.get("x3e"),
-                        r.get("late_max_abs_e"), r["tracks"],
-                        r.get("wall_s") if r["case"] == "paper" else "",
-                        r.get("controller_step_us") if r["case"] == "paper" else "", r["ended"]])
-    plot(rows, out / "compare_errors.png")
-    return [out / name for name in ("compare.json", "compare.csv", "compare_errors.png")]
+from harness.core.master import MASTERS
+from harness.core.process import run_and_exit
+from harness.studies import compare
+from harness.studies.catalog import controllers, ensure_built
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="out")
+    ap.add_argument("--out", default="out", help="output folder (default out/)")
     ap.add_argument("--master", choices=MASTERS, default="gauss-seidel")
     ap.add_argument("--repeats", type=int, default=3, help="timed runs of the paper case")
-    ap.add_argument("--stop", type=float, default=20.0)
+    ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
     ap.add_argument("--no-cases", action="store_true", help="the paper case only")
     args = ap.parse_args(argv)
     if args.repeats < 1:
         ap.error("--repeats must be at least 1")
-    build_fmu.build_all(DIST, report_current=False)
+    ensure_built()
     names = controllers()
-    rows = run_paper(names, args.stop, args.master, args.repeats)
+    rows = compare.run_paper(names, args.stop, args.master, args.repeats)
     print(f"Paper scenario, {args.stop:g} s at 1 ms, {args.master}; timings: median of "
           f"{args.repeats} runs, one at a time")
-    print(paper_table(rows))
-    cases = [] if args.no_cases else run_cases(names, args.stop, args.master)
+    print(compare.paper_table(rows))
+    cases = [] if args.no_cases else compare.run_cases(names, args.stop, args.master)
     if cases:
         print("\nHarder cases (same controllers, same defaults)")
-        print(cases_table(cases))
-    for path in write(rows, cases, Path(args.out), args):
+        print(compare.cases_table(cases))
+    for path in compare.write(rows, cases, args.out, args.master, args.stop, args.repeats):
         print(f"wrote {path}")
     return 0 if all(r["ended"] == "completed" for r in rows + cases) else 1
 

@@ -5,13 +5,13 @@
                             [--step H] [--out DIR] [--set fmu.var=value ...] [--no-plots]
                             [--export-ssp FILE.ssp]
 
-engine fmpy (default): the controller and plant FMUs (built into dist/ when missing or stale)
-co-simulated by our master on fmpy's FMI 2.0 API; engine libcosim: the same FMUs co-simulated
-by the Open Simulation Platform's libcosim (harness/libcosim_engine.py); engine ecos: the same
-FMUs run as an SSP by the native ecos program (harness/ecos_engine.py); engine reference: the
-same mathematics in one process, integrated by RK4 with continuous coupling.  --export-ssp
-writes the system that would run (config, --controller, --set, --stop, --step) as an SSP 1.0
-package and exits without running it; --config FILE.ssp runs one.
+engine fmpy (default): the system's FMUs (the project's built into dist/ when missing or
+stale) co-simulated by our master on fmpy's FMI 2.0 API; libcosim: the same FMUs under the
+Open Simulation Platform's libcosim; ecos: the same FMUs run as an SSP by the native ecos
+program; reference: the same mathematics in one process, integrated by RK4 with continuous
+coupling (harness/engines/).  --export-ssp writes the system that would run (config,
+--controller, --set, --stop, --step) as an SSP 1.0 package and exits without running it;
+--config FILE.ssp runs one.  Results: docs/interface.md, "Result files".
 """
 import argparse
 import math
@@ -20,16 +20,19 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from t3nwr.paper import TABLE2, TABLE2_PROPOSED
 
-from harness import ecos_engine, plots, reference_engine  # noqa: E402
-from harness.config import DIST, PAPER_CONFIG, build_own_fmus, load_config  # noqa: E402
-from harness.master import MASTERS, CosimError, Master, run_and_exit, steps_for  # noqa: E402
-from harness.results import ResultWriter, rmse_table  # noqa: E402
-from t3nwr.simulate import PAPER_TABLE2  # noqa: E402
+from harness.core import ssp
+from harness.core.config import PAPER_CONFIG
+from harness.core.errors import CosimError
+from harness.core.master import MASTERS
+from harness.core.process import run_and_exit
+from harness.core.recorder import ResultWriter, rmse_table
+from harness.engines import ENGINES, FMU_ENGINES, make_engine
+from harness.studies.catalog import controllers, prepared
+from harness.studies.figures import plot_all
 
-ENGINES = ("fmpy", "reference", "libcosim", "ecos")
-FMU_ENGINES = ("fmpy", "libcosim", "ecos")      # the engines that run the system's FMUs
+DEFAULT_STOP, DEFAULT_STEP = 20.0, 1e-3
 
 
 def parse_set(items):
@@ -69,15 +72,6 @@ class Progress:
         sys.stderr.flush()
 
 
-def error_columns(columns):
-    """The e1..e3 outputs of the first FMU that has all three (the controller's)."""
-    for name in columns:
-        prefix = name[: -len("e1")]
-        if name.endswith(".e1") and all(f"{prefix}e{i}" in columns for i in (2, 3)):
-            return [f"{prefix}e{i}" for i in (1, 2, 3)]
-    return []
-
-
 def catch_ctrl_c():
     """From now on Ctrl-C only appends to the returned list, which the run reads between
     steps: a KeyboardInterrupt raised inside an FMU's Python code would be fmi2Fatal."""
@@ -86,132 +80,67 @@ def catch_ctrl_c():
     return flag
 
 
-def run_reference(args, settings, info):
-    try:
-        built = reference_engine.build(settings)
-        steps_for(args.stop, args.step)
-    except (ValueError, CosimError) as exc:
-        raise SystemExit(f"error: {exc}") from None
-    columns = reference_engine.column_names()
-    writer = ResultWriter(args.out, columns, error_columns(columns),
-                          {**info, "master": "monolithic-rk4"})
-    interrupt = catch_ctrl_c()
-
-    def on_row(t, values):
-        writer.append(t, values)
-        if interrupt:           # stop between rows, never inside one
-            raise KeyboardInterrupt
-
-    result, ended = None, "completed"
-    try:
-        result = reference_engine.run(built, args.stop, args.step, on_row)
-        ended = "completed" if result.ok else result.message
-    except ValueError as exc:
-        ended = f"error: {exc}"
-    except KeyboardInterrupt:
-        ended = f"interrupted (Ctrl-C) at t = {writer.last_time:.6g} s"
-    return writer, {"master": "monolithic-rk4", "wall_s": result.wall_s if result else None,
-                    "ended": ended}
+def experiment_defaults(args):
+    """--stop and --step when not given: the .ssp's DefaultExperiment, else 20 s at 1e-3 s."""
+    stop = step = None
+    if Path(args.config).suffix.lower() == ".ssp":
+        stop, step = ssp.default_experiment(args.config)
+    if args.stop is None:
+        args.stop = stop if stop is not None else DEFAULT_STOP
+    if args.step is None:
+        args.step = step if step is not None else DEFAULT_STEP
 
 
-def controller_fmu(model, system):
-    """The FMU of a controller of this project by model name, in place of the system's."""
-    from harness.robustness import controllers
-
-    names = controllers()
-    if model not in names:
-        raise CosimError(f"--controller {model!r}: not one of {', '.join(names)}")
-    if "controller" not in system.fmus:
-        raise CosimError("--controller: the system has no FMU named 'controller' to replace")
-    path = DIST / f"{model}.fmu"
-    build_own_fmus([path], DIST)
-    return path
-
-
-def fmu_system(args):
-    """The system the FMU engines run: the config's, with --controller swapped in."""
-    system = load_config(args.config)
-    if args.controller:
-        system.fmus["controller"] = controller_fmu(args.controller, system)
-    return system
-
-
-def run_fmus(args, settings, info):
-    """The system's FMUs under our master (engine fmpy) or libcosim (engine libcosim)."""
-    try:
-        steps_for(args.stop, args.step)
-        system = fmu_system(args)
-        if args.engine == "libcosim":
-            from harness.libcosim_engine import LibcosimEngine
-
-            master = LibcosimEngine(system, args.step, args.stop)
-        else:
-            master = Master(system, args.master)
-    except CosimError as exc:
-        raise SystemExit(f"error: {exc}") from None
-    ended, algorithm = "completed", getattr(master, "algorithm", args.master)
-    try:
-        master.initialise(args.stop, {**system.parameters, **settings})
-        # an engine that measures the tracking errors itself (libcosim) gives the RMSE
-        tracking = getattr(master, "measures_tracking", False)
-        errors = [] if tracking else error_columns(master.columns)
-        writer = ResultWriter(args.out, master.columns, errors,
-                              {**info, "master": algorithm,
-                               "config": str(Path(args.config).resolve()),
-                               "fmus": {n: str(p) for n, p in system.fmus.items()}})
-        interrupt = catch_ctrl_c()
-        try:
-            master.run(args.stop, args.step, writer.append,
-                       Progress(args.stop, sys.stderr.isatty() and not args.no_progress),
-                       should_stop=lambda: bool(interrupt))
-            if master.interrupted:
-                ended = f"interrupted (Ctrl-C) at t = {writer.last_time:.6g} s"
-        except CosimError as exc:
-            ended = f"error: {exc}"
-    except CosimError as exc:
-        raise SystemExit(f"error: {exc}") from None
-    finally:
-        master.free()
-    result = {"master": algorithm, "wall_s": master.wall_s, "ended": ended}
-    if tracking:
-        result.update(master.tracking_rmse())
-    return writer, result
-
-
-def export_ssp(args, settings):
+def export(args, settings):
     """--export-ssp: write the system that would run, say where, and run nothing."""
-    from harness import ssp
-
     if args.engine not in FMU_ENGINES:
-        raise SystemExit(f"error: --export-ssp needs an FMU engine ({', '.join(FMU_ENGINES)}), "
+        raise CosimError(f"--export-ssp needs an FMU engine ({', '.join(FMU_ENGINES)}), "
                          f"not --engine {args.engine}")
-    try:
-        steps_for(args.stop, args.step)
-        path = ssp.export_ssp(fmu_system(args), settings, args.export_ssp, args.stop, args.step)
-    except CosimError as exc:
-        raise SystemExit(f"error: {exc}") from None
+    system = prepared(args.config, args.controller)
+    path = ssp.export_ssp(system, settings, args.export_ssp, args.stop, args.step)
     print(f"wrote {path} (SSP 1.0: {args.stop:g} s at {args.step:g} s; run it with "
           f"python harness/cosim.py --config {path})")
     return 0
 
 
-def experiment_defaults(args):
-    """--stop and --step when not given: the .ssp's DefaultExperiment, else 20 s at 1e-3 s."""
-    stop = step = None
-    if Path(args.config).suffix.lower() == ".ssp":
-        from harness.ssp import default_experiment
-
+def run(args, settings, info):
+    """Run the system on the chosen engine into a ResultWriter; returns (writer, how the run
+    ended, the engine's figures for metrics.json).  Raises CosimError before any row."""
+    if args.engine == "reference":
+        from harness.core.config import load_config
+        system = load_config(args.config)
+    else:
+        system = prepared(args.config, args.controller)
+    engine = make_engine(args.engine, system, args.stop, args.step, args.master,
+                         log_path=Path(args.out) / "ecos.log")
+    ended = "completed"
+    try:
+        engine.initialise(settings)
+        writer = ResultWriter(args.out, engine.columns, system.tracking,
+                              {**info, "master": engine.algorithm,
+                               "config": str(Path(args.config).resolve()),
+                               "fmus": {n: str(p) for n, p in system.fmus.items()}})
+        interrupt = catch_ctrl_c()
         try:
-            stop, step = default_experiment(args.config)
+            engine.run(writer.append,
+                       Progress(args.stop, sys.stderr.isatty() and not args.no_progress),
+                       should_stop=lambda: bool(interrupt))
+            if engine.interrupted:
+                ended = interrupted_at(writer)
         except CosimError as exc:
-            raise SystemExit(f"error: {exc}") from None
-    if args.stop is None:
-        args.stop = stop if stop is not None else 20.0
-    if args.step is None:
-        args.step = step if step is not None else 1e-3
+            ended = f"error: {exc}"
+    finally:
+        engine.free()
+    return writer, ended, {"master": engine.algorithm, "wall_s": engine.wall_s, **engine.info}
 
 
-def main(argv=None):
+def interrupted_at(writer):
+    if writer.last_time is None:
+        return "interrupted (Ctrl-C) before the first row"
+    return f"interrupted (Ctrl-C) at t = {writer.last_time:.6g} s"
+
+
+def parser():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--engine", choices=ENGINES, default="fmpy",
                     help="fmpy: the FMUs under our master (default); libcosim: the FMUs under "
@@ -220,11 +149,11 @@ def main(argv=None):
     ap.add_argument("--master", choices=MASTERS, default="gauss-seidel",
                     help="co-simulation master of the fmpy engine (default gauss-seidel)")
     ap.add_argument("--config", default=str(PAPER_CONFIG),
-                    help="system file: FMUs, connections, order, parameters, as TOML or an SSP "
-                         "package (default: the paper's loop)")
+                    help="system file: FMUs, connections, order, parameters, tracked "
+                         "variables, as TOML or an SSP package (default: the paper's loop)")
     ap.add_argument("--controller", metavar="MODEL",
                     help="swap in another controller FMU of the project by name: "
-                         "T3Controller (default), SMCController, MPCController, T3FLCController")
+                         + ", ".join(controllers()))
     ap.add_argument("--stop", type=float,
                     help="stop time [s] (default: an .ssp's DefaultExperiment, else 20)")
     ap.add_argument("--step", type=float,
@@ -238,8 +167,16 @@ def main(argv=None):
     ap.add_argument("--export-ssp", metavar="FILE.ssp",
                     help="write the system that would run as an SSP 1.0 package and exit "
                          "without running it")
+    return ap
+
+
+def main(argv=None):
+    ap = parser()
     args = ap.parse_args(argv)
-    experiment_defaults(args)
+    try:
+        experiment_defaults(args)
+    except CosimError as exc:
+        raise SystemExit(f"error: {exc}") from None
     if not (args.step > 0 and math.isfinite(args.step)):
         ap.error(f"--step {args.step}: must be a positive finite number")
     if not (args.stop > 0 and math.isfinite(args.stop)):
@@ -247,30 +184,31 @@ def main(argv=None):
     settings = parse_set(args.set)
     if args.controller and args.engine not in FMU_ENGINES:
         ap.error("--controller needs an FMU engine (the reference engine runs T3Controller)")
-    if args.export_ssp:
-        return export_ssp(args, settings)
     # Ctrl-C before the run starts just ends the program, even where SIGINT was inherited
     # as ignored; during the run catch_ctrl_c() takes over and the files get finished.
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    run = run_fmus if args.engine in FMU_ENGINES else run_reference
-    if args.engine == "ecos":
-        run = lambda *a: ecos_engine.run(*a, fmu_system, error_columns)     # noqa: E731
     info = {"engine": args.engine, "master": args.master, "step": args.step, "stop": args.stop,
-            "settings": {f"{f}.{v}": x for (f, v), x in settings.items()}}
-    writer, result = run(args, settings, info)
-    metrics = writer.close({**result, "steps": max(writer.rows - 1, 0)})
-    ended = result["ended"]
-    print(rmse_table(metrics["rmse"], PAPER_TABLE2))
-    if (args.stop, args.step) != (20.0, 1e-3):
+            "settings": {f"{f}.{v}": x for (f, v), x in settings.items()},
+            "paper_rmse": TABLE2_PROPOSED}
+    try:
+        if args.export_ssp:
+            return export(args, settings)
+        writer, ended, figures = run(args, settings, info)
+    except CosimError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    metrics = writer.close({**figures, "ended": ended, "steps": max(writer.rows - 1, 0)})
+    print(rmse_table(metrics["rmse"], {f"paper: {k}": v for k, v in TABLE2.items()}))
+    if (args.stop, args.step) != (DEFAULT_STOP, DEFAULT_STEP):
         print(f"(the paper's rows are for 20 s at 1e-3 s; this run is {args.stop:g} s at "
               f"{args.step:g} s, so its RMSE is not comparable with them)")
-    print(f"engine {args.engine}, master {result['master']}: {metrics['steps']} steps of "
+    print(f"engine {args.engine}, master {figures['master']}: {metrics['steps']} steps of "
           f"{args.step} s, wall {metrics['wall_s'] or float('nan'):.2f} s, {ended}")
     if ended != "completed":
-        kept = "no rows" if writer.last_time is None else f"rows up to t = {writer.last_time:.6g} s"
+        kept = ("no rows" if writer.last_time is None
+                else f"rows up to t = {writer.last_time:.6g} s")
         print(f"run ended early: {ended}; results kept: {kept}", file=sys.stderr)
     if not args.no_plots and writer.rows > 1:
-        for path in plots.plot_all(Path(args.out) / "results.csv", args.out):
+        for path in plot_all(Path(args.out) / "results.csv", args.out, writer.tracking.tracking):
             print(f"wrote {path}")
     print(f"wrote {Path(args.out) / 'results.csv'} and {Path(args.out) / 'metrics.json'}")
     return 0 if ended == "completed" else 1

@@ -1,185 +1,25 @@
-"""The closed loop under measurement noise, quantisation, delay, actuator saturation, rate
-limit and lag, stronger disturbances and perturbed plant coefficients: every controller FMU
-of the project (names ending in Controller) over one grid, 20 s at 1 ms, Gauss-Seidel.
+"""Every controller FMU of the project under noise, quantisation, delay, saturation, rate limit,
+lag, stronger disturbances and perturbed plants, in one grid (harness/studies/robustness.py).
 
     python harness/robustness.py [--out DIR] [--stop S]
         writes DIR/robustness.json, DIR/robustness.csv, DIR/robustness.png
-
-Errors are the true tracking errors plant.x_i - controller.x_id (the controller's own e_i
-outputs see the noise).  A controller loses tracking where the run fails or max |e_i| after
-10 s reaches 0.1.  The saturation rows clip at multiples of the largest |u| of the nominal run.
 """
 import argparse
-import csv
-import json
-import multiprocessing
-import sys
-from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
-import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import build_fmu  # noqa: E402
-from harness.config import DIST, ROOT, load_config  # noqa: E402
-from harness.master import CosimError, run_and_exit, simulate_system  # noqa: E402
-
-CONFIG = ROOT / "harness" / "configs" / "sensor_actuator.toml"
-BOUND, T_LATE = 0.1, 10.0
-
-
-def both(name, value):
-    return {("actuator", f"u1_{name}"): value, ("actuator", f"u2_{name}"): value}
-
-
-# condition -> settings; "saturation xK" rows are filled in from the nominal run
-CONDITIONS = {
-    "nominal": {},
-    "sensor noise 0.01": {("sensor", "noise_std"): 0.01},
-    "noise 0.01 + saturation x2.5": {("sensor", "noise_std"): 0.01, "saturation": 2.5},
-    "saturation x1.0": {"saturation": 1.0},
-    "saturation x0.8": {"saturation": 0.8},
-    "quantisation 0.001": {("sensor", "quantum"): 1e-3},
-    "sensor delay 0.1 ms": {("sensor", "delay"): 1e-4},
-    "sensor delay 1 ms": {("sensor", "delay"): 1e-3},
-    "sensor delay 5 ms": {("sensor", "delay"): 5e-3},
-    "actuator lag 5 ms": both("time_constant", 5e-3),
-    "actuator lag 20 ms": both("time_constant", 2e-2),
-    "rate limit 20 /s2": both("rate_limit", 20.0),
-    "disturbance x2": {("plant", "disturbance_scale"): 2.0},
-    "disturbance x4": {("plant", "disturbance_scale"): 4.0},
-    "f linear coefficient -1.3": {("plant", "f_linear"): -1.3},
-    "f linear coefficient -0.7": {("plant", "f_linear"): -0.7},
-}
-
-
-def controllers():
-    return [m for m in build_fmu.FMUS.values() if m.endswith("Controller")]
-
-
-def true_errors(cols):
-    """plant x_i - controller x_id, one column per i: what the controller's own e_i would be
-    without the sensor between them."""
-    return np.stack([cols[f"plant.x{i}"] - cols[f"controller.x{i}d"] for i in (1, 2, 3)], axis=1)
-
-
-def tracking(t, cols, stop, bound):
-    """The true errors e, and RMSE, max |e_i| from 10 s on (from stop / 2 in shorter runs)
-    and whether that stays below bound."""
-    e = true_errors(cols)
-    late = t >= min(T_LATE, stop / 2)
-    late_max = float(np.abs(e[late]).max())
-    return e, {"rmse": dict(zip(("x1e", "x2e", "x3e"), np.sqrt(np.mean(e ** 2, axis=0)).tolist())),
-               "late_max_abs_e": late_max, "tracks": bool(late_max < bound)}
-
-
-def run_case(job):
-    """(controller, condition, settings, stop) -> summary dict; runs in a worker process."""
-    controller, condition, settings, stop = job
-    system = load_config(CONFIG)
-    system.fmus["controller"] = DIST / f"{controller}.fmu"
-    row = {"controller": controller, "condition": condition}
-    try:
-        t, cols, wall = simulate_system(system, "gauss-seidel", stop, 1e-3, settings)
-    except CosimError as exc:
-        return {**row, "ended": f"error: {exc}", "tracks": False}
-    _, summary = tracking(t, cols, stop, BOUND)
-    late = t >= min(T_LATE, stop / 2)
-    x3d_rate = np.abs(np.gradient(cols["controller.x3d"], t))[late].max()
-    return {**row, "ended": "completed", **summary,
-            "peak_u1": float(np.abs(cols["actuator.u1"]).max()),
-            "peak_u2": float(np.abs(cols["actuator.u2"]).max()),
-            "delay_times_x3d_rate": float(x3d_rate * settings.get(("sensor", "delay"), 0.0)),
-            "wall_s": wall}
-
-
-def resolve(settings, nominal):
-    """Turn a 'saturation' multiple into the actuator limits of that multiple of the
-    nominal run's peak |u|."""
-    out = {k: v for k, v in settings.items() if k != "saturation"}
-    if "saturation" in settings:
-        out[("actuator", "u1_limit")] = settings["saturation"] * nominal["peak_u1"]
-        out[("actuator", "u2_limit")] = settings["saturation"] * nominal["peak_u2"]
-    return out
-
-
-def run_grid(stop=20.0):
-    """Every controller's nominal run first (the saturation rows need its peaks), then all
-    other runs, the two workers kept busy throughout; rows in controller, condition order."""
-    build_fmu.build_all(DIST, report_current=False)
-    names = controllers()
-    pool = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn"))
-    with pool:
-        nominal = dict(zip(names, pool.map(run_case, [(c, "nominal", {}, stop) for c in names])))
-        jobs = [(c, name, resolve(s, nominal[c]), stop)
-                for c in names for name, s in CONDITIONS.items() if name != "nominal"]
-        rows = dict(zip(((c, name) for c, name, _, _ in jobs), pool.map(run_case, jobs)))
-    return [row for c in names for row in [nominal[c]] + [rows[(c, name)] for name in CONDITIONS
-                                                           if name != "nominal"]]
-
-
-def table(rows):
-    lines = ["| controller | condition | x1e | x2e | x3e | max abs e after 10 s | x3d' x delay "
-             "| peak u1 | peak u2 | tracks |", "|" + " --- |" * 10]
-    for r in rows:
-        if r["ended"] != "completed":
-            lines.append(f"| {r['controller']} | {r['condition']} | | | | | | | | no: {r['ended']} |")
-            continue
-        rm = r["rmse"]
-        delay = f"{r['delay_times_x3d_rate']:.3g}" if r["delay_times_x3d_rate"] else ""
-        lines.append(f"| {r['controller']} | {r['condition']} | {rm['x1e']:.4f} | {rm['x2e']:.4f}"
-                     f" | {rm['x3e']:.4f} | {r['late_max_abs_e']:.3g} | {delay} | "
-                     f"{r['peak_u1']:.2f} | {r['peak_u2']:.2f} | "
-                     f"{'yes' if r['tracks'] else '**no**'} |")
-    return "\n".join(lines)
-
-
-def plot(rows, path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    names = list(dict.fromkeys(r["controller"] for r in rows))
-    height = 0.8 / len(names)               # the bars of one condition share its row
-    fig, ax = plt.subplots(figsize=(9, 2 + 0.45 * len(CONDITIONS)))
-    for i, controller in enumerate(names):
-        mine = [r for r in rows if r["controller"] == controller]
-        values = [r.get("late_max_abs_e", np.nan) for r in mine]
-        offset = (i - (len(names) - 1) / 2) * height
-        ax.barh(np.arange(len(mine)) + offset, values, height=height, label=controller)
-        ax.set_yticks(np.arange(len(mine)), [r["condition"] for r in mine], fontsize=8)
-    ax.axvline(BOUND, color="k", linestyle="--", label=f"bound {BOUND}")
-    ax.set_xscale("log")
-    ax.set_xlabel("max |e_i| after 10 s [-]")
-    ax.set_title("Robustness grid: tracking error by condition (20 s, 1 ms, Gauss-Seidel)")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+from harness.core.process import run_and_exit
+from harness.studies import robustness
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="out")
-    ap.add_argument("--stop", type=float, default=20.0)
+    ap.add_argument("--out", default="out", help="output folder (default out/)")
+    ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
     args = ap.parse_args(argv)
-    rows = run_grid(args.stop)
-    print(table(rows))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "robustness.json").write_text(json.dumps(rows, indent=2) + "\n")
-    with open(out / "robustness.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["controller", "condition", "x1e", "x2e", "x3e", "late_max_abs_e",
-                    "delay_times_x3d_rate", "peak_u1", "peak_u2", "tracks", "ended"])
-        for r in rows:
-            rm = r.get("rmse", {})
-            w.writerow([r["controller"], r["condition"], rm.get("x1e"), rm.get("x2e"),
-                        rm.get("x3e"), r.get("late_max_abs_e"), r.get("delay_times_x3d_rate"),
-                        r.get("peak_u1"), r.get("peak_u2"), r["tracks"], r["ended"]])
-    plot(rows, out / "robustness.png")
-    print(f"wrote {out / 'robustness.json'}, {out / 'robustness.csv'}, {out / 'robustness.png'}")
+    rows = robustness.run_grid(args.stop)
+    print(robustness.table(rows))
+    paths = robustness.write(rows, args.out)
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
 
 
 if __name__ == "__main__":

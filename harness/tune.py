@@ -1,112 +1,23 @@
-"""The tuning procedure behind every controller's defaults (docs/baselines.md): the same
-search, with the same budget, for each controller FMU, the proposed one included.
+"""The tuning procedure behind every controller's defaults (harness/studies/tune.py): the same
+search, with the same budget, for each controller FMU of the project.
 
     python harness/tune.py [--out DIR] [--stop S]        (writes DIR/tuning.json)
-
-For each controller, two main gains, each at its first-cut value c times 0.4, 1 and 2.5: a
-3 x 3 grid, nine co-simulations of the paper scenario (20 s at 1 ms, Gauss-Seidel, the plant
-FMU), every other parameter at its default.  A candidate is admissible when its run completes
-and max |e_i| after 10 s stays below 0.2; the admissible candidate with the smallest
-RMSE(x1e) + RMSE(x2e) + RMSE(x3e) wins, and the winner is what the defaults must be (the
-script says whether they are).  The proposed controller's Table 1 gains are the paper's and
-are not searched: its two are the ones the paper leaves open (docs/paper-deviations.md).
 """
 import argparse
-import itertools
 import json
-import sys
-from dataclasses import fields
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import build_fmu  # noqa: E402
-from harness.compare import BOUND, pool, run_case  # noqa: E402
-from harness.config import DIST  # noqa: E402
-from harness.master import run_and_exit  # noqa: E402
-from t3nwr.baselines import SMCParams, T3FLCParams  # noqa: E402
-from t3nwr.control import ControllerParams  # noqa: E402
-from t3nwr.mpc import MPCParams  # noqa: E402
-
-SPREAD = (0.4, 1.0, 2.5)
-# controller -> (its parameter dataclass, {gain: first-cut value})
-FIRST_CUT = {
-    "T3Controller": (ControllerParams, {"learning_rate": 5.0, "phi_filter_time": 0.05}),
-    "SMCController": (SMCParams, {"surface_gain": 10.0, "reaching_gain": 10.0}),
-    "MPCController": (MPCParams, {"weight_x3e": 100.0, "weight_integral": 100.0}),
-    "T3FLCController": (T3FLCParams, {"learning_rate": 50.0, "reaching_gain": 10.0}),
-}
-
-
-def grid(controller):
-    names, centres = zip(*FIRST_CUT[controller][1].items())
-    for factors in itertools.product(SPREAD, repeat=len(names)):
-        yield {name: round(c * f, 12) for name, c, f in zip(names, centres, factors)}
-
-
-def objective(row):
-    """Sum of the RMSEs, or None when the candidate is not admissible."""
-    if row["ended"] != "completed" or row["late_max_abs_e"] >= BOUND:
-        return None
-    return sum(row["rmse"].values())
-
-
-def defaults(controller):
-    params = {f.name: f.default for f in fields(FIRST_CUT[controller][0])}
-    return {name: params[name] for name in FIRST_CUT[controller][1]}
-
-
-def tune(stop=20.0):
-    build_fmu.build_all(DIST, report_current=False)
-    jobs, candidates = [], []
-    for controller in FIRST_CUT:
-        for gains in grid(controller):
-            settings = {("controller", k): v for k, v in gains.items()}
-            jobs.append((controller, "paper", settings, stop, "gauss-seidel", False))
-            candidates.append((controller, gains))
-    with pool(2) as two:
-        rows = list(two.map(run_case, jobs))
-    results = {}
-    for (controller, gains), row in zip(candidates, rows):
-        results.setdefault(controller, []).append(
-            {"gains": gains, "objective": objective(row), "ended": row["ended"],
-             "rmse": row.get("rmse"), "late_max_abs_e": row.get("late_max_abs_e")})
-    summary = {}
-    for controller, runs in results.items():
-        admissible = [r for r in runs if r["objective"] is not None]
-        best = min(admissible, key=lambda r: r["objective"]) if admissible else None
-        summary[controller] = {"runs": runs, "best": best, "defaults": defaults(controller),
-                               "defaults_are_best": bool(best) and all(
-                                   abs(best["gains"][k] - v) <= 1e-12 * abs(v)
-                                   for k, v in defaults(controller).items())}
-    return summary
-
-
-def report(summary):
-    lines = ["| controller | gains | RMSE x1e, x2e, x3e | max abs e after 10 s | objective |",
-             "|" + " --- |" * 5]
-    for controller, s in summary.items():
-        for r in s["runs"]:
-            mark = " **best**" if r is s["best"] else ""
-            gains = ", ".join(f"{k} = {v:g}" for k, v in r["gains"].items())
-            rmse = ", ".join(f"{v:.4f}" for v in r["rmse"].values()) if r["rmse"] else r["ended"]
-            late = f"{r['late_max_abs_e']:.3g}" if r["late_max_abs_e"] is not None else "-"
-            obj = f"{r['objective']:.4f}" if r["objective"] is not None else "not admissible"
-            lines.append(f"| {controller} | {gains} | {rmse} | {late} | {obj}{mark} |")
-    for controller, s in summary.items():
-        lines.append(f"\n{controller}: best {s['best']['gains'] if s['best'] else None}; "
-                     f"defaults {s['defaults']}: "
-                     f"{'the same' if s['defaults_are_best'] else 'DIFFERENT from the best'}")
-    return "\n".join(lines)
+from harness.core.process import run_and_exit
+from harness.studies import tune
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="out")
-    ap.add_argument("--stop", type=float, default=20.0)
+    ap.add_argument("--out", default="out", help="output folder (default out/)")
+    ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
     args = ap.parse_args(argv)
-    summary = tune(args.stop)
-    print(report(summary))
+    summary = tune.tune(args.stop)
+    print(tune.report(summary))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "tuning.json").write_text(json.dumps(summary, indent=2) + "\n")

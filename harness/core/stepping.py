@@ -41,7 +41,9 @@ def library():
     None without cc."""
     if os.environ.get("T3NWR_NATIVE_LOOP", "1") == "0":
         return None
-    digest = hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:16]
+    flags = ["-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror"]
+    digest = hashlib.sha256(b"\0".join([SOURCE.read_bytes(), *map(str.encode, flags)]))
+    digest = digest.hexdigest()[:16]          # the source and the flags: either rebuilds it
     path = BUILD / f"stepping-{digest}.so"
     if not path.exists():
         cc = shutil.which("cc")
@@ -49,8 +51,8 @@ def library():
             return None
         BUILD.mkdir(parents=True, exist_ok=True)
         partial = path.with_suffix(f".{os.getpid()}.tmp")
-        result = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-Wall", "-o", str(partial),
-                                 str(SOURCE)], capture_output=True, text=True)
+        result = subprocess.run([cc, *flags, "-o", str(partial), str(SOURCE)],
+                                capture_output=True, text=True)
         if result.returncode != 0:
             raise RuntimeError(f"compiling {SOURCE} failed:\n{result.stderr}")
         partial.replace(path)           # atomic: parallel test workers may build it too

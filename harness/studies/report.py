@@ -1,12 +1,8 @@
-"""Run named reference-simulation cases on 2 processes and print/save one table."""
+"""Run named reference-simulation cases on 2 processes and print/save one table (the
+ablations and the unseen plants)."""
 import json
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-
-
-def summarise(result):
-    return {"ok": result.ok, "ended": result.message, "rmse": result.rmse(),
-            "late_max_abs_e": result.max_abs_error(10.0)}
 
 
 def run_table(run_case, names, first_column, out_file):

@@ -1,12 +1,12 @@
 """The libcosim engine: the same system co-simulated by the Open Simulation Platform's
-libcosim (through libcosimpy), with its fixed-step algorithm, behind the interface of our
-Master (harness/master.py), so that harness/cosim.py writes the same results files.
+libcosim (through libcosimpy), with its fixed-step algorithm, behind the engine interface
+(harness/engines/__init__.py).
 
-    engine = LibcosimEngine(system, step, stop)
-    engine.initialise(stop, settings); engine.run(stop, step, on_row, progress, should_stop)
+    engine = LibcosimEngine(system, stop, step)
+    engine.initialise(settings); engine.run(on_row, progress, should_stop)
 
 Whatever the system was read from (a TOML config or an .ssp), libcosim gets it as an SSP
-package written by harness/ssp.py, loaded by libcosim's own SSP loader: that is also the
+package written by harness/core/ssp.py, loaded by libcosim's own SSP loader: that is also the
 package `--export-ssp` writes, so every libcosim run opens our SSP format without help.
 libcosim applies the package's parameter values itself; they and the settings (--set) are
 then given to it as initial values too, so a setting overrides the package as under our
@@ -31,9 +31,9 @@ measurement.
 What it records differs too: its observer samples an FMU's outputs when the FMU's step ends,
 before the transfer.  An output with direct feedthrough from an input (the controller's
 e_i = x_i - x_id, s, psi) is therefore recorded with the input of the previous point, x(t - h),
-where our masters set x(t) first.  results.csv holds what libcosim recorded; the RMSE in
-metrics.json is that of plant.x_i - controller.x_id, both states, at the same instant (for
-this loop our masters' e_i are exactly that; see tracking_rmse()).
+where our masters set x(t) first.  results.csv holds what libcosim recorded.  The true
+tracking error (harness/core/tracking.py) pairs states, which it observes at the same
+instant; the measured e_i it recorded are reported beside it in metrics.json.
 
 Rows come from a time-series observer of every output, read after each batch of steps; the
 row of t = 0 is its sample at initialisation.  wall_s covers the calls that step the
@@ -47,19 +47,14 @@ import tempfile
 import time
 from pathlib import Path
 
-from harness.master import CosimError, steps_for
+from harness.core.errors import CosimError
+from harness.core.experiment import steps_for
+from harness.core.fmu import read_description
+from harness.core.ssp import export_ssp
 
 ALGORITHM = "libcosim-fixed-step"
 BATCH = 100             # steps per execution.step() call: rows and Ctrl-C come between them
 _KEPT = []              # executions are never destroyed, see free()
-
-
-def tracked_pairs(columns):
-    """[(index of plant.x_i, index of controller.x_id), ...] for i = 1..3, or None."""
-    pairs = [(f"plant.x{i}", f"controller.x{i}d") for i in (1, 2, 3)]
-    if all(a in columns and b in columns for a, b in pairs):
-        return [(columns.index(a), columns.index(b)) for a, b in pairs]
-    return None
 
 
 def samples_function():
@@ -102,29 +97,25 @@ def private_tmpdir(folder):
 
 
 class LibcosimEngine:
+    """libcosim's fixed-step execution of a system (the interface of
+    harness/engines/__init__.py)."""
+    name = "libcosim"
     algorithm = ALGORITHM
 
-    def __init__(self, system, step, stop):
-        from fmpy import read_model_description
-        from harness.ssp import export_ssp
-
+    def __init__(self, system, stop, step):
+        steps_for(stop, step)
         execution_cls, observer_cls, enums, last_error = libcosim()
         self.last_error = last_error
-        self.system, self.step_size = system, step
+        self.system, self.stop, self.step_size = system, stop, step
         self.wall_s, self.interrupted = 0.0, False
+        self.info = {}
         self.variables = {}
         for name, path in system.fmus.items():
-            try:
-                md = read_model_description(str(path))
-            except Exception as exc:        # noqa: BLE001 -- fmpy raises many kinds here
-                raise CosimError(f"FMU {name} ({path}) is not a valid FMU: {exc}") from None
+            md = read_description(name, path)
             self.variables[name] = {v.name: v for v in md.modelVariables}
         self.outputs = [(name, v) for name, vs in self.variables.items()
                         for v in vs.values() if v.causality == "output"]
         self.columns = [f"{name}.{v.name}" for name, v in self.outputs]
-        self.tracked = tracked_pairs(self.columns)
-        self.measures_tracking = self.tracked is not None
-        self._squares, self._rows = [0.0, 0.0, 0.0], 0
         if abs(round(step * 1e9) - step * 1e9) > 1e-6 * step * 1e9:
             raise CosimError(f"step {step} s is not a whole number of nanoseconds (libcosim's "
                              "time unit)")
@@ -164,9 +155,10 @@ class LibcosimEngine:
                              + ", ".join(usable))
         return v
 
-    def initialise(self, stop, settings):
-        """Parameters and start values ({(fmu, var): value}) as libcosim initial values,
-        which it sets before initialisation mode."""
+    def initialise(self, settings):
+        """The system's parameters and `settings` ({(fmu, var): value}) as libcosim initial
+        values, which it sets before initialisation mode."""
+        settings = {**self.system.parameters, **settings}
         setters = {"Real": (self.execution.real_initial_value, float),
                    "Integer": (self.execution.integer_initial_value, int),
                    "Boolean": (self.execution.boolean_initial_value, bool)}
@@ -181,12 +173,11 @@ class LibcosimEngine:
                 raise CosimError(f"setting {fmu}.{var}: libcosim refused it: "
                                  f"{self.last_error()}")
 
-    def run(self, stop, step, on_row, progress=None, should_stop=None):
+    def run(self, on_row, progress=None, should_stop=None):
         """Step from 0 to stop in batches; on_row(t, values) gets every communication point.
         A failed step raises CosimError after the rows up to the last completed step."""
-        if step != self.step_size:
-            raise CosimError(f"the execution was built for steps of {self.step_size} s")
-        n = steps_for(stop, step)
+        step = self.step_size
+        n = steps_for(self.stop, step)
         io_s, start = 0.0, time.perf_counter()
         next_row = 0            # the step number of the first row not passed on yet
         try:
@@ -203,7 +194,6 @@ class LibcosimEngine:
                     done += batch
                 t_io = time.perf_counter()
                 for k, values in rows:
-                    self._track(values)
                     on_row(k * step, values)
                 next_row += len(rows)
                 if progress is not None:
@@ -247,28 +237,6 @@ class LibcosimEngine:
         if got < 0:
             raise CosimError(f"libcosim's observer gave no samples: {self.last_error()}")
         return numbers[:got], values[:got]
-
-    def _track(self, values):
-        if self.tracked:
-            for i, (x, xd) in enumerate(self.tracked):
-                error = values[x] - values[xd]
-                self._squares[i] += error * error       # inf, not OverflowError, if it diverges
-            self._rows += 1
-
-    def tracking_rmse(self):
-        """{'rmse': {...}, 'rmse_of': why} of the tracking errors plant.x_i - controller.x_id
-        taken at one instant.  libcosim observes an output when its FMU's step ends, before
-        the inputs of the new instant are transferred, so an output that depends directly on
-        an input, like the controller's e_i = x_i - x_id, pairs the x of t - h with the x_id
-        of t; x and x_id are states and are observed at the same instant."""
-        if not self.tracked or not self._rows:
-            return {}
-        rmse = [(sq / self._rows) ** 0.5 for sq in self._squares]
-        return {"rmse": dict(zip(("x1e", "x2e", "x3e"), rmse)),
-                "rmse_of": "plant.x_i - controller.x_id at the same instant (libcosim observes "
-                           "direct-feedthrough outputs such as controller.e_i before the "
-                           "transfer of the new inputs: they pair the x of t - h with the "
-                           "x_id of t)"}
 
     def _step_error(self):
         """A CosimError naming the FMU whose step failed (libcosim says 'name: reason') and

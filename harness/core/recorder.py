@@ -1,15 +1,14 @@
-"""Result files of the harness (INTERFACE.md): results.csv streamed during the run, and
-metrics.json with the RMSE table and how the run ended."""
+"""The result files of a run (docs/interface.md, "Result files"): results.csv streamed while
+the run goes on, and metrics.json with the RMSE of the tracking errors and how the run ended.
+"""
 import csv
 import json
 import math
 import time
 from pathlib import Path
 
-import numpy as np
-
-PAPER_PROPOSED = {"x1e": 0.5014, "x2e": 0.0871, "x3e": 0.4871}
-
+from harness.core.errors import CosimError
+from harness.core.tracking import RunningRmse, missing_columns
 
 UNFINISHED = ("unfinished: the process stopped before the run ended (killed?); the files hold "
               "the rows up to last_time")
@@ -17,16 +16,33 @@ UNFINISHED = ("unfinished: the process stopped before the run ended (killed?); t
 
 class ResultWriter:
     """Write rows to DIR/results.csv as they come, whole rows only, at least every
-    flush_every_s, and keep the error columns for the RMSE.  metrics.json is written at each
-    flush too, saying the run is unfinished, so a killed run leaves both files readable."""
+    flush_every_s, and accumulate the RMSE of the tracking errors.  metrics.json is written at
+    each flush too, saying the run is unfinished, so a killed run leaves both files readable.
 
-    def __init__(self, out_dir, columns, error_columns, info=None, flush_every_s=0.5):
+    Parameters
+    ----------
+    out_dir : str or pathlib.Path
+        Created when missing.
+    columns : sequence of str
+        The ``fmu.variable`` name of each value of a row.
+    tracking : sequence of harness.core.tracking.Tracked
+        The tracked quantities; their columns must be among `columns`.
+    info : dict
+        What metrics.json says besides the figures of the run (engine, step, ...).
+    flush_every_s : float
+        The longest wall time rows wait in memory [s].
+    """
+
+    def __init__(self, out_dir, columns, tracking, info=None, flush_every_s=0.5):
+        self.columns = list(columns)
+        missing = missing_columns(self.columns, tracking)
+        if missing:
+            raise CosimError(f"the tracked column {missing[0]} is not an output of the system; "
+                             f"its outputs are {', '.join(self.columns)}")
         self.dir = Path(out_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
-        self.columns = list(columns)
         self.info = dict(info or {})
-        self._err_idx = [self.columns.index(c) for c in error_columns]
-        self._sq = np.zeros(len(error_columns))
+        self.tracking = RunningRmse(self.columns, tracking)
         self.rows = 0
         self.last_time = None
         self._pending = []      # formatted rows not yet on disk
@@ -36,9 +52,9 @@ class ResultWriter:
         self.flush()
 
     def append(self, t, values):
+        """One row: the time t and the values of `columns`."""
         self._pending.append(",".join([repr(float(t))] + [repr(float(v)) for v in values]))
-        errs = np.asarray([values[i] for i in self._err_idx], float)
-        self._sq += errs * errs
+        self.tracking.add(values)
         self.rows += 1
         self.last_time = float(t)
         if time.monotonic() - self._last_flush >= self._flush_every:
@@ -54,10 +70,8 @@ class ResultWriter:
         self._last_flush = time.monotonic()
 
     def rmse(self):
-        if not self.rows or not self._err_idx:
-            return {"x1e": math.nan, "x2e": math.nan, "x3e": math.nan}
-        r = np.sqrt(self._sq / self.rows)
-        return {"x1e": float(r[0]), "x2e": float(r[1]), "x3e": float(r[2])}
+        """{error: RMSE} of the true tracking errors of the rows so far."""
+        return self.tracking.true()
 
     def close(self, metrics):
         """Write the last rows, close results.csv and write the final metrics.json (info,
@@ -68,10 +82,13 @@ class ResultWriter:
 
     def _write_metrics(self, metrics):
         full = dict(metrics)
-        full.setdefault("rmse", self.rmse())
+        full["rmse"] = self.rmse()
+        full["tracking"] = {t.error: t.describe() for t in self.tracking.tracking}
+        measured = self.tracking.measured()
+        if measured:
+            full["rmse_measured"] = measured
         full["rows"] = self.rows
         full["last_time"] = self.last_time
-        full["paper_rmse"] = PAPER_PROPOSED
         tmp = self.dir / "metrics.json.tmp"
         tmp.write_text(json.dumps(_finite(full), indent=2) + "\n")
         tmp.replace(self.dir / "metrics.json")     # never a half-written metrics.json
@@ -87,12 +104,14 @@ def _finite(obj):
     return obj
 
 
-def rmse_table(rmse, paper_rows):
-    """Our RMSE beside the paper's Table 2, as text."""
-    lines = [f"{'controller':28s} {'x1e':>8s} {'x2e':>8s} {'x3e':>8s}"]
-    for name, vals in paper_rows.items():
-        lines.append(f"{'paper: ' + name:28s} " + " ".join(f"{v:8.4f}" for v in vals[:3]))
+def rmse_table(rmse, reference_rows):
+    """The run's RMSE ({error: value}) beside reference rows ({label: (value, ...)}, in the
+    order of `rmse`), as text."""
+    names = list(rmse)
+    lines = [f"{'controller':28s} " + " ".join(f"{name:>8s}" for name in names)]
+    for label, values in reference_rows.items():
+        lines.append(f"{label:28s} " + " ".join(f"{v:8.4f}" for v in values[:len(names)]))
     lines.append(f"{'this run':28s} " + " ".join(
         f"{rmse[k]:8.4f}" if rmse[k] is not None and math.isfinite(rmse[k]) else f"{'nan':>8s}"
-        for k in ("x1e", "x2e", "x3e")))
+        for k in names))
     return "\n".join(lines)

@@ -6,14 +6,14 @@ import numpy as np
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
+import matplotlib.pyplot as plt  # noqa: E402 -- after the backend is chosen
 
 # the units of the controller FMU's outputs (fmu_src/t3_controller_fmu.py)
 SURFACE_UNITS = {"s": "-", "psi1": "-", "psi2": "1/s", "psi3": "1/s$^2$"}
 
 
 def read_results(path):
+    """The columns of a results.csv by name, as arrays."""
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
     header, body = rows[0], np.array(rows[1:], float) if len(rows) > 1 else np.empty((0, len(rows[0])))
@@ -36,12 +36,21 @@ def _panels(t, series, ylabels, title, path):
     plt.close(fig)
 
 
-def plot_all(results_csv, out_dir, controller="controller", plant="plant"):
-    """Write fig5_trajectories.png ... fig8_surfaces.png; returns the paths written."""
+def plot_all(results_csv, out_dir, tracking):
+    """Write fig5_trajectories.png ... fig8_surfaces.png of a results.csv; returns the paths.
+
+    Parameters
+    ----------
+    results_csv : str or pathlib.Path
+    out_dir : str or pathlib.Path
+    tracking : sequence of harness.core.tracking.Tracked
+        The system's tracked quantities: Fig. 5 shows each actual against its reference,
+        Fig. 6 their true errors; Figs. 7 and 8 show the controls u1, u2 and the sliding
+        surfaces of the FMU that outputs the references (the controller), where it has them.
+    """
     d = read_results(results_csv)
     t = d["time"]
     out = Path(out_dir)
-    c, p = controller + ".", plant + "."
     written = []
 
     def save(name, series, ylabels, title):
@@ -49,17 +58,20 @@ def plot_all(results_csv, out_dir, controller="controller", plant="plant"):
         _panels(t, series, ylabels, title, path)
         written.append(path)
 
+    if not tracking:
+        return written
     save("fig5_trajectories.png",
-         [[(f"x{i}", d[f"{p}x{i}"], "-"), (f"x{i}d", d[f"{c}x{i}d"], "--")] for i in (1, 2, 3)],
-         ["x1 [-]", "x2 [-]", "x3 [-]"], "Trajectories and reference (cf. paper Fig. 5)")
-    # plant minus reference at one instant: the controller's e_i in our masters' rows, but
-    # also right where an engine records e_i before its inputs move (libcosim) or a sensor
-    # adds noise to them
+         [[(x.actual, d[x.actual], "-"), (x.reference, d[x.reference], "--")] for x in tracking],
+         [f"{x.actual} [-]" for x in tracking], "Trajectories and reference (cf. paper Fig. 5)")
     save("fig6_errors.png",
-         [[(f"x{i}e", d[f"{p}x{i}"] - d[f"{c}x{i}d"], "-")] for i in (1, 2, 3)],
-         ["x1e [-]", "x2e [-]", "x3e [-]"], "Tracking errors x_i - x_id (cf. paper Fig. 6)")
-    save("fig7_controls.png", [[("u1", d[f"{c}u1"], "-")], [("u2", d[f"{c}u2"], "-")]],
-         ["u1 [1/s]", "u2 [1/s]"], "Control inputs (cf. paper Fig. 7)")
+         [[(x.error, d[x.actual] - d[x.reference], "-")] for x in tracking],
+         [f"{x.error} [-]" for x in tracking],
+         "Tracking errors, actual minus reference (cf. paper Fig. 6)")
+    c = tracking[0].reference.partition(".")[0] + "."
+    controls = [n for n in ("u1", "u2") if f"{c}{n}" in d]
+    if controls:
+        save("fig7_controls.png", [[(n, d[f"{c}{n}"], "-")] for n in controls],
+             [f"{n} [1/s]" for n in controls], "Control inputs (cf. paper Fig. 7)")
     surfaces = [n for n in ("s", "psi1", "psi2", "psi3") if f"{c}{n}" in d]
     if surfaces:
         save("fig8_surfaces.png", [[(n, d[f"{c}{n}"], "-")] for n in surfaces],

@@ -29,22 +29,27 @@ transformations, parameter bindings on the system, components that are not FMUs.
 from datetime import datetime, timezone
 import hashlib
 import os
+import stat
 import tempfile
 from pathlib import Path, PurePosixPath
 from urllib.parse import unquote, urlparse
 import xml.etree.ElementTree as ET
 import zipfile
 
-from harness.config import System
-from harness.master import CosimError
+from harness.core.errors import CosimError
+from harness.core.fmu import read_description
+from harness.core.system import System, check_tracking
+from harness.core.tracking import Tracked
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+      "t3": "urn:t3nwr:tracking"}
 SSD_NAME = "SystemStructure.ssd"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 OSP_ANNOTATION = "com.opensimulationplatform"
+TRACKING_ANNOTATION = "org.t3nwr.tracking"      # the system's tracked variables
 PARAMETER_SET = "default"
 CONNECTOR_KINDS = ("input", "output", "parameter")
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
@@ -68,18 +73,11 @@ def number(value):
 # ---------------------------------------------------------------- export
 
 def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
-    """Write `system` (a harness.config.System) as an SSP 1.0 package at `path`, with
+    """Write `system` (a harness.core.system.System) as an SSP 1.0 package at `path`, with
     system.parameters updated by `parameters` ({(fmu, var): value}) as the parameter values.
     Returns the path.  Raises CosimError for a setting that names no parameter or input."""
-    from fmpy import read_model_description
-
     path = Path(path)
-    descriptions = {}
-    for name, fmu in system.fmus.items():
-        try:
-            descriptions[name] = read_model_description(str(fmu))
-        except Exception as exc:        # noqa: BLE001 -- fmpy raises many kinds here
-            raise CosimError(f"FMU {name} ({fmu}) is not a valid FMU: {exc}") from None
+    descriptions = {name: read_description(name, fmu) for name, fmu in system.fmus.items()}
     values = {**system.parameters, **parameters}
     by_fmu = {name: {} for name in system.fmus}
     for (fmu, var), value in values.items():
@@ -97,7 +95,7 @@ def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
     sources = resource_names(system.fmus)
     root = ET.Element(q("ssd:SystemStructureDescription"), {
         "version": "1.0", "name": "t3nwr",
-        "generationTool": "t3nwr harness/ssp.py",
+        "generationTool": "t3nwr harness/core/ssp.py",
         "generationDateAndTime": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")})
     ssd_system = ET.SubElement(root, q("ssd:System"), {"name": "t3nwr"})
     elements = ET.SubElement(ssd_system, q("ssd:Elements"))
@@ -121,6 +119,8 @@ def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
             ET.SubElement(connections, q("ssd:Connection"), {
                 "startElement": sf, "startConnector": sv,
                 "endElement": df, "endConnector": dv})
+    if system.tracking:
+        add_tracking(ssd_system, system.tracking)
     if units:
         ssd_units = ET.SubElement(root, q("ssd:Units"))
         for unit, exponents in units.items():
@@ -130,8 +130,8 @@ def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
                                {"startTime": "0.0", "stopTime": number(stop)})
     annotation = ET.SubElement(ET.SubElement(experiment, q("ssd:Annotations")),
                                q("ssc:Annotation"), {"type": OSP_ANNOTATION})
-    # one worker thread: our FMUs run Python, whose lock lets one step at a time, and two
-    # threads contending for it made libcosim's loop 25 % slower here
+    # one worker thread: our FMUs run Python, whose lock lets one FMU step at a time, so
+    # more threads only contend for it (docs/performance.md)
     ET.SubElement(ET.SubElement(annotation, q("osp:Algorithm")), q("osp:FixedStepAlgorithm"),
                   {"baseStepSize": number(step), "numWorkerThreads": "1"})
     ET.indent(root)
@@ -139,6 +139,32 @@ def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
            + ET.tostring(root, encoding="unicode")).encode()
     write_package(path, ssd, {sources[name]: fmu for name, fmu in system.fmus.items()})
     return path
+
+
+def add_tracking(ssd_system, tracking):
+    """The tracked variables as an annotation of the system (other tools keep or ignore it)."""
+    annotation = ET.SubElement(ET.SubElement(ssd_system, q("ssd:Annotations")),
+                               q("ssc:Annotation"), {"type": TRACKING_ANNOTATION})
+    for t in tracking:
+        attributes = {"error": t.error, "actual": t.actual, "reference": t.reference}
+        if t.measured:
+            attributes["measured"] = t.measured
+        ET.SubElement(annotation, q("t3:Tracked"), attributes)
+
+
+def read_tracking(system_node, where):
+    """The Tracked of the system's tracking annotation ([] without one)."""
+    out = []
+    for annotation in system_node.iterfind("ssd:Annotations/ssc:Annotation", NS):
+        if annotation.get("type") != TRACKING_ANNOTATION:
+            continue
+        for node in annotation.iterfind("t3:Tracked", NS):
+            names = [node.get(key) for key in ("error", "actual", "reference")]
+            if not all(names):
+                raise CosimError(f"{where}: a tracked variable needs error, actual and "
+                                 "reference")
+            out.append(Tracked(*names, node.get("measured")))
+    return out
 
 
 def check_connections(system, descriptions):
@@ -302,7 +328,9 @@ def load_ssp(path, cache=None):
                 parameters[(name, var)] = value
         connections = [read_connection(c, connectors, where)
                        for c in system_node.iterfind("ssd:Connections/ssd:Connection", NS)]
-    return System(fmus, connections, list(fmus), parameters)
+        tracking = read_tracking(system_node, where)
+        check_tracking(tracking, fmus, where)
+    return System(fmus, connections, list(fmus), parameters, tracking)
 
 
 def local_name(tag):
@@ -310,14 +338,30 @@ def local_name(tag):
 
 
 def extract_folder(cache):
-    """Where the FMUs of packages are extracted: one file per FMU content (a hash of its
-    bytes), so that every run and every package with the same FMU reuses it."""
-    return Path(cache) if cache else Path(tempfile.gettempdir()) / "t3nwr-ssp"
+    """Where the FMUs of packages are extracted: `cache`, or by default a folder of this user
+    in the temporary directory, private to them (mode 0700), so that no other user of the
+    machine can put a file there for us to run."""
+    if cache:
+        return Path(cache)
+    uid = os.getuid() if hasattr(os, "getuid") else None
+    folder = Path(tempfile.gettempdir()) / (f"t3nwr-ssp-{uid}" if uid is not None
+                                            else "t3nwr-ssp")
+    folder.mkdir(mode=0o700, exist_ok=True)
+    if uid is not None:
+        info = folder.lstat()
+        if not stat.S_ISDIR(info.st_mode) or info.st_uid != uid or info.st_mode & 0o077:
+            raise CosimError(f"the FMU cache {folder} is not a folder private to this user "
+                             "(owner and mode 0700): remove it, or pass another cache folder")
+    return folder
 
 
 def component_fmu(archive, source, folder, where):
     """The FMU file of a component: an archive entry (relative to the .ssd, which is at the
-    root) extracted into `folder`, or a file: URI or absolute path outside the archive."""
+    root) extracted into `folder`, or a file: URI or absolute path outside the archive.
+
+    An entry is extracted under its content's SHA-256, so every run and every package with the
+    same FMU shares one file; a file found there is reused only when its content still has
+    that hash, and written again otherwise."""
     if not source:
         raise CosimError(f"{where}: no source attribute")
     uri = urlparse(source)
@@ -332,14 +376,21 @@ def component_fmu(archive, source, folder, where):
     if entry not in archive.namelist():
         raise CosimError(f"{where}: source {source!r} is not in the package")
     data = archive.read(entry)
-    target = folder / hashlib.sha256(data).hexdigest()[:16] / PurePosixPath(entry).name
-    if not target.is_file():
+    digest = hashlib.sha256(data).hexdigest()
+    target = folder / digest / PurePosixPath(entry).name
+    if not (target.is_file() and file_digest(target) == digest):
         # written under a temporary name and renamed: two runs may extract at once
         target.parent.mkdir(parents=True, exist_ok=True)
         tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")
         tmp.write_bytes(data)
         tmp.replace(target)
     return target
+
+
+def file_digest(path):
+    """The SHA-256 of a file's content, in hex."""
+    with open(path, "rb") as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
 
 
 def existing(path, where):

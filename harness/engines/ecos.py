@@ -3,10 +3,10 @@ package ships (no Python in the host: what a Modelica or Simulink tool is to our
 
     python harness/cosim.py --engine ecos [--config FILE.toml] [--stop S] [--step H] [--set ...]
 
-The system is written as an SSP (harness.ssp.export_ssp) into a scratch folder, `ecos simulate`
-runs it there, and the CSV it writes is read while it grows and turned into our results.csv /
-metrics.json (harness.results.ResultWriter): columns `fmu.variable`, the outputs of every FMU in
-model-description order, as the fmpy engine writes them.
+`EcosEngine` has the engine interface (harness/engines/__init__.py).  The system is written as
+an SSP (harness/core/ssp.py) into a scratch folder, `ecos simulate` runs it there, and the CSV
+it writes is read while it grows and passed on row by row: columns `fmu.variable`, the outputs
+of every FMU in model-description order, as the fmpy engine has them.
 
 What ecos does that matters here (its source, src/ecos/simulation.cpp and
 algorithm/fixed_step_algorithm.cpp, and runs of it):
@@ -34,7 +34,6 @@ import re
 import shutil
 import signal
 import subprocess
-import sys
 import tempfile
 import time
 import xml.etree.ElementTree as ET
@@ -42,8 +41,10 @@ import zipfile
 from datetime import datetime
 from pathlib import Path
 
-from harness.master import CosimError, steps_for
-from harness.results import ResultWriter
+from harness.core.errors import CosimError
+from harness.core.experiment import steps_for
+from harness.core.fmu import read_description
+from harness.core.ssp import export_ssp
 
 COUPLING = "jacobi"
 LOG_NAME = "ecos.log"
@@ -91,13 +92,11 @@ def runnable_copy(program, folder):
 
 
 def output_columns(system):
-    """`fmu.variable` of every output of every FMU, in model-description order (as
-    harness.master.Master.columns)."""
-    from fmpy import read_model_description
-
+    """`fmu.variable` of every output of every FMU, in model-description order (as our
+    master's columns)."""
     columns = []
     for fmu, path in system.fmus.items():
-        variables = read_model_description(str(path)).modelVariables
+        variables = read_description(fmu, path).modelVariables
         columns += [f"{fmu}.{v.name}" for v in variables if v.causality == "output"]
     return columns
 
@@ -218,42 +217,123 @@ class LogWatch:
         return end - self.started if self.started is not None and end is not None else None
 
 
-def run(args, settings, info, fmu_system, error_columns):
-    """Run the system in ecos; returns (ResultWriter, {master, wall_s, ended}) like
-    harness/cosim.py's other engines.  fmu_system(args) gives the system (config, --controller),
-    error_columns(columns) names the RMSE columns."""
-    from harness.ssp import export_ssp
+class EcosEngine:
+    """The system run by the ecos program (the interface of harness/engines/__init__.py).
 
-    try:
-        n = steps_for(args.stop, args.step)
-        system = fmu_system(args)
-        columns = output_columns(system)
-    except CosimError as exc:
-        raise SystemExit(f"error: {exc}") from None
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="t3nwr_ecos_") as work:
-        try:
-            program = runnable_copy(ecos_program(), work)
+    Parameters
+    ----------
+    system : harness.core.system.System
+    stop, step : float
+        Stop time and communication step [s].
+    log_path : str or pathlib.Path, optional
+        Where ecos's log goes (default: its scratch folder, removed after the run).
+    """
+    name = "ecos"
+    algorithm = COUPLING
+
+    def __init__(self, system, stop, step, log_path=None):
+        self.n = steps_for(stop, step)
+        self.system, self.stop, self.step = system, stop, step
+        self.columns = output_columns(system)
+        self.program = ecos_program()
+        self.log_path = Path(log_path) if log_path else None
+        self.settings = {}
+        self.wall_s, self.interrupted = None, False
+        self.info = {"coupling": COUPLING, "ecospy": ecospy_version()}
+
+    def initialise(self, settings):
+        """Keep `settings` for the SSP that run() writes (ecos applies them itself)."""
+        self.settings = dict(settings)
+
+    def run(self, on_row, progress=None, should_stop=None):
+        """Write the SSP, run ecos on it, pass its rows on as they come; raises CosimError
+        for a failed step (after the rows up to it) or a failed ecos."""
+        with tempfile.TemporaryDirectory(prefix="t3nwr_ecos_") as work:
+            program = runnable_copy(self.program, work)
             ssp = Path(work) / "system.ssp"
-            export_ssp(system, settings, ssp, args.stop, args.step)
+            export_ssp(self.system, self.settings, ssp, self.stop, self.step)
             sets, components = ssp_facts(ssp)
-        except CosimError as exc:
-            raise SystemExit(f"error: {exc}") from None
-        if len(sets) > 1:
-            raise SystemExit(f"error: the SSP has several parameter sets {sets}; ecos applies one")
-        config = Path(work) / "csv_config.xml"
-        write_csv_config(config, columns)
-        # ecos 0.7.2 stops one step short of --stopTime (its last row is at stop - h)
-        command = [str(program), "simulate", "--path", str(ssp),
-                   "--stopTime", repr(args.stop + args.step / 2),
-                   "--stepSize", repr(args.step), "--csvConfig", str(config), "-l", "info"]
-        command += ["--parameterSet", sets[0]] if sets else []
-        writer = ResultWriter(out, columns, error_columns(columns),
-                              {**info, "coupling": COUPLING, "ecospy": ecospy_version(),
-                               "fmus": {k: str(p) for k, p in system.fmus.items()}})
-        result = simulate(command, work, out / LOG_NAME, components, columns, args.step, n, writer)
-    return writer, result
+            if len(sets) > 1:
+                raise CosimError(f"the SSP has several parameter sets {sets}; ecos applies one")
+            config = Path(work) / "csv_config.xml"
+            write_csv_config(config, self.columns)
+            # ecos 0.7.2 stops one step short of --stopTime (its last row is at stop - h)
+            command = [str(program), "simulate", "--path", str(ssp),
+                       "--stopTime", repr(self.stop + self.step / 2),
+                       "--stepSize", repr(self.step), "--csvConfig", str(config), "-l", "info"]
+            command += ["--parameterSet", sets[0]] if sets else []
+            log_path = self.log_path or Path(work) / LOG_NAME
+            log_path.parent.mkdir(parents=True, exist_ok=True)
+            self._simulate(command, work, log_path, components, on_row, progress,
+                           should_stop or (lambda: False))
+        return self.wall_s
+
+    def _simulate(self, command, work, log_path, components, on_row, progress, should_stop):
+        """Run ecos, pass its rows on, stop it at the first failed step or when told."""
+        env = {**os.environ, "TMPDIR": work, "T3NWR_FMU_LOG": "1"}   # ecos unzips into TMPDIR
+        tail, watch = CsvTail(work), LogWatch(log_path, components)
+        kept_until = None       # after a failed step: the last row to keep (its start time)
+        stop_by = None          # then: when to stop ecos even before it wrote a later row
+        seen_past = False       # a row after kept_until was read: the kept ones are all in
+        rows, last_time = 0, None
+        start = time.perf_counter()
+        try:
+            with open(log_path, "w") as log:
+                # its own session: a Ctrl-C reaches this process only, which then stops ecos
+                process = subprocess.Popen(command, cwd=work, env=env, stdout=log,
+                                           stderr=subprocess.STDOUT, start_new_session=True,
+                                           preexec_fn=die_with_parent)
+            try:
+                while True:
+                    done = process.poll() is not None
+                    watch.read()
+                    if watch.failures and kept_until is None:
+                        # ecos steps on after a failure; its CSV rows up to the failed step
+                        # may still be in its buffers, so it is stopped once a later row
+                        # shows (or soon after)
+                        kept_until = watch.failures[0][1]
+                        stop_by = time.perf_counter() + FLUSH_WAIT_S
+                    if not self.interrupted and should_stop():
+                        self.interrupted = True
+                    if (seen_past or (stop_by is not None and time.perf_counter() > stop_by)
+                            or self.interrupted) and process.poll() is None:
+                        process.terminate()
+                    for iteration, fields in tail.rows():
+                        t = iteration * self.step
+                        past = kept_until is not None and t > kept_until + self.step / 2
+                        seen_past = seen_past or past
+                        if iteration > self.n or past:
+                            continue
+                        on_row(t, [float(fields[c]) for c in self.columns])
+                        rows, last_time = rows + 1, t
+                    if progress is not None and last_time is not None:
+                        progress(min(rows - 1, self.n), self.n)
+                    if done:
+                        break
+                    time.sleep(POLL_S)
+            except BaseException:
+                if process.poll() is None:      # Ctrl-C without should_stop: ecos ends too
+                    process.kill()
+                raise
+            code = process.wait()
+        finally:
+            tail.close()
+        self.info["ecos_process_s"] = round(time.perf_counter() - start, 3)
+        if self.log_path:
+            self.info["ecos_log"] = str(log_path)
+        self.wall_s = watch.wall_s()
+        if watch.failures:
+            raise CosimError("; ".join(failure_text(*failure) for failure in watch.failures))
+        if self.interrupted:
+            return
+        if code != 0:
+            said = "; ".join(watch.errors[-3:]) or f"see {log_path}"
+            raise CosimError(f"ecos exited with code {code} at t = {last_time} s: {said}")
+        if rows != self.n + 1:
+            raise CosimError(f"ecos wrote {rows} rows, expected {self.n + 1} (see {log_path})")
+
+    def free(self):
+        """Nothing to free: ecos ran in its own process."""
 
 
 def failure_text(name, t, status, message):
@@ -268,64 +348,3 @@ def die_with_parent():
 
     PR_SET_PDEATHSIG = 1
     ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
-
-
-def simulate(command, work, log_path, components, columns, step, n, writer):
-    """Run ecos, stream its rows into writer, stop it at the first failed step or Ctrl-C."""
-    env = {**os.environ, "TMPDIR": work, "T3NWR_FMU_LOG": "1"}   # ecos unzips into TMPDIR
-    interrupted = []
-    previous = signal.signal(signal.SIGINT, lambda *_: interrupted.append(True))
-    tail, watch = CsvTail(work), LogWatch(log_path, components)
-    kept_until = None           # after a failed step: the last row to keep (its start time)
-    stop_by = None              # then: when to stop ecos even before it wrote a later row
-    seen_past = False           # a row after kept_until was read: the kept ones are all in
-    start = time.perf_counter()
-    try:
-        with open(log_path, "w") as log:
-            # its own session: a Ctrl-C reaches this process only, which then stops ecos
-            process = subprocess.Popen(command, cwd=work, env=env, stdout=log,
-                                       stderr=subprocess.STDOUT, start_new_session=True,
-                                       preexec_fn=die_with_parent)
-        while True:
-            done = process.poll() is not None
-            watch.read()
-            if watch.failures and kept_until is None:
-                # ecos steps on after a failure; its CSV rows up to the failed step may still
-                # be in its buffers, so it is stopped once a later row shows (or soon after)
-                kept_until, stop_by = watch.failures[0][1], time.perf_counter() + FLUSH_WAIT_S
-            if (seen_past or (stop_by is not None and time.perf_counter() > stop_by)
-                    or interrupted) and process.poll() is None:
-                process.terminate()
-            for iteration, fields in tail.rows():
-                t = iteration * step
-                past = kept_until is not None and t > kept_until + step / 2
-                seen_past = seen_past or past
-                if iteration > n or past:
-                    continue
-                writer.append(t, [float(fields[c]) for c in columns])
-            if done:
-                break
-            time.sleep(POLL_S)
-        code = process.wait()
-    finally:
-        signal.signal(signal.SIGINT, previous)
-        tail.close()
-    writer.info["ecos_process_s"] = round(time.perf_counter() - start, 3)
-    writer.info["ecos_log"] = str(log_path)
-    if watch.failures:
-        ended = "error: " + "; ".join(failure_text(*failure) for failure in watch.failures)
-    elif interrupted:
-        ended = f"interrupted (Ctrl-C) at t = {writer.last_time:.6g} s" if writer.rows else \
-            "interrupted (Ctrl-C) before the first row"
-    elif code != 0:
-        said = "; ".join(watch.errors[-3:]) or f"see {log_path}"
-        ended = f"error: ecos exited with code {code} at t = {writer.last_time} s: {said}"
-    elif writer.rows != n + 1:
-        ended = f"error: ecos wrote {writer.rows} rows, expected {n + 1} (see {log_path})"
-    else:
-        ended = "completed"
-    return {"master": COUPLING, "wall_s": watch.wall_s(), "ended": ended}
-
-
-if __name__ == "__main__":
-    sys.exit("run it through harness/cosim.py --engine ecos")

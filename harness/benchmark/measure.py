@@ -1,0 +1,425 @@
+"""Speed of the controller FMU and of our co-simulation, measured side by side in one process
+(command: harness/bench.py).
+
+1. The floor: fmi2DoStep, fmi2GetReal and fmi2SetReal of three Reals on a do-nothing pythonfmu
+   FMU (harness/benchmark/noop_fmu.py), called the way our master calls them.
+2. The controller's step: T3Controller.fmu's fmi2DoStep against that floor, and the same step
+   of the algorithm package (t3nwr) called directly in Python, on the same inputs.
+3. The paper's 20 s case at 1 ms: our Gauss-Seidel and Jacobi masters (and Gauss-Seidel with
+   its loop in Python throughout), the direct-call baseline (the very step functions the FMUs
+   call, in a plain Python loop: the floor for our FMUs), the in-process reference simulation
+   and the libcosim engine on the same FMUs.
+4. Growth: with the fuzzy sets per input (3, 5, 7: 27, 125, 343 rules) and with the
+   communication steps over the same 20 s (1e3 to 1e6), and the memory over the longest run.
+
+Times are medians over `repeats` runs (wall clock, so run it on a quiet machine).  `quick`:
+2 s instead of 20 s and at most 1e4 steps (for the tests; its figures are not the
+benchmark's).
+"""
+import importlib
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from ctypes import c_double
+from pathlib import Path
+
+import numpy as np
+from t3nwr.control import ControllerParams
+from t3nwr.controller import InitialState, SampledStep, T3Controller
+from t3nwr.model import Plant
+from t3nwr.paper import PLANT_X0
+from t3nwr.simulate import simulate
+
+from harness.core.config import PAPER_CONFIG, ROOT, load_config
+from harness.core.experiment import steps_for
+from harness.core.fmu import FmuInstance, value_refs
+from harness.engines.libcosim import LibcosimEngine
+from harness.engines.master import MasterEngine
+from harness.studies.catalog import DIST, ensure_built
+
+NOOP_SCRIPT = Path(__file__).resolve().with_name("noop_fmu.py")
+FMU_SOURCES = ROOT / "fmu_src"
+PLANT_MAX_STEP = 2.5e-4        # NWRPlant.fmu's default max_internal_step
+CONTROLLER_MAX_STEP = 1e-3     # T3Controller.fmu's default max_internal_step
+TARGETS = {"cosim / direct": 1.25, "master overhead": 0.10, "controller step [us]": 50.0,
+           "20 s loop [s]": 2.0}
+
+
+def machine():
+    cpu = next((line.split(":", 1)[1].strip() for line in
+                Path("/proc/cpuinfo").read_text().splitlines()
+                if line.startswith("model name")), platform.processor())
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "numpy": np.__version__, "system": platform.platform()}
+
+
+def median_of(repeats, run):
+    """run() -> dict of numbers, repeated; the median of each."""
+    return medians([run() for _ in range(repeats)])
+
+
+def medians(results):
+    """The median of each number over a list of dicts with the same keys."""
+    return {key: statistics.median(r[key] for r in results) for key in results[0]}
+
+
+# --- 1. the floor ----------------------------------------------------------------------------
+def build_noop(folder):
+    from pythonfmu import FmuBuilder
+
+    return FmuBuilder.build_FMU(NOOP_SCRIPT, dest=folder)
+
+
+def initialised(name, path):
+    fmu = FmuInstance(name, path, [], echo=None)
+    for call in ("setupExperiment", "enterInitializationMode", "exitInitializationMode"):
+        fmu.call(f"fmi2{call[0].upper()}{call[1:]}", getattr(fmu.slave, call))
+    return fmu
+
+
+def floor(noop, calls):
+    """Microseconds per fmi2DoStep, fmi2GetReal(3) and fmi2SetReal(3) of the noop FMU."""
+    fmu = initialised("noop", noop)
+    inputs = [v.valueReference for v in fmu.md.modelVariables if v.causality == "input"]
+    vrs, values = value_refs(inputs), (c_double * 3)(1.0, 2.0, 3.0)
+    out_vrs = value_refs(fmu.output_vrs)
+    timed = {"do_step": lambda k: fmu.do_step(k * 1e-3, 1e-3),
+             "get_real": lambda k: fmu.get_reals(out_vrs, values),
+             "set_real": lambda k: fmu.set_reals(vrs, values)}
+    result = {}
+    for name, call in timed.items():
+        start = time.perf_counter()
+        for k in range(calls):
+            call(k)
+        result[f"{name}_us"] = 1e6 * (time.perf_counter() - start) / calls
+    fmu.free()
+    return result
+
+
+# --- 2. and 3.: co-simulation and the direct-call baseline -------------------------------------
+def cosim(algorithm, stop, step, settings=None, on_row=None, native=True):
+    """One run of our master on the paper's system; wall and per-FMU call times.  native
+    False: its Python loop throughout (harness/core/stepping.py)."""
+    system = load_config(PAPER_CONFIG)
+    engine = MasterEngine(system, stop, step, algorithm, echo=None, native=native)
+    rows = np.empty((steps_for(stop, step) + 1, len(engine.columns))) if on_row is None else None
+
+    def keep(t, row):              # as DirectLoop keeps its rows: into an array made once
+        rows[round(t / step)] = row
+
+    try:
+        engine.initialise(settings or {})
+        engine.run(on_row or keep)
+        fmus = engine.fmus
+        inside = sum(f.step_s + f.io_s for f in fmus.values())
+        c = fmus["controller"]
+        result = {"wall_s": engine.wall_s, "fmi_s": inside,
+                  "overhead_fraction": (engine.wall_s - inside) / engine.wall_s,
+                  "controller_step_us": 1e6 * c.step_s / c.steps,
+                  "plant_step_us": 1e6 * fmus["plant"].step_s / c.steps,
+                  "io_us": 1e6 * sum(f.io_s for f in fmus.values()) / c.steps}
+    finally:
+        engine.free()
+    return result, (engine.columns, rows)
+
+
+class DirectLoop:
+    """The paper's loop with no FMI in between: the step functions the two FMUs call
+    (t3nwr.controller.SampledStep's outputs and step, which reuses what the outputs' evaluation
+    kept, and t3nwr.model.Plant.step), in Gauss-Seidel order, the same row recorded per
+    step."""
+
+    def __init__(self, sets_per_input=3):
+        from t3nwr.fuzzy import T3FLS, T3FLSConfig
+        from t3nwr.model import ChainedModel, Reference, paper_plus_sine
+
+        self.law = T3Controller(ControllerParams(), fuzzy=T3FLS(T3FLSConfig(
+            sets_per_input=sets_per_input)), reference=Reference())
+        self.plant = Plant(ChainedModel(), disturbance=paper_plus_sine())
+        self.stepper = SampledStep(self.law)
+
+    COLUMNS = [f"controller.{name}" for name in T3Controller.OUTPUTS] + [
+        f"plant.x{i}" for i in (1, 2, 3)]
+
+    def run(self, stop, step, keep_rows=True):
+        law, plant, stepper = self.law, self.plant, self.stepper
+        n = steps_for(stop, step)
+        x = PLANT_X0
+        z = law.initial_state(InitialState(), x)
+        z_next, h_last = np.empty_like(z), None
+        rows = np.empty((n + 1, len(T3Controller.OUTPUTS) + 3)) if keep_rows else None
+        clock = 0.0          # the FMU's time: the last step's t + h (k h up to rounding)
+        start = time.perf_counter()
+        for k in range(n + 1):
+            t = k * step
+            values = stepper.outputs(clock, z, x, h_last, CONTROLLER_MAX_STEP)  # the FMU's
+            if keep_rows:
+                rows[k, :-3] = values
+                rows[k, -3:] = x
+            if k == n:
+                break
+            z, z_next = stepper.step(t, z, x, step, CONTROLLER_MAX_STEP, 0, z_next, True), z
+            x = plant.step(t, x, float(z[0]), float(z[1]), step, PLANT_MAX_STEP)
+            clock, h_last = t + step, step
+        return time.perf_counter() - start, rows
+
+
+def slave_class(script, name):
+    """The slave class `name` of an FMU script of fmu_src/, imported as the FMU imports it:
+    beside the modules it shares with the other scripts (fmu_src is not a package)."""
+    if str(FMU_SOURCES) not in sys.path:
+        sys.path.append(str(FMU_SOURCES))
+    return getattr(importlib.import_module(script), name)
+
+
+class SlaveLoop:
+    """The paper's loop on the FMUs' own Python classes (fmu_src/*_fmu.py) driven directly:
+    the calls our master makes per step (set, get, doStep), with no FMI transport (ctypes,
+    pythonfmu's native layer) in between.  It splits the co-simulation's overhead into what
+    our FMU classes add to the package and what the FMI layer and the master add."""
+
+    def __init__(self):
+        NWRPlant = slave_class("nwr_plant_fmu", "NWRPlant")
+        ControllerSlave = slave_class("t3_controller_fmu", "T3Controller")
+        self.plant = NWRPlant(instance_name="plant", resources=None)
+        self.controller = ControllerSlave(instance_name="controller", resources=None)
+        for slave in (self.plant, self.controller):
+            slave.setup_experiment(0.0)
+            slave.enter_initialization_mode()
+            slave.exit_initialization_mode()
+
+    def vrs(self, slave, names=None, causality="output"):
+        return [vr for vr, v in slave.vars.items()
+                if (v.name in names if names else v.causality.name == causality)]
+
+    def run(self, stop, step):
+        plant, ctrl = self.plant, self.controller
+        plant_out, ctrl_out = self.vrs(plant), self.vrs(ctrl)
+        x_in, u_out = self.vrs(ctrl, ("x1", "x2", "x3")), self.vrs(ctrl, ("u1", "u2"))
+        u_in = self.vrs(plant, ("u1", "u2"))
+        n = steps_for(stop, step)
+        rows = np.empty((n + 1, len(plant_out) + len(ctrl_out)))
+        start = time.perf_counter()
+        x = plant.get_real(plant_out)
+        ctrl.set_real(x_in, x)
+        for k in range(n + 1):
+            rows[k] = x + ctrl.get_real(ctrl_out)
+            if k == n:
+                break
+            t = k * step
+            ctrl.do_step(t, step)
+            plant.set_real(u_in, ctrl.get_real(u_out))
+            plant.do_step(t, step)
+            x = plant.get_real(plant_out)
+            ctrl.set_real(x_in, x)
+        return time.perf_counter() - start, rows
+
+
+def controller_replay(states, step):
+    """Microseconds per controller step on a recorded plant trajectory: the FMU's
+    fmi2DoStep (after the master's set of x and read of the outputs, as in a run) and the
+    package's SampledStep.step called directly after the same output evaluation."""
+    fmu = initialised("controller", DIST / "T3Controller.fmu")
+    inputs = [fmu.vars[f"x{i}"].valueReference for i in (1, 2, 3)]
+    vrs, values = value_refs(inputs), (c_double * 3)()
+    row = np.empty(len(fmu.outputs))
+    fmu.record_into(row, 0)
+    fmu_s = 0.0
+    for k, x in enumerate(states):
+        values[:] = x
+        fmu.set_reals(vrs, values)
+        fmu.read_outputs()
+        start = time.perf_counter()
+        fmu.do_step(k * step, step)
+        fmu_s += time.perf_counter() - start
+    fmu.free()
+    direct = DirectLoop()
+    z = direct.law.initial_state(InitialState(), tuple(states[0]))
+    z_next, h_last = np.empty_like(z), None
+    direct_s = 0.0
+    for k, x in enumerate(states):
+        x = tuple(x)
+        direct.stepper.outputs(k * step, z, x, h_last, CONTROLLER_MAX_STEP)
+        start = time.perf_counter()
+        z, z_next = direct.stepper.step(k * step, z, x, step, CONTROLLER_MAX_STEP, 0, z_next,
+                                        True), z
+        direct_s += time.perf_counter() - start
+        h_last = step
+    return {"fmu_step_us": 1e6 * fmu_s / len(states),
+            "direct_step_us": 1e6 * direct_s / len(states)}
+
+
+def libcosim_wall(stop, step):
+    """Wall time of the libcosim engine's loop (its steps and the reading of every output
+    from its observer, as our master reads them) on the same FMUs."""
+    engine = LibcosimEngine(load_config(PAPER_CONFIG), stop, step)
+    try:
+        engine.initialise({})
+        return engine.run(lambda t, row: None)
+    finally:
+        engine.free()
+
+
+# --- 4. growth -------------------------------------------------------------------------------
+def resident_mib():
+    pages = int(Path("/proc/self/statm").read_text().split()[1])
+    return pages * os.sysconf("SC_PAGE_SIZE") / 2 ** 20
+
+
+def memory_run(stop, step):
+    """A run that keeps no rows, with the resident memory sampled ten times as it goes."""
+    n = steps_for(stop, step)
+    samples = []
+
+    def sample(t, row):
+        if round(t / step) % max(n // 10, 1) == 0:
+            samples.append(resident_mib())
+
+    result, _ = cosim("gauss-seidel", stop, step, on_row=sample)
+    return {**result, "rss_mib": samples}
+
+
+def growth(stop, step_counts, sets, repeats):
+    by_sets = {}
+    for n_sets in sets:
+        settings = {("controller", "fuzzy_sets_per_input"): float(n_sets)}
+        by_sets[n_sets] = median_of(repeats, lambda: cosim(
+            "gauss-seidel", stop, 1e-3, settings, on_row=lambda t, r: None)[0])
+    by_steps = {}
+    for n in step_counts[:-1]:
+        by_steps[n] = median_of(repeats, lambda: cosim(
+            "gauss-seidel", stop, stop / n, on_row=lambda t, r: None)[0])
+    longest = step_counts[-1]
+    by_steps[longest] = memory_run(stop, stop / longest)
+    return by_sets, by_steps
+
+
+# --- the report --------------------------------------------------------------------------------
+def paper_case(stop, step, repeats):
+    """The case on every engine, {engine: [(figures, rows or None), ...]}.  The engines take
+    turns in every round, so that a machine whose speed drifts (a virtual one does, by up to
+    1.5x within minutes) slows them alike and their ratios hold."""
+    def rows_of(run):
+        return lambda: (lambda wall, rows: ({"wall_s": wall}, rows))(*run())
+
+    engines = {"gauss-seidel": lambda: cosim("gauss-seidel", stop, step),
+               "jacobi": lambda: (cosim("jacobi", stop, step)[0], None),
+               "python loop": lambda: (cosim("gauss-seidel", stop, step, native=False)[0], None),
+               "direct": rows_of(lambda: DirectLoop().run(stop, step)),
+               "slaves": rows_of(lambda: SlaveLoop().run(stop, step)),
+               "reference": lambda: ({"wall_s": simulate(stop=stop, step=step).wall_s}, None),
+               "libcosim": lambda: ({"wall_s": libcosim_wall(stop, step)}, None)}
+    runs = {name: [] for name in engines}
+    for _ in range(repeats):
+        for name, run in engines.items():
+            runs[name].append(run())
+    return runs
+
+
+def measure(repeats=3, quick=False):
+    """Every figure of the benchmark, as the dict bench.json holds."""
+    stop = 2.0 if quick else 20.0
+    step = 1e-3
+    ensure_built()
+    out = {"machine": machine(), "stop": stop, "step": step, "repeats": repeats}
+    with tempfile.TemporaryDirectory() as tmp:
+        out["floor"] = median_of(repeats, lambda: floor(build_noop(tmp), 20000))
+    runs = paper_case(stop, step, repeats)
+    (columns, rows), direct_rows = runs["gauss-seidel"][0][1], runs["direct"][0][1]
+    same_order = [DirectLoop.COLUMNS.index(c) for c in columns]
+    out["direct_equals_cosim"] = float(np.max(np.abs(direct_rows[:, same_order] - rows)))
+    out["slaves_equal_cosim"] = float(np.max(np.abs(runs["slaves"][0][1] - rows)))
+    states = rows[:-1, [columns.index(f"plant.x{i}") for i in (1, 2, 3)]]
+    out["controller"] = median_of(repeats, lambda: controller_replay(states, step))
+    figures = {name: medians([r[0] for r in rs]) for name, rs in runs.items()}
+    gs, jacobi = figures["gauss-seidel"], figures["jacobi"]
+    engines = {name: f["wall_s"] for name, f in figures.items()}
+    out["engines_wall_s"] = engines
+    out["gauss_seidel"], out["jacobi"] = gs, jacobi
+    counts = (1000, 10000) if quick else (1000, 10000, 100000, 1000000)
+    sets, steps = growth(stop, counts, (3, 5, 7), 1 if quick else repeats)
+    out["sets"] = {str(k): v for k, v in sets.items()}
+    out["steps"] = {str(k): v for k, v in steps.items()}
+    out.update(cosim_wall_s=gs["wall_s"], direct_wall_s=engines["direct"],
+               master_overhead_fraction=gs["overhead_fraction"],
+               controller_step_us=gs["controller_step_us"],
+               noop_step_us=out["floor"]["do_step_us"])
+    return out
+
+
+def table(b):
+    floor_us = b["noop_step_us"]
+    gs = b["cosim_wall_s"]
+    lines = [f"machine: {b['machine']['cpu']}, {b['machine']['cores']} cores, Python "
+             f"{b['machine']['python']}, numpy {b['machine']['numpy']}; medians of "
+             f"{b['repeats']} runs",
+             "",
+             f"{'FMI call floor (do-nothing pythonfmu FMU)':52s} {'us':>9s}",
+             f"{'  fmi2DoStep':52s} {b['floor']['do_step_us']:9.2f}",
+             f"{'  fmi2GetReal, 3 Reals':52s} {b['floor']['get_real_us']:9.2f}",
+             f"{'  fmi2SetReal, 3 Reals':52s} {b['floor']['set_real_us']:9.2f}",
+             "",
+             f"{'controller step (27 rules)':52s} {'us':>9s} {'x floor':>9s}",
+             f"{'  T3Controller fmi2DoStep, in the 20 s run':52s} "
+             f"{b['controller_step_us']:9.1f} {b['controller_step_us'] / floor_us:9.1f}",
+             f"{'  T3Controller fmi2DoStep, replayed inputs':52s} "
+             f"{b['controller']['fmu_step_us']:9.1f} {b['controller']['fmu_step_us'] / floor_us:9.1f}",
+             f"{'  t3nwr SampledStep.step called directly, same inputs':52s} "
+             f"{b['controller']['direct_step_us']:9.1f} "
+             f"{b['controller']['direct_step_us'] / floor_us:9.1f}",
+             "",
+             f"{'the ' + format(b['stop'], 'g') + ' s case at 1 ms':52s} {'wall [s]':>9s} "
+             f"{'x ours':>9s}"]
+    names = {"gauss-seidel": "our master, Gauss-Seidel (ours)", "jacobi": "our master, Jacobi",
+             "python loop": "our master, Gauss-Seidel, its loop in Python",
+             "direct": "direct-call baseline (t3nwr's steps, no FMI)",
+             "slaves": "our FMU classes called in Python (no FMI)",
+             "reference": "reference simulation",
+             "libcosim": "libcosim engine, same FMUs"}
+    for key, wall in b["engines_wall_s"].items():
+        lines.append(f"{'  ' + names[key]:52s} {wall:9.3f} {wall / gs:9.2f}")
+    lines += [f"  master overhead (wall outside FMU calls): "
+              f"{100 * b['master_overhead_fraction']:.1f} % of the Gauss-Seidel wall",
+              f"  direct-call baseline and FMU classes equal the co-simulation to "
+              f"{b['direct_equals_cosim']:.1e} and {b['slaves_equal_cosim']:.1e}", "",
+              f"{'fuzzy sets per input (rules)':32s} {'wall [s]':>9s} {'controller us':>14s}"]
+    for n, r in b["sets"].items():
+        lines.append(f"  {n} ({int(n) ** 3}){'':24s} {r['wall_s']:9.3f} "
+                     f"{r['controller_step_us']:14.1f}")
+    lines += ["", f"{'communication steps over ' + format(b['stop'], 'g') + ' s':32s} "
+              f"{'wall [s]':>9s} {'us per step':>14s}"]
+    for n, r in b["steps"].items():
+        lines.append(f"  {int(n):<30d} {r['wall_s']:9.3f} {1e6 * r['wall_s'] / int(n):14.1f}")
+    longest = b["steps"][max(b["steps"], key=int)]
+    rss = longest["rss_mib"]
+    lines.append(f"  resident memory over the {int(max(b['steps'], key=int)):.0e}-step run: "
+                 f"{min(rss):.1f} to {max(rss):.1f} MiB ({len(rss)} samples)")
+    lines += ["", "targets"] + [f"  {line}" for line in verdicts(b)]
+    return "\n".join(lines)
+
+
+def verdicts(b):
+    gs, engines, target = b["cosim_wall_s"], b["engines_wall_s"], TARGETS
+    checks = [(f"co-simulation <= {target['cosim / direct']:g} x direct-call baseline",
+               gs / engines["direct"], gs <= target["cosim / direct"] * engines["direct"]),
+              (f"master overhead <= {100 * target['master overhead']:g} % of the wall",
+               b["master_overhead_fraction"],
+               b["master_overhead_fraction"] <= target["master overhead"]),
+              (f"controller fmi2DoStep <= {target['controller step [us]']:g} us at 27 rules",
+               b["controller_step_us"], b["controller_step_us"] <= target["controller step [us]"]),
+              (f"20 s loop < {target['20 s loop [s]']:g} s", gs,
+               gs < target["20 s loop [s]"] or b["stop"] != 20.0),
+              ("faster than libcosim", engines["libcosim"] / gs, gs < engines["libcosim"])]
+    # where every FMU does one internal RK4 step per communication step, a step costs the
+    # same: so the wall must grow with the count alone
+    per_step = [r["wall_s"] / int(n) for n, r in b["steps"].items()
+                if b["stop"] / int(n) <= PLANT_MAX_STEP]
+    checks.append(("cost linear in steps (us per step where h <= 2.5e-4 s, within 25 %)",
+                   max(per_step) / min(per_step), max(per_step) <= 1.25 * min(per_step)))
+    rss = b["steps"][max(b["steps"], key=int)]["rss_mib"]
+    checks.append(("memory flat over the longest run (growth < 5 MiB)", max(rss) - rss[0],
+                   max(rss) - rss[0] < 5.0))
+    return [f"{'met   ' if ok else 'MISSED'} {name}: {value:.3g}" for name, value, ok in checks]

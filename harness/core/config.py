@@ -1,0 +1,104 @@
+"""System files in TOML (harness/configs/paper.toml): FMUs, connections, Gauss-Seidel order,
+parameters and tracked variables, read into a System.  An .ssp path is read by
+harness/core/ssp.py instead.
+
+    order = ["controller", "plant"]
+    [fmus]
+    plant = "NWRPlant.fmu"              # a bare name: looked up in dist/
+    [[connections]]
+    from = "plant.x1"
+    to = "controller.x1"
+    [parameters.plant]
+    disturbance_scale = 2.0
+    [[tracking]]
+    error = "x1e"
+    actual = "plant.x1"
+    reference = "controller.x1d"
+    measured = "controller.e1"          # optional: the controller's own measured error
+
+Reading a file builds and checks no FMU: the command line builds the project's own FMUs
+(harness/studies/catalog.py) and an engine reports a file that is missing or not an FMU.
+"""
+from pathlib import Path
+import tomllib
+
+from harness.core import ssp
+from harness.core.errors import CosimError
+from harness.core.system import System, check_tracking, split_name
+from harness.core.tracking import Tracked
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIGS = ROOT / "harness" / "configs"
+PAPER_CONFIG = CONFIGS / "paper.toml"
+DIST = ROOT / "dist"
+TRACKING_KEYS = {"error", "actual", "reference", "measured"}
+
+
+def load_config(path=PAPER_CONFIG, dist=DIST):
+    """The System of a TOML system file, or of an .ssp package.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The system file.
+    dist : str or pathlib.Path
+        Where FMU file names without a folder are looked up (paths with a folder are relative
+        to the system file).
+
+    Raises
+    ------
+    CosimError
+        For a file that cannot be read or says something that is not a system.
+    """
+    path = Path(path)
+    if path.suffix.lower() == ".ssp":
+        return ssp.load_ssp(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise CosimError(f"cannot read config {path}: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise CosimError(f"config {path} is not valid TOML: {exc}") from None
+    if not isinstance(data.get("fmus"), dict) or not data["fmus"]:
+        raise CosimError(f"config {path}: needs a [fmus] table naming at least one FMU")
+    fmus = {name: resolve_fmu(str(file), path.parent, Path(dist))
+            for name, file in data["fmus"].items()}
+    connections = []
+    for i, item in enumerate(data.get("connections", [])):
+        role = f"config {path}, connection {i + 1}"
+        if not isinstance(item, dict) or set(item) != {"from", "to"}:
+            raise CosimError(f"{role}: needs exactly 'from' and 'to'")
+        connections.append((split_name(item["from"], role), split_name(item["to"], role)))
+    order = list(data.get("order", fmus))
+    if sorted(order) != sorted(fmus):
+        raise CosimError(f"config {path}: order {order} must list each FMU once: {list(fmus)}")
+    parameters = {}
+    for fmu, values in data.get("parameters", {}).items():
+        if not isinstance(values, dict):
+            raise CosimError(f"config {path}: [parameters.{fmu}] must be a table")
+        for var, value in values.items():
+            parameters[(fmu, var)] = float(value)
+    tracking = [tracked(item, f"config {path}, tracking {i + 1}")
+                for i, item in enumerate(data.get("tracking", []))]
+    check_tracking(tracking, fmus, f"config {path}")
+    return System(fmus, connections, order, parameters, tracking)
+
+
+def tracked(item, role):
+    """A [[tracking]] table as a Tracked."""
+    if not isinstance(item, dict) or not {"error", "actual", "reference"} <= set(item) \
+            or not set(item) <= TRACKING_KEYS:
+        raise CosimError(f"{role}: needs 'error', 'actual' and 'reference' (and optionally "
+                         "'measured'), nothing else")
+    for key in ("actual", "reference", "measured"):
+        if key in item:
+            split_name(item[key], f"{role}, {key}")
+    return Tracked(str(item["error"]), str(item["actual"]), str(item["reference"]),
+                   str(item["measured"]) if "measured" in item else None)
+
+
+def resolve_fmu(file, config_dir, dist):
+    """A bare file name is looked up in dist, a path relative to the config file."""
+    if "/" not in file and "\\" not in file:
+        return dist / file
+    return (config_dir / file).resolve()

@@ -1,0 +1,80 @@
+"""The project's own FMUs: their names, where they are built, which are controllers, and the
+systems of the studies.
+
+A system whose FMUs are the project's, looked up in dist/, gets them built there first when
+they are missing or stale (build_fmu.py).  `--controller MODEL` swaps one controller FMU of
+the project for another in a system that has exactly one.
+"""
+from pathlib import Path
+
+import build_fmu
+
+from harness.core.config import CONFIGS, DIST, PAPER_CONFIG, load_config
+from harness.core.errors import CosimError
+
+SENSOR_ACTUATOR_CONFIG = CONFIGS / "sensor_actuator.toml"
+__all__ = ["DIST", "PAPER_CONFIG", "SENSOR_ACTUATOR_CONFIG", "controllers", "fmu_path",
+           "build_project_fmus", "ensure_built", "prepared", "with_controller", "controller_instance"]
+
+
+def controllers():
+    """The model names of the project's controller FMUs (names ending in Controller)."""
+    return [model for model in build_fmu.FMUS.values() if model.endswith("Controller")]
+
+
+def fmu_path(model, dist=DIST):
+    """Where the project's FMU `model` is built."""
+    return Path(dist) / f"{model}.fmu"
+
+
+def build_project_fmus(paths, dist=DIST):
+    """Build the project's FMUs into `dist` when any of `paths` is one of them there.
+
+    Raises
+    ------
+    CosimError
+        When the build fails, with the reason.
+    """
+    dist = Path(dist)
+    own = {fmu_path(model, dist) for model in build_fmu.FMUS.values()}
+    if own & {Path(p) for p in paths}:
+        try:
+            build_fmu.build_all(dist, report_current=False)
+        except Exception as exc:    # noqa: BLE001 -- any build failure, told to the user
+            raise CosimError(f"building the FMUs into {dist} failed: {exc}") from None
+
+
+def ensure_built(dist=DIST):
+    """Build every FMU of the project into `dist` when missing or stale."""
+    build_project_fmus([fmu_path(model, dist) for model in build_fmu.FMUS.values()], dist)
+
+
+def controller_instance(system):
+    """The name of the system's one FMU instance that is a project controller; CosimError
+    when there is none or more than one."""
+    names = set(controllers())
+    found = [name for name, path in system.fmus.items() if Path(path).stem in names]
+    if len(found) != 1:
+        raise CosimError(f"--controller: the system needs exactly one controller FMU of the "
+                         f"project ({', '.join(sorted(names))}) to replace; it has "
+                         f"{len(found)}: {', '.join(found) or 'none'}")
+    return found[0]
+
+
+def with_controller(system, model, dist=DIST):
+    """The system with its controller FMU replaced by the project's controller `model`."""
+    if model not in controllers():
+        raise CosimError(f"--controller {model!r}: not one of {', '.join(controllers())}")
+    system.fmus[controller_instance(system)] = fmu_path(model, dist)
+    return system
+
+
+def prepared(config=PAPER_CONFIG, controller=None, dist=DIST):
+    """The system of a system file, with `controller` swapped in (a model name, or None),
+    the project's FMUs built, and every FMU file there."""
+    system = load_config(config, dist)
+    if controller:
+        with_controller(system, controller, dist)
+    build_project_fmus(system.fmus.values(), dist)
+    system.check_files()
+    return system

@@ -1,0 +1,29 @@
+"""The proposed controller, default parameters, on plants it was not tuned for
+(t3nwr.scenarios): RMSE and the largest |e_i| after 10 s, in the reference simulation.
+
+Command: harness/unseen_plants.py (writes DIR/unseen_plants.json).
+"""
+from t3nwr.controller import T3Controller
+from t3nwr.scenarios import unseen_plants
+from t3nwr.simulate import simulate
+
+from harness.studies.metrics import result_summary
+
+
+# The same cases as parameters of the plant FMU (NWRPlant.fmu), for the FMU engines
+FMU_SETTINGS = {
+    "linear coefficient -1.3": {("plant", "f_linear"): -1.3},
+    "linear coefficient -0.7": {("plant", "f_linear"): -0.7},
+    "disturbance x2": {("plant", "disturbance_scale"): 2.0},
+    "disturbance x-2": {("plant", "disturbance_scale"): -2.0},
+    "6 sin(0.6 t)": {("plant", "disturbance_scale"): 0.0, ("plant", "sine_amplitude"): 6.0,
+                     ("plant", "sine_frequency"): 0.6},
+    "unmodelled 0.5 sin(x1+x2) tanh(x3/10)": {("plant", "unmodelled_amplitude"): 0.5},
+    "x0 one above": {("plant", f"x{i}_start"): v for i, v in ((1, 3.5), (2, 1.5), (3, 1.5))},
+    "x0 one below": {("plant", f"x{i}_start"): v for i, v in ((1, 1.5), (2, -0.5), (3, -0.5))},
+}
+
+
+def run_case(name):
+    plant, x0 = unseen_plants()[name]
+    return name, result_summary(simulate(T3Controller(), plant, x0=x0, stop=20.0, step=1e-3))
