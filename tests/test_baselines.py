@@ -46,8 +46,8 @@ def test_baseline_tracks_under_an_independent_master(dist, model, ordering, stop
 def test_in_process_loop_is_the_fmu_loop(dist):
     """One piece of mathematics: simulate_sampled is the FMU loop under controller-first
     Gauss-Seidel, step for step."""
-    from harness.config import load_config
-    from harness.master import simulate_system
+    from harness.core.config import load_config
+    from harness.engines.master import simulate_system
 
     system = load_config(dist=dist)
     system.fmus["controller"] = dist / "SMCController.fmu"

@@ -31,5 +31,5 @@ def test_quick_bench_writes_every_figure(tmp_path):
     assert all(r["controller_step_us"] > 0 for r in b["sets"].values())
     assert len(b["steps"]["10000"]["rss_mib"]) >= 10
     assert b["controller"]["direct_step_us"] > 0 and b["floor"]["get_real_us"] > 0
-    for line in ("FMI call floor", "direct-call baseline", "targets (issue 7)"):
+    for line in ("FMI call floor", "direct-call baseline", "targets"):
         assert line in r.stdout

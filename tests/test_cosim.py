@@ -3,9 +3,10 @@ against the in-process reference simulation of the same mathematics."""
 import numpy as np
 import pytest
 
-from harness.config import PAPER_CONFIG, load_config
-from harness.convergence import STEPS, measure, observed_order
-from harness.master import MASTERS, simulate_system
+from harness.core.config import PAPER_CONFIG, load_config
+from harness.studies.convergence import STEPS, measure, observed_order
+from harness.core.master import MASTERS
+from harness.engines.master import simulate_system
 from t3nwr.simulate import PAPER_TABLE2, simulate
 
 PAPER = dict(zip(("x1e", "x2e", "x3e"), PAPER_TABLE2["proposed"][:3]))

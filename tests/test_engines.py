@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_child
-from harness import ssp
-from harness.master import CosimError
+from harness.core import ssp
+from harness.core.errors import CosimError
 
 H = 1e-3
 STATES = [f"plant.x{i}" for i in (1, 2, 3)] + [f"controller.x{i}d" for i in (1, 2, 3)]

@@ -23,7 +23,7 @@ import pytest
 
 import build_fmu
 from conftest import ROOT, run_child
-from harness import ecos_engine
+from harness.engines import ecos as ecos_engine
 
 # A tiny stock pythonfmu FMU: which Python runs it, and a counter.
 PROBE = textwrap.dedent('''

@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from conftest import run_child
-from harness.config import load_config
-from harness.master import simulate_system
-from harness.robustness import CONFIG, true_errors
+from harness.core.config import load_config
+from harness.engines.master import simulate_system
+from harness.core.tracking import true_errors
+from harness.studies.robustness import CONFIG
 from t3nwr.simulate import simulate
 
 
@@ -23,13 +24,13 @@ def test_sensor_and_actuator_do_what_their_parameters_say(dist):
     assert r["wrong_type"]["step"] == 0 and "not of type Real" in r["wrong_type"]["logs"][0]
 
 
-def true_late_max(t, cols, t_from=10.0):
-    return float(np.abs(true_errors(cols)[t >= t_from]).max())
-
-
 @pytest.fixture(scope="module")
 def system(dist):
     return load_config(CONFIG, dist)
+
+
+def true_late_max(system, t, cols, t_from=10.0):
+    return float(np.abs(true_errors(cols, system.tracking)[t >= t_from]).max())
 
 
 def test_noise_and_saturation_keep_the_bound(system):
@@ -39,18 +40,18 @@ def test_noise_and_saturation_keep_the_bound(system):
     settings = {("sensor", "noise_std"): 0.01, ("actuator", "u1_limit"): 2.5 * peak[0],
                 ("actuator", "u2_limit"): 2.5 * peak[1]}
     t, cols, _ = simulate_system(system, "gauss-seidel", 20.0, 1e-3, settings)
-    assert true_late_max(t, cols) < 0.1
+    assert true_late_max(system, t, cols) < 0.1
     assert np.abs(cols["actuator.u2"]).max() <= 2.5 * peak[1]
 
 
 def test_without_the_measurement_filter_noise_breaks_the_bound(system):
     settings = {("sensor", "noise_std"): 0.01, ("controller", "measurement_filter_rate"): 0.0}
     t, cols, _ = simulate_system(system, "gauss-seidel", 12.0, 1e-3, settings)
-    assert true_late_max(t, cols) > 0.1
+    assert true_late_max(system, t, cols) > 0.1
 
 
 def test_a_sensor_delay_costs_about_x3d_rate_times_the_delay(system):
     t, cols, _ = simulate_system(system, "gauss-seidel", 12.0, 1e-3, {("sensor", "delay"): 1e-3})
     late = t >= 10.0
     x3d_rate = np.abs(np.gradient(cols["controller.x3d"], t))[late].max()
-    assert true_late_max(t, cols) == pytest.approx(x3d_rate * 1e-3, rel=0.2)
+    assert true_late_max(system, t, cols) == pytest.approx(x3d_rate * 1e-3, rel=0.2)

@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness import stepping
-from harness.config import PAPER_CONFIG, load_config
-from harness.master import MASTERS, CosimError, Master
+from harness.core import stepping
+from harness.core.config import PAPER_CONFIG, load_config
+from harness.core.errors import CosimError
+from harness.core.master import MASTERS, Master
 
 SENSOR_ACTUATOR = Path(PAPER_CONFIG).with_name("sensor_actuator.toml")
 

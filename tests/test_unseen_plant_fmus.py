@@ -3,10 +3,10 @@ parameters of NWRPlant.fmu), co-simulated for the whole 20 s with the controller
 import numpy as np
 import pytest
 
-from harness.config import PAPER_CONFIG, load_config
-from harness.master import simulate_system
-from harness.reference_engine import build
-from harness.unseen_plants import FMU_SETTINGS
+from harness.core.config import PAPER_CONFIG, load_config
+from harness.engines.master import simulate_system
+from harness.engines.reference import build
+from harness.studies.unseen_plants import FMU_SETTINGS
 from t3nwr.scenarios import unseen_plants
 
 

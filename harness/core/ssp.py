@@ -145,11 +145,12 @@ def add_tracking(ssd_system, tracking):
     """The tracked variables as an annotation of the system (other tools keep or ignore it)."""
     annotation = ET.SubElement(ET.SubElement(ssd_system, q("ssd:Annotations")),
                                q("ssc:Annotation"), {"type": TRACKING_ANNOTATION})
+    listing = ET.SubElement(annotation, q("t3:Tracking"))     # an annotation holds one element
     for t in tracking:
         attributes = {"error": t.error, "actual": t.actual, "reference": t.reference}
         if t.measured:
             attributes["measured"] = t.measured
-        ET.SubElement(annotation, q("t3:Tracked"), attributes)
+        ET.SubElement(listing, q("t3:Tracked"), attributes)
 
 
 def read_tracking(system_node, where):
@@ -158,7 +159,7 @@ def read_tracking(system_node, where):
     for annotation in system_node.iterfind("ssd:Annotations/ssc:Annotation", NS):
         if annotation.get("type") != TRACKING_ANNOTATION:
             continue
-        for node in annotation.iterfind("t3:Tracked", NS):
+        for node in annotation.iterfind("t3:Tracking/t3:Tracked", NS):
             names = [node.get(key) for key in ("error", "actual", "reference")]
             if not all(names):
                 raise CosimError(f"{where}: a tracked variable needs error, actual and "
