@@ -366,7 +366,8 @@ def table(b):
              f"{'  T3Controller fmi2DoStep, in the 20 s run':52s} "
              f"{b['controller_step_us']:9.1f} {b['controller_step_us'] / floor_us:9.1f}",
              f"{'  T3Controller fmi2DoStep, replayed inputs':52s} "
-             f"{b['controller']['fmu_step_us']:9.1f} {b['controller']['fmu_step_us'] / floor_us:9.1f}",
+             f"{b['controller']['fmu_step_us']:9.1f} "
+             f"{b['controller']['fmu_step_us'] / floor_us:9.1f}",
              f"{'  t3nwr SampledStep.step called directly, same inputs':52s} "
              f"{b['controller']['direct_step_us']:9.1f} "
              f"{b['controller']['direct_step_us'] / floor_us:9.1f}",

@@ -23,7 +23,7 @@ from harness.core.errors import CosimError
 from harness.core.experiment import steps_for
 from harness.core.fmu import FmuInstance
 from harness.core.stepping import CHUNK, STEP, NativeLoop, Recording, library as stepping_library
-from harness.core.wiring import wire
+from harness.core.wiring import connect
 
 MASTERS = ("gauss-seidel", "jacobi")
 
@@ -56,7 +56,7 @@ class Master:
         try:
             for name, path in system.fmus.items():
                 self.fmus[name] = FmuInstance(name, path, self.log, echo)
-            self.wiring = wire(self.fmus, system.connections)
+            self.wiring = connect(self.fmus, system.connections)
         except Exception:
             self.free()
             raise

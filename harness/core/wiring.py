@@ -1,7 +1,7 @@
 """Connections between FMU instances: checked, grouped by source and destination, ordered so
 that values pass through direct feedthrough within one communication step.
 
-`wire(fmus, connections)` checks every connection (names, causality, type, one driver per
+`connect(fmus, connections)` checks every connection (names, causality, type, one driver per
 input) and returns a `Wiring`: the same `Wire` objects once in propagation order (a
 connection whose source output depends directly on an input comes after the connection that
 drives that input) and once by destination (what Gauss-Seidel sets before an FMU steps).
@@ -91,7 +91,7 @@ class Wiring:
             wire.prepare(fmus[name])
 
 
-def wire(fmus, connections):
+def connect(fmus, connections):
     """Check and group `connections` ([((src, output), (dst, input)), ...]) between `fmus`
     ({name: FmuInstance}); returns a Wiring.  Raises CosimError naming a bad connection."""
     driven, links = {}, []

@@ -339,7 +339,8 @@ class EcosEngine:
 def failure_text(name, t, status, message):
     if status == "no instance":
         return f"{name}: the FMU did not load: {message}"
-    return f"{name}: fmi2DoStep(t = {t:.6g} s) returned {status}" + (f": {message}" if message else "")
+    said = f": {message}" if message else ""
+    return f"{name}: fmi2DoStep(t = {t:.6g} s) returned {status}{said}"
 
 
 def die_with_parent():

@@ -14,7 +14,7 @@ masters.
 
 Coupling (libcosim's fixed_step_algorithm): at every communication point every FMU steps
 from t with the inputs that hold the outputs of t (on a thread pool; one worker thread, see
-harness/ssp.py), then every connection is transferred once.  That is a Jacobi scheme with no
+harness/core/ssp.py), then every connection is transferred once.  That is a Jacobi scheme with no
 further delay: the plant steps with u(t), the controller with x(t), as under our
 `--master jacobi`, whose trajectories it repeats to rounding (it passes doStep a time made
 from integer nanoseconds).  Before the first step it transfers every connection in

@@ -13,8 +13,6 @@ from harness.core.config import CONFIGS, DIST, PAPER_CONFIG, load_config
 from harness.core.errors import CosimError
 
 SENSOR_ACTUATOR_CONFIG = CONFIGS / "sensor_actuator.toml"
-__all__ = ["DIST", "PAPER_CONFIG", "SENSOR_ACTUATOR_CONFIG", "controllers", "fmu_path",
-           "build_project_fmus", "ensure_built", "prepared", "with_controller", "controller_instance"]
 
 
 def controllers():

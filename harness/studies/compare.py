@@ -3,10 +3,10 @@ on the paper's scenario, same master and step, and the same table on harder case
 harness/compare.py).
 
 RMSE is of the true tracking errors (plant state minus reference) over every communication
-point (20 s at 1 ms).  Execution time is measured the same way for every controller: the paper case is
-run R times (default 3), one run at a time, each in a fresh process, and the table gives the
-median wall time of the stepping loop and the median over runs of the controller FMU's mean
-fmi2DoStep time.  The harder cases run two at a time and are not timed.
+point (20 s at 1 ms).  Execution time is measured the same way for every controller: the
+paper case is run R times (default 3), one run at a time, each in a fresh process, and the
+table gives the median wall time of the stepping loop and the median over runs of the
+controller FMU's mean fmi2DoStep time.  The harder cases run two at a time and are not timed.
 """
 import csv
 import json
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from t3nwr.paper import TABLE2
 
-from harness.studies.runs import BOUND, pool, run_case
+from harness.studies.runs import pool, run_case
 
 PAPER_ROW = {"T3Controller": "proposed", "T3FLCController": "T3-FLC [40]",
              "SMCController": "SMC [7]", "MPCController": "predictive [39]"}
@@ -121,7 +121,8 @@ def write(rows, cases, out, master, stop, repeats):
     out.mkdir(parents=True, exist_ok=True)
     summary = {"master": master, "step": 1e-3, "stop": stop, "repeats": repeats,
                "machine": {"processor": platform.processor() or platform.machine(),
-                           "python": platform.python_version(), "cpus": multiprocessing.cpu_count()},
+                           "python": platform.python_version(),
+                           "cpus": multiprocessing.cpu_count()},
                "paper": [{k: v for k, v in r.items() if k != "trajectory"} for r in rows],
                "cases": cases}
     (out / "compare.json").write_text(json.dumps(summary, indent=2) + "\n")

@@ -16,7 +16,8 @@ def read_results(path):
     """The columns of a results.csv by name, as arrays."""
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
-    header, body = rows[0], np.array(rows[1:], float) if len(rows) > 1 else np.empty((0, len(rows[0])))
+    header = rows[0]
+    body = np.array(rows[1:], float) if len(rows) > 1 else np.empty((0, len(header)))
     return {name: body[:, i] for i, name in enumerate(header)}
 
 

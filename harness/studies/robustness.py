@@ -97,7 +97,8 @@ def table(rows):
              "| peak u1 | peak u2 | tracks |", "|" + " --- |" * 10]
     for r in rows:
         if r["ended"] != "completed":
-            lines.append(f"| {r['controller']} | {r['condition']} | | | | | | | | no: {r['ended']} |")
+            lines.append(f"| {r['controller']} | {r['condition']} |" + " |" * 7
+                         + f" no: {r['ended']} |")
             continue
         rm = r["rmse"]
         delay = f"{r['delay_times_x3d_rate']:.3g}" if r["delay_times_x3d_rate"] else ""
