@@ -11,6 +11,7 @@ from harness.studies.report import run_table
 
 
 def main(argv=None):
+    """Run the ablations and print their table; returns the exit code."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out", help="output folder (default out/)")
     args = ap.parse_args(argv)

@@ -15,6 +15,7 @@ from harness.core.process import run_and_exit
 
 
 def main(argv=None):
+    """Measure, print the table, write DIR/bench.json; returns the exit code."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench", help="output folder (default out/bench)")
     ap.add_argument("--repeats", type=int, default=3, help="runs per figure (default 3)")

@@ -19,6 +19,7 @@ from harness.studies.catalog import controllers, ensure_built
 
 
 def main(argv=None):
+    """Run the comparison, print its tables, write its files; returns the exit code."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out", help="output folder (default out/)")
     ap.add_argument("--master", choices=MASTERS, default="gauss-seidel")

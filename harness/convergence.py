@@ -14,6 +14,7 @@ from harness.studies.convergence import STEPS, measure, observed_order
 
 
 def main(argv=None):
+    """Measure the convergence and print its table and orders; returns the exit code."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop", type=float, default=3.0, help="stop time [s] (default 3)")
     args = ap.parse_args(argv)

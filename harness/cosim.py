@@ -135,12 +135,14 @@ def run(args, settings, info):
 
 
 def interrupted_at(writer):
+    """How a run that Ctrl-C stopped ended, as metrics.json says it."""
     if writer.last_time is None:
         return "interrupted (Ctrl-C) before the first row"
     return f"interrupted (Ctrl-C) at t = {writer.last_time:.6g} s"
 
 
 def parser():
+    """The command line's options."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--engine", choices=ENGINES, default="fmpy",
                     help="fmpy: the FMUs under our master (default); libcosim: the FMUs under "
@@ -171,6 +173,7 @@ def parser():
 
 
 def main(argv=None):
+    """Run the command; returns the exit code (1 when the run did not complete)."""
     ap = parser()
     args = ap.parse_args(argv)
     try:

@@ -11,6 +11,7 @@ from harness.studies import robustness
 
 
 def main(argv=None):
+    """Run the grid, print its table, write its files; returns the exit code."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out", help="output folder (default out/)")
     ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")

@@ -12,6 +12,7 @@ from harness.studies import tune
 
 
 def main(argv=None):
+    """Run the grid search, print it, write DIR/tuning.json; 1 when a default is not the best."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out", help="output folder (default out/)")
     ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")

@@ -49,6 +49,7 @@ TARGETS = {"cosim / direct": 1.25, "master overhead": 0.10, "controller step [us
 
 
 def machine():
+    """What the figures were measured on: CPU, cores, Python, numpy."""
     cpu = next((line.split(":", 1)[1].strip() for line in
                 Path("/proc/cpuinfo").read_text().splitlines()
                 if line.startswith("model name")), platform.processor())
@@ -68,12 +69,14 @@ def medians(results):
 
 # --- 1. the floor ----------------------------------------------------------------------------
 def build_noop(folder):
+    """The do-nothing FMU, built by pythonfmu into `folder`."""
     from pythonfmu import FmuBuilder
 
     return FmuBuilder.build_FMU(NOOP_SCRIPT, dest=folder)
 
 
 def initialised(name, path):
+    """An instance of an FMU, through initialisation, with no parameter set."""
     fmu = FmuInstance(name, path, [], echo=None)
     for call in ("setupExperiment", "enterInitializationMode", "exitInitializationMode"):
         fmu.call(f"fmi2{call[0].upper()}{call[1:]}", getattr(fmu.slave, call))
@@ -265,6 +268,7 @@ def libcosim_wall(stop, step):
 
 # --- 4. growth -------------------------------------------------------------------------------
 def resident_mib():
+    """This process's resident memory [MiB]."""
     pages = int(Path("/proc/self/statm").read_text().split()[1])
     return pages * os.sysconf("SC_PAGE_SIZE") / 2 ** 20
 
@@ -283,6 +287,7 @@ def memory_run(stop, step):
 
 
 def growth(stop, step_counts, sets, repeats):
+    """The cost against the fuzzy sets per input and against the number of steps."""
     by_sets = {}
     for n_sets in sets:
         settings = {("controller", "fuzzy_sets_per_input"): float(n_sets)}
@@ -351,6 +356,7 @@ def measure(repeats=3, quick=False):
 
 
 def table(b):
+    """The benchmark's figures as the text it prints."""
     floor_us = b["noop_step_us"]
     gs = b["cosim_wall_s"]
     lines = [f"machine: {b['machine']['cpu']}, {b['machine']['cores']} cores, Python "
@@ -403,6 +409,7 @@ def table(b):
 
 
 def verdicts(b):
+    """Each target, met or missed, with its figure."""
     gs, engines, target = b["cosim_wall_s"], b["engines_wall_s"], TARGETS
     checks = [(f"co-simulation <= {target['cosim / direct']:g} x direct-call baseline",
                gs / engines["direct"], gs <= target["cosim / direct"] * engines["direct"]),

@@ -5,6 +5,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Real
 
 
 class Noop(Fmi2Slave):
+    """Three Real inputs, three Real outputs, nothing computed."""
     description = "does nothing: the cost floor of FMI calls into a pythonfmu FMU"
 
     def __init__(self, **kwargs):
@@ -17,4 +18,5 @@ class Noop(Fmi2Slave):
             self.register_variable(Real(name, causality=Fmi2Causality.output))
 
     def do_step(self, current_time, step_size):
+        """Return at once: what is left is the cost of the call."""
         return True

@@ -212,6 +212,7 @@ class Master:
         return last
 
     def free(self):
+        """Free every FMU instance (their libraries stay loaded)."""
         for fmu in self.fmus.values():
             fmu.free()
         self.fmus = {}

@@ -186,6 +186,7 @@ def check_connections(system, descriptions):
 
 
 def add_connector(parent, variable):
+    """An ssd:Connector for an FMU variable, with its type and unit."""
     connector = ET.SubElement(parent, q("ssd:Connector"), {
         "name": variable.name, "kind": variable.causality})
     if variable.description:
@@ -335,6 +336,7 @@ def load_ssp(path, cache=None):
 
 
 def local_name(tag):
+    """'{namespace}Name' -> 'Name'."""
     return tag.rpartition("}")[2]
 
 
@@ -395,6 +397,7 @@ def file_digest(path):
 
 
 def existing(path, where):
+    """`path`, or CosimError when it is not a file."""
     if not path.is_file():
         raise CosimError(f"{where}: FMU file not found: {path}")
     return path
@@ -464,6 +467,7 @@ def parameter_value(parameter, where):
 
 
 def read_connection(node, connectors, where):
+    """((start element, connector), (end element, connector)) of an ssd:Connection, checked."""
     start, end = node.get("startElement"), node.get("endElement")
     role = (f"{where}: connection {start}.{node.get('startConnector')} -> "
             f"{end}.{node.get('endConnector')}")

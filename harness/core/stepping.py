@@ -1,4 +1,5 @@
-"""The master's stepping loop in C (harness/core/native/stepping.c), for the iterations that repeat.
+"""The master's stepping loop in C (harness/core/native/stepping.c), for the iterations that
+repeat.
 
 With fixed wiring every iteration of Master.run makes the same FMI calls: the same functions
 on the same instances with the same value-reference arrays and value buffers, only the time of
@@ -6,9 +7,9 @@ each fmi2DoStep advancing.  The master records the calls of two iterations (`Rec
 they are the same, `NativeLoop` repeats them in C, a chunk of iterations at a time, and the
 master passes each chunk's rows on as its own loop would.  A loop that does more than FMI
 calls is not repeated: a connection whose source outputs are not side by side in the row
-copies them in Python (Wire.transfer), and keeps the master in its Python loop.  That leaves out what the Python
-loop costs around each call (harness/bench.py measures it): the results are the same to the
-bit (tests/test_stepping.py).
+copies them in Python (Wire.transfer), and keeps the master in its Python loop.  What the C
+loop leaves out is the Python loop's cost around each call (harness/bench.py measures it);
+the results are the same to the bit (tests/core/test_stepping.py).
 
 The library is compiled with cc on first use into dist/native/; without a compiler, or with
 T3NWR_NATIVE_LOOP=0 in the environment, the master runs its Python loop.
@@ -31,6 +32,7 @@ CHUNK = 128                       # iterations per run_iterations (rows passed o
 
 
 class Call(ctypes.Structure):
+    """One FMI call of a recorded iteration, as stepping.c's struct call."""
     _fields_ = [("kind", c_int), ("function", c_void_p), ("component", c_void_p),
                 ("vr", c_void_p), ("n", c_size_t), ("values", c_void_p), ("seconds", c_double)]
 

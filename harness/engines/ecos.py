@@ -73,6 +73,7 @@ def ecos_program():
 
 
 def ecospy_version():
+    """The installed ecospy's version."""
     from importlib.metadata import version
 
     return version("ecospy")
@@ -137,6 +138,7 @@ class CsvTail:
         self.folder, self.file, self.header, self.partial = Path(folder), None, None, ""
 
     def rows(self):
+        """The whole lines written since the last call."""
         if self.file is None:
             found = sorted(self.folder.glob("*.csv"))
             if not found:
@@ -156,6 +158,7 @@ class CsvTail:
         return out
 
     def close(self):
+        """Close the CSV file."""
         if self.file is not None:
             self.file.close()
 
@@ -173,9 +176,11 @@ class LogWatch:
         self.started = self.finished = self.last_stamp = None
 
     def component(self, instance):
+        """The SSP component of an ecos instance name (an FMU path)."""
         return self.components.get(Path(instance).name, instance)
 
     def read(self):
+        """Scan the log's whole lines written since the last call."""
         with open(self.path, encoding="utf-8", errors="replace") as log:
             log.seek(self.offset)
             text = log.read()
@@ -185,6 +190,7 @@ class LogWatch:
             self.scan(line)
 
     def scan(self, line):
+        """Take what one log line says: a stamp, an FMU message, a load error, a step status."""
         stamp = STAMP.match(line)
         if stamp:
             when = datetime.strptime(stamp.group(1), "%Y-%m-%d %H:%M:%S.%f").timestamp()
@@ -208,11 +214,13 @@ class LogWatch:
             self.fail(name, float(status.group(2)), status.group(3), self.messages.get(name))
 
     def fail(self, name, t, status, message):
+        """Note a failed step, if it is of the first failed instant."""
         if not self.failures or (t == self.failures[0][1] and
                                  name not in [f[0] for f in self.failures]):
             self.failures.append((name, t, status, message))
 
     def wall_s(self):
+        """The stepping loop's wall time as ecos's log stamps it, or None."""
         end = self.finished or self.last_stamp
         return end - self.started if self.started is not None and end is not None else None
 
@@ -337,6 +345,7 @@ class EcosEngine:
 
 
 def failure_text(name, t, status, message):
+    """A failed step of ecos's log, as the user reads it."""
     if status == "no instance":
         return f"{name}: the FMU did not load: {message}"
     said = f": {message}" if message else ""

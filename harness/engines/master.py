@@ -62,10 +62,12 @@ class MasterEngine:
 
     @property
     def wall_s(self):
+        """The stepping loop's wall time of the last run [s]."""
         return self.master.wall_s
 
     @property
     def interrupted(self):
+        """Whether the last run stopped because should_stop said so."""
         return self.master.interrupted
 
     @property
@@ -74,6 +76,7 @@ class MasterEngine:
         return self.master.fmus
 
     def free(self):
+        """Free the FMU instances."""
         self.master.free()
 
 

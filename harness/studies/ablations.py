@@ -20,6 +20,7 @@ VARIANTS = {
 
 
 def run_case(name):
+    """(name, summary) of one variant, in the reference simulation."""
     overrides, prior = VARIANTS[name]
     r = simulate(T3Controller(ControllerParams(**overrides), f_prior=prior), stop=20.0, step=1e-3)
     return name, result_summary(r)

@@ -53,6 +53,7 @@ def run_paper(names, stop, master, repeats):
 
 
 def run_cases(names, stop, master):
+    """The harder cases of every controller, two at a time."""
     jobs = [(name, case, settings, stop, master, False)
             for case, settings in CASES.items() for name in names]
     with pool(2) as two:
@@ -60,10 +61,12 @@ def run_cases(names, stop, master):
 
 
 def fmt(row, key):
+    """An RMSE of a row as the tables print it."""
     return f"{row['rmse'][key]:.4f}" if row["ended"] == "completed" else "-"
 
 
 def paper_table(rows):
+    """The paper case's rows beside Table 2, as a Markdown table."""
     lines = ["| controller | x1e | x2e | x3e | wall s (median) | controller step us | "
              "max abs e after 10 s | paper: x1e | x2e | x3e | execution time s |",
              "|" + " --- |" * 11]
@@ -79,6 +82,7 @@ def paper_table(rows):
 
 
 def cases_table(rows):
+    """The harder cases' rows as a Markdown table."""
     lines = ["| case | controller | x1e | x2e | x3e | max abs e after 10 s | tracks (< 0.2) |",
              "|" + " --- |" * 7]
     for r in rows:
@@ -92,6 +96,7 @@ def cases_table(rows):
 
 
 def plot(rows, path):
+    """The error trajectories of every controller on shared axes, as a PNG."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -25,6 +25,7 @@ BOUND = 0.1
 
 
 def both(name, value):
+    """The same actuator setting on both channels."""
     return {("actuator", f"u1_{name}"): value, ("actuator", f"u2_{name}"): value}
 
 
@@ -93,6 +94,7 @@ def run_grid(stop=20.0):
 
 
 def table(rows):
+    """The grid's rows as a Markdown table."""
     lines = ["| controller | condition | x1e | x2e | x3e | max abs e after 10 s | x3d' x delay "
              "| peak u1 | peak u2 | tracks |", "|" + " --- |" * 10]
     for r in rows:
@@ -110,6 +112,7 @@ def table(rows):
 
 
 def plot(rows, path):
+    """The late error of every controller and condition as bars, as a PNG."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

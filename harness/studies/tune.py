@@ -32,6 +32,7 @@ FIRST_CUT = {
 
 
 def grid(controller):
+    """The 3 x 3 candidate gains of a controller."""
     names, centres = zip(*FIRST_CUT[controller][1].items())
     for factors in itertools.product(SPREAD, repeat=len(names)):
         yield {name: round(c * f, 12) for name, c, f in zip(names, centres, factors)}
@@ -45,11 +46,13 @@ def objective(row):
 
 
 def defaults(controller):
+    """The controller's default values of its two searched gains."""
     params = {f.name: f.default for f in fields(FIRST_CUT[controller][0])}
     return {name: params[name] for name in FIRST_CUT[controller][1]}
 
 
 def tune(stop=20.0):
+    """Every controller's grid, run two at a time: its runs, its best, its defaults."""
     ensure_built()
     jobs, candidates = [], []
     for controller in FIRST_CUT:
@@ -76,6 +79,7 @@ def tune(stop=20.0):
 
 
 def report(summary):
+    """The search's runs and verdicts as text."""
     lines = ["| controller | gains | RMSE x1e, x2e, x3e | max abs e after 10 s | objective |",
              "|" + " --- |" * 5]
     for controller, s in summary.items():

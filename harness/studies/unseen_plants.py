@@ -25,5 +25,6 @@ FMU_SETTINGS = {
 
 
 def run_case(name):
+    """(name, summary) of one unseen plant, in the reference simulation."""
     plant, x0 = unseen_plants()[name]
     return name, result_summary(simulate(T3Controller(), plant, x0=x0, stop=20.0, step=1e-3))
