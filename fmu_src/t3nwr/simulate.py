@@ -1,5 +1,12 @@
-"""Reference simulation: plant and controller integrated together in one process by
-fixed-step RK4 (default h = 1e-3 s), with the plant state fed to the controller continuously."""
+"""Reference simulation: plant and controller integrated together in one process.
+
+`simulate` integrates the proposed controller (`t3nwr.controller.T3Controller`) and the
+plant of eq. 53 as one ODE by fixed-step RK4 (default h = 1e-3 s), with the plant state fed
+to the controller continuously: the numbers every co-simulation is compared with.
+`simulate_sampled` runs a sampled-data baseline (`t3nwr.baselines`, `t3nwr.mpc`) in the loop
+of the FMUs under controller-first Gauss-Seidel.  The scenario's constants are those of
+`t3nwr.paper`.
+"""
 from dataclasses import dataclass
 import math
 import time
@@ -9,19 +16,32 @@ import numpy as np
 from .controller import T3Controller
 from .integrate import rk4_over, rk4_step
 from .model import Plant
+from .paper import PLANT_X0, REFERENCE_X0, STEP, STOP, TABLE2
 
-PAPER_X0 = (2.5, 0.5, 0.5)
-# Table 2 of the paper: RMSE of x1e, x2e, x3e and execution time
-PAPER_TABLE2 = {
-    "predictive [39]": (1.0154, 0.2307, 0.5674, 0.1201),
-    "T3-FLC [40]": (0.6974, 0.1570, 0.7954, 0.1221),
-    "SMC [7]": (0.8064, 0.3145, 0.7874, 0.1101),
-    "proposed": (0.5014, 0.0871, 0.4871, 0.1220),
-}
+# The names from before t3nwr.paper, kept while harness/ still imports them from here.
+PAPER_X0 = PLANT_X0
+PAPER_TABLE2 = TABLE2
 
 
 @dataclass
 class Result:
+    """The record of one run.
+
+    Parameters
+    ----------
+    time : numpy.ndarray
+        The communication points [s], from 0 to the last one reached.
+    columns : dict
+        Name -> numpy.ndarray of one value per communication point; the tracking errors are
+        ``"e1"``, ``"e2"``, ``"e3"``.
+    wall_s : float
+        Wall-clock time of the integration [s], without the time spent in a caller's
+        ``on_row``.
+    ok : bool
+        False when the run diverged before its end.
+    message : str
+        ``"completed"``, or where and why the run stopped.
+    """
     time: np.ndarray
     columns: dict            # name -> array, one value per communication point
     wall_s: float
@@ -29,27 +49,78 @@ class Result:
     message: str = ""
 
     def rmse(self):
+        """Root-mean-square tracking errors over all communication points (Table 2).
+
+        Returns
+        -------
+        dict
+            ``{"x1e": ..., "x2e": ..., "x3e": ...}``: the RMSE of e1, e2, e3 (an overflow
+            gives inf, not an error).
+        """
         with np.errstate(over="ignore"):
             return {f"x{i}e": float(np.sqrt(np.mean(self.columns[f"e{i}"] ** 2)))
                     for i in (1, 2, 3)}
 
     def max_abs_error(self, t_from=10.0):
-        """Largest |e_i| over i = 1..3 from t_from on (NaN if the run ended before)."""
+        """Largest tracking error after the transient.
+
+        Parameters
+        ----------
+        t_from : float
+            Start of the window [s]; the communication points at or after it count.
+
+        Returns
+        -------
+        float
+            max |e_i| over i = 1, 2, 3 and the window, or NaN when the run failed or ended
+            before t_from.
+        """
         late = self.time >= t_from
         if not self.ok or not late.any():
             return float("nan")
         return max(float(np.max(np.abs(self.columns[f"e{i}"][late]))) for i in (1, 2, 3))
 
 
+# The columns of simulate's Result: the plant state, then the controller's outputs.
 COLUMNS = ("x1", "x2", "x3") + T3Controller.OUTPUTS
 
 
-def simulate(controller=None, plant=None, x0=PAPER_X0, init=None, stop=20.0, step=1e-3,
+def simulate(controller=None, plant=None, x0=PLANT_X0, init=None, stop=STOP, step=STEP,
              on_row=None):
-    """Run the closed loop; returns a Result with plant states, controller outputs, errors.
+    """Run the proposed controller and the plant in closed loop, as one ODE.
 
-    on_row(t, values) is called at every communication point with the values of COLUMNS, so a
-    caller can stream results to disk while the run goes on.
+    The state [x, z] of plant (eq. 53) and controller is integrated by RK4 with a fixed step;
+    the controller sees the plant state at every stage (continuous coupling).  A
+    floating-point overflow or invalid operation ends the run, with ``ok`` False.
+
+    Parameters
+    ----------
+    controller : T3Controller, optional
+        The control law (default: ``T3Controller()``, the paper's).
+    plant : Plant, optional
+        The plant (default: ``Plant()``, eq. 53).
+    x0 : sequence of float
+        Plant state x(0) (default ``t3nwr.paper.PLANT_X0``).
+    init : InitialState, optional
+        The controller's initial values (default: those of section 5 and
+        ``t3nwr.paper.REFERENCE_X0``).
+    stop : float
+        End time [s]; must be a whole number of steps.
+    step : float
+        RK4 step and communication step [s].
+    on_row : callable, optional
+        ``on_row(t, values)`` at every communication point with the values of `COLUMNS`, so
+        that a caller can stream results while the run goes on.
+
+    Returns
+    -------
+    Result
+        The plant states and controller outputs (`COLUMNS`) at every communication point.
+
+    Raises
+    ------
+    ValueError
+        If `stop` is not a whole number of steps.
     """
     ctrl = controller or T3Controller()
     plant = plant or Plant()
@@ -77,7 +148,7 @@ def simulate(controller=None, plant=None, x0=PAPER_X0, init=None, stop=20.0, ste
             io_s[0] += time.perf_counter() - t_out
 
     ok, message, last = True, "completed", n
-    io_s = [0.0]       # time spent in on_row, kept out of wall_s (INTERFACE.md)
+    io_s = [0.0]       # time spent in on_row, kept out of wall_s (docs/interface.md)
     start = time.perf_counter()
     record(0, 0.0, y)
     with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
@@ -95,13 +166,36 @@ def simulate(controller=None, plant=None, x0=PAPER_X0, init=None, stop=20.0, ste
     return Result(times[: last + 1], cols, wall, ok, message)
 
 
-def simulate_sampled(law, plant=None, x0=PAPER_X0, xd0=(2.0, 0.0, 0.0), stop=20.0, step=1e-3,
+def simulate_sampled(law, plant=None, x0=PLANT_X0, xd0=REFERENCE_X0, stop=STOP, step=STEP,
                      plant_step=2.5e-4):
-    """A sampled-data baseline (baselines.py, mpc.py) in the loop of the FMUs under
-    controller-first Gauss-Seidel: at each t_k the law samples e_k = x(t_k) - xd(t_k),
-    computes u_k, integrates its states over the step with e_k and u_k held, and the plant
-    is integrated over the step with u_k held (RK4 substeps of at most plant_step).
-    Returns a Result with the plant state, xd, u and e at every communication point."""
+    """Run a sampled-data baseline in the loop of the FMUs (controller-first Gauss-Seidel).
+
+    At each t_k the law samples e_k = x(t_k) - xd(t_k) and computes u_k; its states are
+    integrated over the step with e_k and u_k held, and the plant (eq. 53) over the step with
+    u_k held (zero-order hold), both by RK4.
+
+    Parameters
+    ----------
+    law : SMCController, T3FLCController or MPCController
+        The sampled-data law (``initial_state``, ``control``, ``derivatives``).
+    plant : Plant, optional
+        The plant (default: ``Plant()``, eq. 53).
+    x0 : sequence of float
+        Plant state x(0) (default ``t3nwr.paper.PLANT_X0``).
+    xd0 : sequence of float
+        Reference state xd(0) (default ``t3nwr.paper.REFERENCE_X0``).
+    stop : float
+        End time [s].
+    step : float
+        Control and communication step [s].
+    plant_step : float
+        Largest RK4 substep of the plant inside a step [s].
+
+    Returns
+    -------
+    Result
+        Columns x1, x2, x3, x1d, x2d, x3d, u1, u2, e1, e2, e3 at every communication point.
+    """
     plant = plant or Plant()
     n = int(round(stop / step))
     x, z = np.asarray(x0, float), law.initial_state(xd0)
