@@ -1,7 +1,10 @@
-"""Type-3 fuzzy logic system (paper section 3, eqs. 5-24), vectorised with numpy.
+"""Type-3 fuzzy logic system (paper section 3, eqs. 5-24).
 
-Structure (the paper's eqs. 5-8 and 20-23 are garbled; this is our reading, see
-docs/paper-deviations.md):
+The paper's eqs. 5-8 and 20-23 are garbled; this is our reading (docs/paper-deviations.md,
+defect 5).  The plain form of it is `regressor_reference`, which follows the equations rule
+by rule and slice by slice; `T3FLS.regressor` computes the same Omega(x) with constant index
+matrices and buffers made once (`_Workspace`), which the controller evaluates four times per
+RK4 step.  The tests pin the two to each other.
 
 * Each input x_i has n sets with centre C, left spread sl and right spread sr.  With the
   normalised distance r = |x - C| / (sl if x <= C else sr), clipped to [0, 1], the type-3 set
@@ -21,12 +24,30 @@ docs/paper-deviations.md):
 * Learning (eq. 24): theta <- theta + rate * Omega * (y - f).
 """
 from dataclasses import dataclass, field
+import itertools
 
 import numpy as np
 
+from .paper import FUZZY_RANGES
+
 
 def grid_sets(lo, hi, n):
-    """Centres evenly spaced on [lo, hi]; each spread reaches the neighbouring centre."""
+    """Evenly spaced fuzzy sets of one input, each reaching its neighbours' centres.
+
+    Parameters
+    ----------
+    lo, hi : float
+        The first and the last centre.
+    n : int
+        Number of sets (at least 2).
+
+    Returns
+    -------
+    centres, left, right : numpy.ndarray
+        The centres C, evenly spaced on [lo, hi], and the left and right spreads sl, sr of
+        eqs. 5-8: each the gap to the neighbouring centre (the outer sets' outer spreads
+        copy their inner ones).
+    """
     centres = np.linspace(lo, hi, n)
     gaps = np.diff(centres)
     left = np.concatenate([[gaps[0]], gaps])
@@ -34,14 +55,30 @@ def grid_sets(lo, hi, n):
     return centres, left, right
 
 
-# Ranges of the paper scenario (SCENARIO.md: x1d, x2d grow about 1 per second to ~21.5 and
-# ~19.8; x3d falls to about -1.2e5 at 20 s), with margin for the initial errors.
-SCENARIO_RANGES = ((0.0, 24.0), (-4.0, 24.0), (-1.4e5, 1.0e4))
+# The input ranges of the paper scenario (t3nwr.paper.FUZZY_RANGES), by their older name.
+SCENARIO_RANGES = FUZZY_RANGES
 
 
 @dataclass
 class T3FLSConfig:
-    ranges: tuple = SCENARIO_RANGES
+    """The structure of a T3-FLS.
+
+    Parameters
+    ----------
+    ranges : tuple of (float, float)
+        Per input, the first and last centre of its evenly spaced sets (default
+        ``t3nwr.paper.FUZZY_RANGES``).
+    sets_per_input : int
+        Number of sets per input; the rules are every combination, sets_per_input ** 3.
+    n_slices : int
+        Number of slices of the secondary membership, each with a lower and an upper level.
+    fou : float
+        Width of the footprint of uncertainty, >= 1 (eqs. 5-8; 1: type-1 sets).
+    sets : list, optional
+        Explicit sets, overriding `ranges` and `sets_per_input`: per input a tuple
+        (centres, left spreads, right spreads).
+    """
+    ranges: tuple = FUZZY_RANGES
     sets_per_input: int = 3
     n_slices: int = 2
     fou: float = 2.0
@@ -49,18 +86,116 @@ class T3FLSConfig:
     sets: list = field(default=None)
 
     def input_sets(self):
+        """The sets of every input.
+
+        Returns
+        -------
+        list of tuple of numpy.ndarray
+            Per input, (centres, left spreads, right spreads).
+        """
         if self.sets is not None:
             return [tuple(np.asarray(a, float) for a in s) for s in self.sets]
         return [grid_sets(lo, hi, self.sets_per_input) for lo, hi in self.ranges]
 
     def levels(self):
-        """(sigma_lo, sigma_up): 2 n_slices levels evenly spaced in (0, 1]."""
+        """The secondary levels of the slices (the sigma_i of eqs. 14-16).
+
+        Returns
+        -------
+        sigma_lo, sigma_up : numpy.ndarray
+            The lower and the upper level of each slice: the 2 n_slices levels
+            1 / (2 n_slices), ..., 1 evenly spaced in (0, 1], alternately.
+        """
         m = np.arange(1, 2 * self.n_slices + 1) / (2 * self.n_slices)
         return m[0::2], m[1::2]
 
 
+def regressor_reference(fls, x):
+    """Omega(x) of a T3-FLS by the plain equations, one rule and one level at a time.
+
+    The reference form of `T3FLS.regressor`, which computes the same with index matrices.
+    The inputs are clipped to the outermost centres, so that some rule always fires.  For
+    each of the 2 n_slices levels sigma (the slices' lower levels, then their upper ones):
+
+    1. memberships (eqs. 5-8): with r = min(|x_i - C| / spread on x_i's side of C, 1),
+       Z_up = 1 - r ** (fou ** (1 - sigma)) and Z_lo = 1 - r ** (fou ** -(1 - sigma));
+    2. firing (eqs. 9-12): beta_up and beta_lo of rule l, the products over the three
+       inputs of the memberships of the rule's sets;
+    3. type reduction (eqs. 14-16): the level's weight
+       sigma / sum(sigma) / sum_l (beta_up + beta_lo);
+    4. regressor blocks (eqs. 17-23): the weighted beta_lo goes into block 0 (theta_lo at
+       the slices' lower levels) or 1 (at their upper levels), beta_up into block 2 or 3;
+       theta is shared by the slices (eq. 19), so the slices of a block add up.
+
+    Parameters
+    ----------
+    fls : T3FLS
+        The system (its sets, levels and fou).
+    x : sequence of float
+        The three inputs.
+
+    Returns
+    -------
+    numpy.ndarray
+        Omega(x), 4 n_rules entries with theta^T Omega the type-reduced output (eq. 17);
+        the entries are >= 0 and sum to 1.
+    """
+    x = [min(max(float(x[i]), fls.centres[i][0]), fls.centres[i][-1]) for i in range(3)]
+    fou, n_rules, n_slices = fls.config.fou, fls.n_rules, fls.n_slices
+    rules = list(itertools.product(*(range(len(c)) for c in fls.centres)))  # C order
+    omega = np.zeros(4 * n_rules)
+    sigma_sum = float(np.sum(fls.sigma))
+    for k, sigma in enumerate(fls.sigma.tolist()):
+        p_up, p_lo = fou ** (1.0 - sigma), fou ** -(1.0 - sigma)
+        # eqs. 5-8: the memberships of every set of every input at this level
+        z_up, z_lo = [], []
+        for i in range(3):
+            up_i, lo_i = [], []
+            for c, left, right in zip(fls.centres[i], fls.left[i], fls.right[i]):
+                r = min(abs(x[i] - c) / (left if x[i] <= c else right), 1.0)
+                up_i.append(1.0 - r ** p_up)
+                lo_i.append(1.0 - r ** p_lo)
+            z_up.append(up_i)
+            z_lo.append(lo_i)
+        # eqs. 9-12: the firing of every rule, the product over the inputs
+        beta_up = [z_up[0][a] * z_up[1][b] * z_up[2][c] for a, b, c in rules]
+        beta_lo = [z_lo[0][a] * z_lo[1][b] * z_lo[2][c] for a, b, c in rules]
+        # eqs. 14-16: the level's share of the type-reduced output
+        weight = sigma / sigma_sum / (sum(beta_up) + sum(beta_lo))
+        # eqs. 17-23: into the blocks of theta at this kind of level (eq. 19)
+        upper_level = k >= n_slices
+        lo_block, up_block = (1, 3) if upper_level else (0, 2)
+        for l in range(n_rules):
+            omega[lo_block * n_rules + l] += weight * beta_lo[l]
+            omega[up_block * n_rules + l] += weight * beta_up[l]
+    return omega
+
+
 class T3FLS:
-    """f(x) = theta^T Omega(x) for a 3-input type-3 fuzzy system."""
+    """A three-input type-3 fuzzy system, f(x) = theta^T Omega(x) (section 3, eq. 17).
+
+    Parameters
+    ----------
+    config : T3FLSConfig, optional
+        Sets, slices and footprint (default: ``T3FLSConfig()``, 3 sets per input over the
+        scenario's ranges, 2 slices, fou 2).
+
+    Attributes
+    ----------
+    centres, left, right : list of numpy.ndarray
+        Per input, the centres and the left and right spreads of its sets.
+    sigma : numpy.ndarray
+        The 2 n_slices levels: the slices' lower levels, then their upper ones.
+    n_rules : int
+        The number of rules, one per combination of sets.
+    n_params : int
+        The length of theta and Omega, 4 n_rules (eq. 19).
+
+    Raises
+    ------
+    ValueError
+        If centres are not strictly increasing, a spread is not positive or fou < 1.
+    """
 
     def __init__(self, config=None):
         self.config = config or T3FLSConfig()
@@ -90,7 +225,21 @@ class T3FLS:
         self._one = _Workspace(self, 1)
 
     def memberships(self, i, xi):
-        """Upper and lower memberships of input i at every level: two arrays (levels, sets)."""
+        """The memberships of one input's sets at every level (eqs. 5-8).
+
+        Parameters
+        ----------
+        i : int
+            The input, 0, 1 or 2.
+        xi : float
+            Its value, not clipped (far enough beyond the outermost centres every
+            membership is 0).
+
+        Returns
+        -------
+        upper, lower : numpy.ndarray
+            Shape (2 n_slices, sets of input i): Z_up and Z_lo at each level of `sigma`.
+        """
         x = self.lo_bound.tolist()
         x[i] = xi
         z = self._one.memberships_at(x)
@@ -98,35 +247,106 @@ class T3FLS:
         return z[cols, 0::2].T.copy(), z[cols, 1::2].T.copy()
 
     def regressor(self, x):
-        """Omega(x) (eqs. 18, 20-23), theta^T Omega = type-reduced output (eqs. 14-16), in a
-        buffer of this T3-FLS that the next call overwrites."""
+        """Omega(x) (eqs. 18-23) into a buffer of this T3-FLS.
+
+        theta^T Omega is the type-reduced output of eqs. 14-16.  `regressor_reference` is
+        the same computation written plainly; this one allocates nothing.
+
+        Parameters
+        ----------
+        x : sequence of float
+            The three inputs (clipped to the outermost centres).
+
+        Returns
+        -------
+        numpy.ndarray
+            Omega(x), n_params entries, in a buffer that the next call overwrites.
+        """
         return self._one.regressors(x)[0]
 
     def workspace(self, points):
-        """Buffers of the regressors of `points` inputs at once (one evaluation costs little
-        more than one of a single input: numpy's per-call cost is most of it)."""
+        """Buffers to evaluate the regressors of several inputs at once.
+
+        One evaluation of several points costs little more than one of a single point:
+        numpy's per-call cost is most of it.
+
+        Parameters
+        ----------
+        points : int
+            How many inputs each evaluation takes.
+
+        Returns
+        -------
+        _Workspace
+            Its ``regressors(x_1, ..., x_points)`` gives Omega at each, as views of one
+            buffer.
+        """
         return _Workspace(self, points)
 
     def omega(self, x):
-        """Omega(x) as a new array."""
+        """Omega(x) (eqs. 18-23) as a new array.
+
+        Parameters
+        ----------
+        x : sequence of float
+            The three inputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            A copy of `regressor` (x).
+        """
         return self.regressor(x).copy()
 
     def output(self, theta, x):
-        """f = theta^T Omega (eq. 17); returns (f, Omega)."""
+        """The fuzzy system's output f = theta^T Omega(x) (eq. 17).
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            The rule consequents, n_params entries (eq. 19).
+        x : sequence of float
+            The three inputs.
+
+        Returns
+        -------
+        f : float
+            The output, in the unit of theta.
+        omega : numpy.ndarray
+            Omega(x), a new array.
+        """
         om = self.omega(x)
         return float(theta @ om), om
 
     @staticmethod
     def learn(theta, om, error, rate):
-        """Eq. 24: theta + rate * Omega * (y - y_hat), in place; returns theta."""
+        """One learning step of eq. 24, theta <- theta + rate Omega (y - y_hat), in place.
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            The rule consequents, updated in place.
+        om : numpy.ndarray
+            Omega at the input learnt.
+        error : float
+            y - y_hat, the target minus the output.
+        rate : float
+            The learning rate (the paper's epsilon of eq. 24).
+
+        Returns
+        -------
+        numpy.ndarray
+            theta.
+        """
         theta += rate * error * om
         return theta
 
 
 class _Workspace:
-    """Constant matrices and buffers for the regressors of `points` inputs at once, which
-    allocate nothing: the controller evaluates them four times per RK4 step
-    (harness/bench.py measures it).
+    """Constant matrices and buffers for the regressors of `points` inputs at once.
+
+    The fast form of `regressor_reference`: it allocates nothing, because the controller
+    evaluates it four times per RK4 step.
 
     Rows of the membership and firing arrays run over (point, level, side): point 0's up at
     level 0, its lo at level 0, its up at level 1, ..., then point 1's.  Every step is an
@@ -204,8 +424,18 @@ class _Workspace:
                             for q in range(points))
 
     def memberships_at(self, x):
-        """Memberships of every set at every row into self._z; x: the inputs of every point,
-        one after the other (clipped)."""
+        """The memberships of every set at every row (eqs. 5-8), into a buffer.
+
+        Parameters
+        ----------
+        x : sequence of float
+            The inputs of every point, one point after the other (clipped already).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (sets, rows): 1 - r ** p for the row's level and side.
+        """
         self._x[:-1] = x
         both = self._both
         self._distance.dot(self._x, both)
@@ -217,10 +447,21 @@ class _Workspace:
         return z
 
     def regressors(self, *points):
-        """Omega at each of the points (three inputs each), as views of one buffer."""
+        """Omega (eqs. 9-23) at each of the points.
+
+        Parameters
+        ----------
+        *points : sequence of float
+            `points` inputs of three values each (clipped here to the outermost centres).
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            Omega at each point, views of one buffer that the next call overwrites.
+        """
         (lo1, lo2, lo3), (hi1, hi2, hi3) = self.fls._lo, self.fls._hi
         clipped = []
-        for x in points:            # written out: a comprehension costs a third more
+        for x in points:            # written out: faster than a comprehension
             clipped += (min(max(x[0], lo1), hi1), min(max(x[1], lo2), hi2),
                         min(max(x[2], lo3), hi3))
         self.memberships_at(clipped)
