@@ -3,7 +3,8 @@
 State z = [u1, u2, eta, x1d, x2d, x3d, phi_lag, x1_hat, x2_hat, theta...]:
     u1' = v1 (eq. 29, law 31),  u2' = v2 (law 46, repaired),  eta' (eq. 34),
     xd' (eqs. 54, 56),  phi_lag' = (phi_hat - phi_lag) / tau: a first-order filter whose
-    output (phi_hat - phi_lag) / tau estimates phi_hat' for the x3e'' model,  theta' = learning_rate * Omega * (y - f_hat) with y = f_hat + phi_hat
+    output (phi_hat - phi_lag) / tau estimates phi_hat' for the x3e'' model,
+    theta' = learning_rate * Omega * (y - f_hat) with y = f_hat + phi_hat
     (eq. 24 in continuous time; its Euler step of size h is eq. 24 with epsilon = rate * h),
     x1_hat' = u1 + l (x1 - x1_hat),  x2_hat' = u2 + l (x2 - x2_hat): a kinematic filter of the
     measured x1, x2 on the known structure x1' = u1, x2' = u2 of eq. 53, l =
@@ -15,6 +16,11 @@ The T3-FLS estimates f.  By default it learns on top of the reference model's fi
 expansion about the reference state (`f_prior = "reference"`):
     f_hat(x) = f(xd) + grad f(xd) . (x - xd) + T3(x)
 which uses only the reference model of eq. 54, never the plant's f (docs/paper-deviations.md).
+
+The controller FMU's step is RK4 of this ODE over a communication step with the sampled
+tracking error held.  `reference_step` is that step written plainly, RK4 of
+`T3Controller.evaluate`; `SampledStep` computes the same into buffers made once, with the
+T3-FLS of two RK4 stages in one evaluation.  The tests pin the two to each other.
 """
 from dataclasses import dataclass
 import math
@@ -26,21 +32,56 @@ from .fuzzy import T3FLS
 from .model import Reference
 from . import observer
 from .integrate import rk4_over, substeps
+from .paper import ETA_START, REFERENCE_X0, U1_START, U2_START
 
-N_FIXED = 9
+N_FIXED = 9     # the state's entries before theta: u1, u2, eta, xd, phi_lag, x1_hat, x2_hat
 
 
 @dataclass
 class InitialState:
-    """Section 5: u1(0) = 3, u2(0) = -2, eta(0) = 0.6; SCENARIO.md: xd(0) = (2, 0, 0)."""
-    u1: float = 3.0
-    u2: float = -2.0
-    eta: float = 0.6
-    xd: tuple = (2.0, 0.0, 0.0)
+    """The controller's initial values (the defaults: the paper scenario's).
+
+    Parameters
+    ----------
+    u1 : float
+        u1(0) [1/s] (section 5: 3).
+    u2 : float
+        u2(0) [1/s] (section 5: -2).
+    eta : float
+        The observer state eta(0) (section 5: 0.6).
+    xd : tuple of float
+        The reference state xd(0) (``t3nwr.paper.REFERENCE_X0``; the paper gives none).
+    """
+    u1: float = U1_START
+    u2: float = U2_START
+    eta: float = ETA_START
+    xd: tuple = REFERENCE_X0
 
 
 class T3Controller:
-    """Evaluate the controller's ODE right-hand side and its outputs; state lives outside."""
+    """The proposed controller as the right-hand side of one ODE, dz/dt = F(t, z, x).
+
+    The state z lives outside this class (the FMU, the reference simulation), which holds
+    only the law.  z = [u1, u2, eta, x1d, x2d, x3d, phi_lag, x1_hat, x2_hat, theta...]
+    (see the module docstring).
+
+    Parameters
+    ----------
+    params : ControllerParams, optional
+        Gains and switches (default: ``ControllerParams()``, Table 1 and our choices).
+    fuzzy : T3FLS, optional
+        The T3-FLS that estimates f (default: ``T3FLS()``).
+    reference : Reference, optional
+        The reference of eqs. 54, 56 (default: ``Reference()``, the paper's).
+    f_prior : {"reference", "none"}
+        What the T3-FLS learns on top of: the reference model's first-order expansion about
+        xd, or nothing (the paper's f_hat = T3(x)).
+
+    Raises
+    ------
+    ValueError
+        If a parameter is out of its range, or `f_prior` is neither value.
+    """
 
     OUTPUTS = ("u1", "u2", "x1d", "x2d", "x3d", "e1", "e2", "e3", "s", "psi1", "psi2",
                "psi3", "f_hat", "phi_hat", "v1", "v2")
@@ -56,7 +97,20 @@ class T3Controller:
         self.n_state = N_FIXED + self.fls.n_params
 
     def initial_state(self, init=None, x0=None):
-        """z(0); the filter starts at the first measurement x0 (at xd(0) without one)."""
+        """The initial state z(0).
+
+        Parameters
+        ----------
+        init : InitialState, optional
+            u1(0), u2(0), eta(0), xd(0) (default: the paper scenario's).
+        x0 : sequence of float, optional
+            The first measurement, where the filter of x1, x2 starts (default: xd(0)).
+
+        Returns
+        -------
+        numpy.ndarray
+            z(0): phi_lag and theta at 0.
+        """
         init = init or InitialState()
         x0 = init.xd if x0 is None else x0
         z = np.zeros(self.n_state)
@@ -64,17 +118,56 @@ class T3Controller:
         return z
 
     def evaluate(self, t, z, x):
-        """Return (dz/dt, outputs dict) at time t for measured plant state x."""
+        """The ODE's right-hand side and the controller's outputs.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        z : numpy.ndarray
+            The controller state.
+        x : sequence of float
+            The measured plant state x1, x2, x3.
+
+        Returns
+        -------
+        dz : numpy.ndarray
+            dz/dt, a new array.
+        outputs : dict
+            The value of each of `OUTPUTS`: u1, u2 [1/s], xd, e = x - xd, s (eq. 33),
+            psi1..psi3 (eq. 41), f_hat, phi_hat [1/s] (eq. 35), v1, v2 [1/s2] (eqs. 31, 46).
+        """
         dz = np.empty_like(z)
         values = self.rates_into(t, z, x, dz)
         return dz, dict(zip(self.OUTPUTS, values))
 
     def rates_into(self, t, z, x, dz, error=None, om=None):
-        """Write dz/dt at time t for the measured plant state x (three floats) into dz and
-        return the OUTPUTS' values; with x None, the measurement is xd + error (the sampled
-        error of SampledStep).  om: the T3-FLS regressor at this state's fuzzy_inputs, when
-        the caller has it.  Plain floats and preallocated arrays: the FMU calls this four
-        times per RK4 step (harness/bench.py)."""
+        """dz/dt into a given array, and the outputs' values (eqs. 24, 28, 31, 33-35, 41-47,
+        54).
+
+        Written in plain floats into preallocated arrays: the FMU calls it four times per
+        RK4 step.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        z : numpy.ndarray
+            The controller state.
+        x : sequence of float or None
+            The measured plant state x1, x2, x3; None: the measurement is xd + error.
+        dz : numpy.ndarray
+            Receives dz/dt (z's length).
+        error : sequence of float, optional
+            With x None, the sampled tracking error e1, e2, e3 (SampledStep's).
+        om : numpy.ndarray, optional
+            The T3-FLS regressor at this state's `fuzzy_inputs`, when the caller has it.
+
+        Returns
+        -------
+        tuple of float
+            The values of `OUTPUTS`, in that order.
+        """
         p = self.p
         u1, u2, eta, x1d, x2d, x3d, phi_lag, x1_hat, x2_hat = z[:N_FIXED].tolist()
         (u1d, du1d, _), (u2d, du2d, _) = self.ref.inputs(t)
@@ -138,17 +231,49 @@ class T3Controller:
                 f_hat, phi_hat, v1, v2)
 
     def fuzzy_inputs(self, x1d, x2d, x3d, x1_hat, x2_hat, error):
-        """The T3-FLS inputs (y1, y2, m3) that rates_into takes from a state with these
-        entries, for the measurement xd + error."""
+        """The T3-FLS inputs that `rates_into` takes from a state with these entries.
+
+        Parameters
+        ----------
+        x1d, x2d, x3d : float
+            The state's reference entries.
+        x1_hat, x2_hat : float
+            The state's filter entries.
+        error : sequence of float
+            The sampled tracking error; the measurement is xd + error.
+
+        Returns
+        -------
+        tuple of float
+            (y1, y2, m3): the filtered x1, x2 (or the measured ones without the filter) and
+            the measured x3.
+        """
         m3 = x3d + error[2]
         if self.p.measurement_filter_rate > 0:
             return x1_hat, x2_hat, m3
         return x1d + error[0], x2d + error[1], m3
 
     def tracked_rates(self, t, u1, u2, x1d, x2d, x1_hat, x2_hat, error):
-        """The rates of x1d, x2d, x3d, x1_hat, x2_hat (state entries 3, 4, 5, 7, 8) that
-        rates_into writes at t for the measurement xd + error: they need no T3-FLS, so a
-        stage's fuzzy inputs are known before the stage before it is evaluated."""
+        """The rates of the state entries that the T3-FLS's inputs come from.
+
+        They need no T3-FLS, so that an RK4 stage's fuzzy inputs are known before the stage
+        before it is evaluated (`SampledStep`).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        u1, u2, x1d, x2d, x1_hat, x2_hat : float
+            The state's entries.
+        error : sequence of float
+            The sampled tracking error; the measurement is xd + error.
+
+        Returns
+        -------
+        tuple of float
+            The rates of x1d, x2d, x3d (eq. 54), x1_hat, x2_hat (state entries 3, 4, 5, 7,
+            8), as `rates_into` writes them.
+        """
         (u1d, _, _), (u2d, _, _) = self.ref.inputs(t)
         x3d_rate = self.ref.model.f(x1d, x2d) + x2d * u1d                      # eq. 54
         rate = self.p.measurement_filter_rate
@@ -158,12 +283,57 @@ class T3Controller:
         return u1d, u2d, x3d_rate, 0.0, 0.0
 
 
+def reference_step(law, t, z, x, h, max_step, lead):
+    """The controller FMU's step written plainly: RK4 of the law with the error held.
+
+    The tracking error is sampled once, e = x - xd(t + lead h), and held: inside the step the
+    measurement is taken as xd(tau) + e, so that measurement and reference stay at the same
+    instant while the reference moves (docs/paper-deviations.md, defect 7).  The step is
+    classical RK4 of `T3Controller.evaluate` over [t, t + h] by equal substeps of at most
+    max_step (`t3nwr.integrate.rk4_over`).  `SampledStep.step` computes the same, to
+    rounding, without allocating.
+
+    Parameters
+    ----------
+    law : T3Controller
+        The control law.
+    t : float
+        Start of the step [s].
+    z : numpy.ndarray
+        The controller state at t.
+    x : sequence of float
+        The measured plant state x1, x2, x3.
+    h : float
+        The communication step [s].
+    max_step : float
+        The largest RK4 substep [s].
+    lead : {0, 1}
+        When x was measured: 0 at t, 1 at t + h.
+
+    Returns
+    -------
+    numpy.ndarray
+        The controller state at t + h, a new array.
+    """
+    xd = np.asarray(z[3:6], float)
+    if lead:
+        xd = rk4_over(law.ref.derivatives, t, xd.copy(), h, max_step)
+    error = np.asarray(x, float) - xd
+
+    def rhs(tau, state):
+        return law.evaluate(tau, state, state[3:6] + error)[0]
+
+    return rk4_over(rhs, t, np.asarray(z, float), h, max_step)
+
+
 class SampledStep:
-    """The controller FMU's step (t3_controller_fmu.py) in the package: RK4 of the law over
-    [t, t + h] by equal substeps of at most max_step, with the tracking error sampled once,
-    e = x - xd(t + lead h) for the measured x, so that inside the step the measurement is taken
-    as xd(tau) + e: measurement and reference at the same instant while the reference moves
-    (SCENARIO.md, defect 7).  lead 0: x measured at t; 1: at t + h.
+    """The controller FMU's step (t3_controller_fmu.py), fast: `reference_step` into buffers.
+
+    RK4 of the law over [t, t + h] by equal substeps of at most max_step, with the tracking
+    error sampled once, e = x - xd(t + lead h) for the measured x, so that inside the step the
+    measurement is taken as xd(tau) + e: measurement and reference at the same instant while
+    the reference moves (docs/paper-deviations.md, defect 7).  lead 0: x measured at t; 1: at
+    t + h.
 
     The T3-FLS of two RK4 stages is one evaluation (T3FLS.workspace(2)), which costs little
     more than one (numpy's per-call cost is most of it).  A stage's fuzzy inputs are entries of
@@ -175,7 +345,12 @@ class SampledStep:
     outputs(t, z, x, h, max_step) evaluates the first stage of a step of h from (t, z) with
     lead 0 and keeps its rates and the T3-FLS of its second stage; step(..., first_kept=True)
     reuses them (the caller knows that t, z and x are the same).  Buffers are made once: a
-    step allocates nothing (harness/bench.py, tests/test_fast_paths.py).
+    step allocates no arrays.
+
+    Parameters
+    ----------
+    law : T3Controller
+        The control law; its state length and T3-FLS size the buffers.
     """
 
     def __init__(self, law):
@@ -188,9 +363,30 @@ class SampledStep:
         self._dt, self._combine = None, None
 
     def outputs(self, t, z, x, h=None, max_step=None):
-        """The law's OUTPUTS at (t, z) for the measured x (three floats), with e_i = x_i - xd_i,
-        evaluated where the first stage of step(t, z, x, h, max_step, 0) does (at xd + (x -
-        xd)), and kept for that step.  h None: the step is not known yet."""
+        """The law's outputs at (t, z), kept for the step that follows.
+
+        Evaluated where the first stage of ``step(t, z, x, h, max_step, 0)`` evaluates (at
+        xd + (x - xd)), whose rates and second stage's T3-FLS are kept for that step.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        z : numpy.ndarray
+            The controller state.
+        x : sequence of float
+            The measured plant state x1, x2, x3 (three floats).
+        h : float, optional
+            The length of the coming step [s]; None: not known yet (nothing of the second
+            stage is kept).
+        max_step : float, optional
+            The coming step's largest substep [s].
+
+        Returns
+        -------
+        tuple of float
+            The values of `T3Controller.OUTPUTS`, with e_i = x_i - xd_i.
+        """
         x1d, x2d, x3d = z[3:6].tolist()
         error = (x[0] - x1d, x[1] - x2d, x[2] - x3d)
         self._ahead_dt = None if h is None else substeps(h, max_step)[1]
@@ -198,8 +394,33 @@ class SampledStep:
         return values[:5] + error + values[8:]
 
     def step(self, t, z, x, h, max_step, lead, out, first_kept=False):
-        """z at t + h into out (not z); first_kept: the last outputs() were of this t, z and
-        x (it counts for lead 0 only)."""
+        """The controller state at t + h: `reference_step`, into a given array.
+
+        Parameters
+        ----------
+        t : float
+            Start of the step [s].
+        z : numpy.ndarray
+            The controller state at t (not changed).
+        x : sequence of float
+            The measured plant state x1, x2, x3 (three floats).
+        h : float
+            The communication step [s].
+        max_step : float
+            The largest RK4 substep [s].
+        lead : {0, 1}
+            When x was measured: 0 at t, 1 at t + h.
+        out : numpy.ndarray
+            Receives the state at t + h; not z.
+        first_kept : bool
+            The last `outputs` call was for this t, z and x: reuse what it kept (with lead 0
+            only).
+
+        Returns
+        -------
+        numpy.ndarray
+            out.
+        """
         law = self.law
         x1d, x2d, x3d = z[3:6].tolist()
         if lead:
