@@ -1,23 +1,24 @@
 """The baselines of the paper's Table 2 as sampled-data controllers: a sliding-mode controller
 (SMC, after Cen and Singh [7]) and a type-3 fuzzy controller without the observer (T3-FLC
 [40]); the predictive controller [39] is in mpc.py.  docs/baselines.md gives the designs,
-their gains and how the gains were tuned (the defaults are the result of harness/tune.py).
+their gains and how the gains were tuned (the defaults are the result of that tuning).
 
 Every baseline samples the tracking error e_k = x(t_k) - xd(t_k) at a control step, computes
 u_k from it and holds u_k until the next sample (zero-order hold).  Between samples its
 continuous states (the reference xd of eq. 54, integrators, adaptive weights) are integrated
-with e_k and u_k held, so measurement and reference stay at the same instant (SCENARIO.md,
-defect 7).  Like the proposed controller, a baseline knows the chained structure
-x1' = u1, x2' = u2, x3' = f + x2 u1 + phi and the reference model of eq. 54 (with its f), not
-the plant's own f and not phi.
+with e_k and u_k held, so measurement and reference stay at the same instant
+(docs/paper-deviations.md, defect 7).  Like the proposed controller, a baseline knows the
+chained structure x1' = u1, x2' = u2, x3' = f + x2 u1 + phi and the reference model of eq. 54
+(with its f), not the plant's own f and not phi.
 
 A law provides: initial_state(xd0) -> z with z[:3] = xd;
 control(t, z, e) -> (u1, u2, outputs); derivatives(t, z, e, u) -> dz.
 
 The x3 channel: near the reference, x3e' ~ g_d x2e + phi with g_d = u1d + df/dx2(xd).  Along
 the paper's path g_d <= -8, but its sign changes on a reference through x1d = 1.155, where the
-printed surface's assumption fails (SCENARIO.md, defect 1).  Both baselines make x2e the
-virtual control of x3e through a surface that divides x3e by g_d, as the proposed one does.
+printed surface's assumption fails (docs/paper-deviations.md, defect 1).  Both baselines make
+x2e the virtual control of x3e through a surface that divides x3e by g_d, as the proposed one
+does.
 """
 from dataclasses import dataclass, field, fields
 import math
@@ -29,13 +30,45 @@ from .model import Reference
 
 
 def gain(default, unit, doc, check="positive"):
-    """A parameter field: its unit and description go into the FMU's model description;
-    check is 'positive', 'nonnegative' or None."""
+    """A parameter field of a baseline's dataclass, with what its FMU says about it.
+
+    Parameters
+    ----------
+    default : float or int
+        The default value.
+    unit : str
+        The unit, for the FMU's model description.
+    doc : str
+        The description, for the FMU's model description.
+    check : {"positive", "nonnegative", None}
+        The range `validate` checks.
+
+    Returns
+    -------
+    dataclasses.Field
+        The field, with unit, doc and check in its metadata.
+    """
     return field(default=default, metadata={"unit": unit, "doc": doc, "check": check})
 
 
 def validate(params):
-    """Raise ValueError naming the first bad parameter of a baseline's dataclass."""
+    """Check the parameters of a baseline's dataclass against their fields' checks.
+
+    Parameters
+    ----------
+    params : dataclass instance
+        Fields made with `gain`.
+
+    Returns
+    -------
+    dataclass instance
+        params, unchanged.
+
+    Raises
+    ------
+    ValueError
+        Naming the first parameter that is not a finite number or out of its range.
+    """
     for f in fields(params):
         v = getattr(params, f.name)
         if isinstance(v, bool):
@@ -51,13 +84,36 @@ def validate(params):
 
 
 def sat(z):
-    """The boundary-layer saturation of a sliding-mode switching term."""
+    """The boundary-layer saturation of a sliding-mode switching term.
+
+    Parameters
+    ----------
+    z : float
+        The surface over its boundary layer.
+
+    Returns
+    -------
+    float
+        z clipped to [-1, 1].
+    """
     return max(-1.0, min(1.0, z))
 
 
 @dataclass
 class Channel:
-    """The reference inputs and the x3 channel's gain along the reference at (t, xd)."""
+    """The reference inputs and the x3 channel's gain along the reference at (t, xd).
+
+    Parameters
+    ----------
+    u1d, du1d, u2d, du2d : float
+        The reference inputs of eq. 56 [1/s] and their rates [1/s2].
+    fx1, fx2 : float
+        df/dx1 and df/dx2 of the reference model at xd [1/s].
+    g : float
+        g_d = u1d + df/dx2(xd) [1/s], kept at least min_gain away from 0.
+    dg : float
+        g_d' [1/s2] (0 while g_d is held at the floor).
+    """
     u1d: float
     du1d: float
     u2d: float
@@ -69,6 +125,23 @@ class Channel:
 
 
 def channel(ref, t, xd, min_gain):
+    """The reference inputs and the x3 channel's gain at (t, xd).
+
+    Parameters
+    ----------
+    ref : Reference
+        The reference (eqs. 54, 56).
+    t : float
+        Time [s].
+    xd : sequence of float
+        The reference state.
+    min_gain : float
+        The smallest |g_d| [1/s]; a smaller g_d is held at it, with its sign.
+
+    Returns
+    -------
+    Channel
+    """
     (u1d, du1d, _), (u2d, du2d, _) = ref.inputs(t)
     fx1, fx2 = ref.model.grad(xd[0], xd[1])
     g = u1d + fx2
@@ -79,12 +152,45 @@ def channel(ref, t, xd, min_gain):
 
 
 def e3_rate_model(e, xd, u1, c):
-    """x3e' from the known structure and the reference model's first-order expansion
-    (eq. 28 without phi): x2 u1 - x2d u1d + df/dx1 e1 + df/dx2 e2."""
+    """The model of x3e' (eq. 28 without phi) from the known structure and the reference
+    model's first-order expansion.
+
+    Parameters
+    ----------
+    e : sequence of float
+        The tracking error x - xd.
+    xd : sequence of float
+        The reference state.
+    u1 : float
+        The input u1 [1/s].
+    c : Channel
+        The reference inputs and gradients at xd.
+
+    Returns
+    -------
+    float
+        x2 u1 - x2d u1d + df/dx1 e1 + df/dx2 e2 [1/s].
+    """
     return (xd[1] + e[1]) * u1 - xd[1] * c.u1d + c.fx1 * e[0] + c.fx2 * e[1]
 
 
 def reference_rates(ref, t, xd):
+    """The rates of the reference state, eq. 54.
+
+    Parameters
+    ----------
+    ref : Reference
+        The reference.
+    t : float
+        Time [s].
+    xd : sequence of float
+        The reference state.
+
+    Returns
+    -------
+    tuple of float
+        (u1d, u2d, f(xd) + x2d u1d) [1/s].
+    """
     (u1d, _, _), (u2d, _, _) = ref.inputs(t)
     return u1d, u2d, ref.model.f(xd[0], xd[1]) + xd[1] * u1d                # eq. 54
 
@@ -92,6 +198,20 @@ def reference_rates(ref, t, xd):
 # --- SMC ------------------------------------------------------------------------------------
 @dataclass
 class SMCParams:
+    """The SMC baseline's gains (tuned, docs/baselines.md); each field's description is
+    that of its FMU parameter.
+
+    Parameters
+    ----------
+    x1_gain, x1_switching_gain, x1_boundary_layer : float
+        k1 [1/s], K1 [1/s] and phi1 of the x1 channel.
+    surface_gain, surface_integral_gain : float
+        lambda [1/s] and lambda_i [1/s2] of the x2/x3 surface s2.
+    reaching_gain, switching_gain, boundary_layer : float
+        k2 [1/s], K2 [1/s] and phi2 of the x2/x3 reaching law.
+    min_channel_gain : float
+        The smallest |g_d| the surface divides by [1/s].
+    """
     x1_gain: float = gain(5.0, "1/s", "x1 channel: linear gain k1 on the surface s1 = x1e")
     x1_switching_gain: float = gain(0.5, "1/s", "x1 channel: switching gain K1")
     x1_boundary_layer: float = gain(0.05, "1", "x1 channel: boundary layer of sat(s1/phi1)")
@@ -117,6 +237,20 @@ class SMCController:
     a plain linear surface would leave as an offset phi / lambda.  The matched part
     lambda phi / g_d of s2' is up to 8 at the start, where |g_d| is smallest, and below the
     switching gain K2 = 1 after about 3.5 s; until then the linear term k2 s2 rejects it.
+
+    z = [x1d, x2d, x3d, I].
+
+    Parameters
+    ----------
+    params : SMCParams, optional
+        The gains (default: the tuned ones).
+    reference : Reference, optional
+        The reference (default: the paper's).
+
+    Raises
+    ------
+    ValueError
+        If a gain is out of its range.
     """
 
     OUTPUTS = {"s1": ("1", "x1 sliding surface s1 = x1e"),
@@ -127,9 +261,38 @@ class SMCController:
         self.ref = reference or Reference()
 
     def initial_state(self, xd0):
+        """The law's state at the start, z(0) = [xd(0), 0].
+
+        Parameters
+        ----------
+        xd0 : sequence of float
+            The reference state xd(0).
+
+        Returns
+        -------
+        numpy.ndarray
+        """
         return np.array([*xd0, 0.0])
 
     def control(self, t, z, e):
+        """The inputs for a sampled error.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        z : numpy.ndarray
+            The law's state.
+        e : sequence of float
+            The sampled tracking error x - xd.
+
+        Returns
+        -------
+        u1, u2 : float
+            [1/s].
+        outputs : dict
+            The surfaces s1 and s2 (`OUTPUTS`).
+        """
         p, xd, integral = self.p, z[:3], z[3]
         c = channel(self.ref, t, xd, p.min_channel_gain)
         s1 = e[0]
@@ -143,12 +306,48 @@ class SMCController:
         return u1, u2, {"s1": s1, "s2": s2}
 
     def derivatives(self, t, z, e, u):
+        """The law's state rates with the sampled error and the inputs held.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        z : numpy.ndarray
+            The law's state.
+        e : sequence of float
+            The sampled tracking error.
+        u : tuple of float
+            The inputs applied (not used).
+
+        Returns
+        -------
+        numpy.ndarray
+            (xd' of eq. 54, I' = x3e).
+        """
         return np.array([*reference_rates(self.ref, t, z[:3]), e[2]])
 
 
 # --- T3-FLC ---------------------------------------------------------------------------------
 @dataclass
 class T3FLCParams:
+    """The T3-FLC baseline's gains (tuned, docs/baselines.md); each field's description is
+    that of its FMU parameter.
+
+    Parameters
+    ----------
+    x1_gain : float
+        k1 of the x1 channel [1/s].
+    surface_gain : float
+        lambda of the surface sigma [1/s].
+    reaching_gain : float
+        k2 [1/s].
+    learning_rate : float
+        gamma, the adaptation rate of the T3-FLS weights [1/s].
+    fuzzy_parameter_bound : float
+        The bound of each weight (projection).
+    min_channel_gain : float
+        The smallest |g_d| the surface divides by [1/s].
+    """
     x1_gain: float = gain(5.0, "1/s", "x1 channel: u1 = u1d - k1 x1e")
     surface_gain: float = gain(10.0, "1/s", "x3 surface gain lambda: sigma = x3e + g_d x2e / lambda")
     reaching_gain: float = gain(25.0, "1/s", "linear reaching gain k2 on sigma")
@@ -167,6 +366,22 @@ class T3FLCController:
         u2 = u2d - lambda (x3e'_model + T3(x; theta) + g_d' x2e / lambda + k2 sigma) / g_d
         theta' = gamma sigma Omega(x)       (projected onto |theta_i| <= bound)
     so that sigma' = -k2 sigma + Delta - T3 and V' = -k2 sigma^2 + approximation error.
+
+    z = [x1d, x2d, x3d, theta...].
+
+    Parameters
+    ----------
+    params : T3FLCParams, optional
+        The gains (default: the tuned ones).
+    fuzzy : T3FLS, optional
+        The T3-FLS (default: ``T3FLS()``).
+    reference : Reference, optional
+        The reference (default: the paper's).
+
+    Raises
+    ------
+    ValueError
+        If a gain is out of its range.
     """
 
     OUTPUTS = {"sigma": ("1", "x2/x3 sliding surface sigma = x3e + g_d x2e / lambda"),
@@ -178,6 +393,17 @@ class T3FLCController:
         self.ref = reference or Reference()
 
     def initial_state(self, xd0):
+        """The law's state at the start, z(0) = [xd(0), theta = 0].
+
+        Parameters
+        ----------
+        xd0 : sequence of float
+            The reference state xd(0).
+
+        Returns
+        -------
+        numpy.ndarray
+        """
         return np.concatenate([np.asarray(xd0, float), np.zeros(self.fls.n_params)])
 
     def _surface(self, t, z, e):
@@ -185,6 +411,24 @@ class T3FLCController:
         return c, e[2] + c.g * e[1] / self.p.surface_gain
 
     def control(self, t, z, e):
+        """The inputs for a sampled error.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        z : numpy.ndarray
+            The law's state.
+        e : sequence of float
+            The sampled tracking error x - xd.
+
+        Returns
+        -------
+        u1, u2 : float
+            [1/s].
+        outputs : dict
+            The surface sigma and the T3-FLS term [1/s] (`OUTPUTS`).
+        """
         p, xd = self.p, z[:3]
         c, sigma = self._surface(t, z, e)
         u1 = c.u1d - p.x1_gain * e[0]
@@ -195,6 +439,24 @@ class T3FLCController:
         return u1, u2, {"sigma": sigma, "fuzzy_term": fuzzy_term}
 
     def derivatives(self, t, z, e, u):
+        """The law's state rates with the sampled error and the inputs held.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        z : numpy.ndarray
+            The law's state.
+        e : sequence of float
+            The sampled tracking error.
+        u : tuple of float
+            The inputs applied (not used).
+
+        Returns
+        -------
+        numpy.ndarray
+            (xd' of eq. 54, theta' = gamma sigma Omega, projected).
+        """
         p, theta = self.p, z[3:]
         _, sigma = self._surface(t, z, e)
         d_theta = p.learning_rate * sigma * self.fls.omega(z[:3] + e)

@@ -4,11 +4,11 @@ x1 channel, eq. 31 (repaired): surface sigma = w1 + c1 sig(e1)^p1 with w1 = u1 -
     v1 = u1d' - c1 p1 |e1|^(p1-1) w1 - k1 sig(sigma)^p1
 (the paper prints 2 for c1 p1 = 3 and a bare x1e^-0.4; powers are sign-preserving and guarded).
 
-x2/x3 channel, eqs. 41-47 (repaired, see docs/paper-deviations.md): the printed first surface
-psi1 = x2e + x3e has unstable zero dynamics (SCENARIO.md, defect 1).  We take x3e as the
-output of the chain x3e -> x2e -> u2 -> v2 (relative degree 3) and normalise it by the
-channel gain g_d = u1d + df/dx2(xd) of the reference model (eq. 54), whose sign follows the
-true gain g along the path:
+x2/x3 channel, eqs. 41-47 (repaired): the printed first surface psi1 = x2e + x3e has
+unstable zero dynamics (docs/paper-deviations.md, defect 1).  We take x3e as the output of the
+chain x3e -> x2e -> u2 -> v2 (relative degree 3) and normalise it by the channel gain
+g_d = u1d + df/dx2(xd) of the reference model (eq. 54), whose sign follows the true gain g
+along the path:
     psi1 = x3e / g_d
     psi2 = psi1' + rho1 sig(psi1)^(a1/b1)
     psi3 = psi2' + rho2 sig(psi2)^(a2/b2)  (+ s_weight * s; the paper's + s, off by default)
@@ -27,6 +27,47 @@ from .powers import sig_pow, sig_pow_value, DEFAULT_GUARD
 
 @dataclass
 class ControllerParams:
+    """The proposed controller's parameters: Table 1, and the values the paper leaves out.
+
+    Parameters
+    ----------
+    k, mu, epsilon : float
+        Observer gains of eqs. 33-35 (Table 1: 10, 2, 3); mu in [1/s].
+    a0, b0 : float
+        The observer's terminal power a0/b0 < 1 (Table 1: 3, 5).
+    a1, b1, a2, b2 : float
+        The surfaces' powers a1/b1, a2/b2 < 1 (eq. 41; Table 1: a1 = 5, b1 = 9, b2 = 7;
+        a2 = 5 is ours).
+    a3, b3 : float
+        The reaching law's power a3/b3 < 1 (eq. 46; not in Table 1: 3, 5 are ours).
+    rho1, rho2 : float
+        Surface gains of eq. 41 [1/s] (Table 1: 3, 2).
+    delta, zeta : float
+        Reaching-law gains of eq. 46 [1/s] (Table 1: 5, 1.5).
+    x1_surface_gain, x1_reaching_gain, x1_power : float
+        The x1 law's c1, k1 [1/s] and p1 < 1 of eq. 31 (5, 4, 0.6).
+    learning_rate : float
+        The T3-FLS's rate in theta' = learning_rate Omega (y - f_hat) [1/s] (eq. 24 in
+        continuous time; tuned, docs/baselines.md).
+    phi_filter_time : float
+        Time constant of the filter that estimates phi_hat' for the x3e'' model [s].
+    power_guard : float
+        Radius of the guard of the sign-preserving powers (`t3nwr.powers`).
+    s_weight : float
+        Weight of the paper's "+ s" in psi3 (eq. 41); 0 removes it
+        (docs/paper-deviations.md, defect 3).
+    min_channel_gain : float
+        Smallest |g_d| the surfaces divide by [1/s] (|g_d| >= 9 along the paper's reference).
+    min_gain_ratio : float
+        Smallest g_u / g_d the law divides by (about 1 near the path).
+    fuzzy_parameter_bound : float
+        Bound of each T3-FLS weight, the projection of eq. 24 (nominally |theta| < 2.5).
+    measurement_filter_rate : float
+        Rate l of the kinematic filter of the measured x1, x2 [1/s]; 0: none (the paper).
+    feedforward_observer, use_fuzzy, printed_surface : bool
+        Ablations: feed the observer's estimate forward; use the T3-FLS; the printed surface
+        psi1 = x2e + x3e of eq. 41 instead of ours.
+    """
     # Observer (eqs. 33-35), Table 1
     k: float = 10.0
     mu: float = 2.0
@@ -49,13 +90,13 @@ class ControllerParams:
     x1_reaching_gain: float = 4.0
     x1_power: float = 0.6
     # T3-FLS learning (eq. 24) as a continuous rate: theta' = learning_rate * Omega * (y - f_hat);
-    # this and phi_filter_time by harness/tune.py (docs/baselines.md)
+    # this and phi_filter_time by the tuning of docs/baselines.md
     learning_rate: float = 12.5
     # Time constant of the filter that estimates phi_hat' for the x3e'' model [s]
     phi_filter_time: float = 0.02
     # Guard radius of the sign-preserving powers (powers.py)
     power_guard: float = DEFAULT_GUARD
-    # The paper's "+ s" in psi3 (eq. 41); 0 removes it (SCENARIO.md, defect 3)
+    # The paper's "+ s" in psi3 (eq. 41); 0 removes it (docs/paper-deviations.md, defect 3)
     s_weight: float = 0.0
     # Smallest |g_d| the surfaces divide by (|g_d| >= 9 along the paper's reference)
     min_channel_gain: float = 1.0
@@ -71,7 +112,14 @@ class ControllerParams:
     printed_surface: bool = False
 
     def validate(self):
-        """Raise ValueError naming the first bad parameter."""
+        """Check every parameter's range.
+
+        Raises
+        ------
+        ValueError
+            Naming the first parameter that is not a finite number, not positive where it
+            must be, negative, or a power that is not below 1.
+        """
         for f in fields(self):
             v = getattr(self, f.name)
             if isinstance(v, bool):
@@ -97,7 +145,27 @@ class ControllerParams:
 
 
 def x1_law(e1, w1, u1d_dot, p):
-    """v1 of eq. 31 (repaired); returns v1."""
+    """The x1 channel's law, v1 = u1' of eq. 31 (repaired).
+
+    On the surface sigma = w1 + c1 sig(e1)^p1, v1 = u1d' - c1 p1 |e1|^(p1-1) w1
+    - k1 sig(sigma)^p1 makes sigma' = -k1 sig(sigma)^p1.
+
+    Parameters
+    ----------
+    e1 : float
+        The tracking error x1e = x1 - x1d.
+    w1 : float
+        u1 - u1d [1/s].
+    u1d_dot : float
+        u1d' [1/s2].
+    p : ControllerParams
+        c1, k1, p1 and the power guard.
+
+    Returns
+    -------
+    float
+        v1 [1/s2].
+    """
     g, dg, _ = sig_pow(e1, p.x1_power, p.power_guard)
     sigma = w1 + p.x1_surface_gain * g
     return (u1d_dot - p.x1_surface_gain * dg * w1
@@ -105,11 +173,33 @@ def x1_law(e1, w1, u1d_dot, p):
 
 
 def x23_law(e3, d1, d2, gain_ratio, u2d_dot, s, p):
-    """v2 from the recursive terminal surfaces (eqs. 41-47, repaired).
+    """The x2/x3 channel's law: v2 = u2' from the recursive terminal surfaces (eqs. 41-47,
+    repaired).
 
-    e3, d1, d2: psi1 = x3e/g_d and its model derivatives x3e'/g_d, x3e''/g_d;
-    gain_ratio: g_u / g_d, the coefficient of (v2 - u2d') in psi1'''.
-    Returns v2, (psi1, psi2, psi3).
+    v2 makes psi3' = -delta psi3 - zeta sig(psi3)^(a3/b3) (eq. 47) on the surfaces of the
+    module docstring.
+
+    Parameters
+    ----------
+    e3 : float
+        psi1 = x3e / g_d.
+    d1, d2 : float
+        Its model derivatives x3e' / g_d [1/s] and x3e'' / g_d [1/s2].
+    gain_ratio : float
+        g_u / g_d, the coefficient of (v2 - u2d') in psi1''' (floored at min_gain_ratio).
+    u2d_dot : float
+        u2d' [1/s2].
+    s : float
+        The observer surface s of eq. 33 (weighted by s_weight in psi3).
+    p : ControllerParams
+        The gains and powers.
+
+    Returns
+    -------
+    v2 : float
+        [1/s2].
+    psi : tuple of float
+        (psi1, psi2 [1/s], psi3 [1/s2]).
     """
     z0 = p.power_guard
     psi1 = e3
@@ -126,11 +216,33 @@ def x23_law(e3, d1, d2, gain_ratio, u2d_dot, s, p):
 
 
 def printed_x23_law(e2, e3, w2, e3_dot, e3_ddot_wo_v2, u2d_dot, p):
-    """Ablation: the printed surface psi1 = x2e + x3e (eq. 41) with the same reaching law.
+    """Ablation: the law on the printed surface psi1 = x2e + x3e (eq. 41).
 
     psi1 has relative degree 2 in v2, so psi2 = psi1' + rho1 sig(psi1)^(a1/b1) is driven by
-    psi2' = -delta psi2 - zeta sig(psi2)^(a3/b3).  Its zero dynamics x3e' ~ -g x3e diverge once
-    g < 0 (SCENARIO.md, defect 1).
+    psi2' = -delta psi2 - zeta sig(psi2)^(a3/b3), the same reaching law.  Its zero dynamics
+    x3e' ~ -g x3e diverge once g < 0 (docs/paper-deviations.md, defect 1).
+
+    Parameters
+    ----------
+    e2, e3 : float
+        The tracking errors x2e, x3e.
+    w2 : float
+        u2 - u2d [1/s].
+    e3_dot : float
+        The model's x3e' [1/s].
+    e3_ddot_wo_v2 : float
+        The model's x3e'' without its v2 term [1/s2].
+    u2d_dot : float
+        u2d' [1/s2].
+    p : ControllerParams
+        The gains and powers.
+
+    Returns
+    -------
+    v2 : float
+        [1/s2].
+    psi : tuple of float
+        (psi1, psi2 [1/s], 0).
     """
     z0 = p.power_guard
     psi1 = e2 + e3

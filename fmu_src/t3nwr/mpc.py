@@ -18,7 +18,7 @@ The QP over X_0..X_N (4 states each) and W_0..W_{N-1} (2 inputs each):
     s.t. X_0 = (e, I),  X_{j+1} = Ad_j X_j + Bd_j W_j,  -u_limit - ud_j <= W_j <= u_limit - ud_j
 Only the dynamics' values and the bounds change from one solve to the next, so the solver is
 set up once and updated in place (the same sparsity pattern), and warm-started.  The
-default weights are the result of harness/tune.py (docs/baselines.md).
+default weights are the result of the tuning of docs/baselines.md.
 """
 from dataclasses import dataclass
 
@@ -35,6 +35,30 @@ QP_STATUS = {"solved": 1.0, "solved inaccurate": 2.0}     # anything else: the o
 
 @dataclass
 class MPCParams:
+    """The predictive baseline's settings (tuned, docs/baselines.md); each field's
+    description is that of its FMU parameter.
+
+    Parameters
+    ----------
+    horizon : int
+        The prediction horizon N, in prediction intervals.
+    prediction_step : float
+        The length T of a prediction interval [s].
+    weight_x1e, weight_x2e, weight_x3e : float
+        The state weights Q on the tracking errors.
+    weight_integral : float
+        The state weight on the integral of x3e [1/s2].
+    weight_u1, weight_u2 : float
+        The input weights R on u - ud [s2].
+    terminal_weight_factor : float
+        q_N: the terminal weight is q_N Q.
+    u1_limit, u2_limit : float
+        The bounds on |u1|, |u2| [1/s].
+    solver_tolerance : float
+        OSQP's absolute and relative tolerance.
+    solver_max_iterations : int
+        OSQP's iteration limit per solve.
+    """
     horizon: int = gain(25, "1", "prediction horizon N, in prediction intervals")
     prediction_step: float = gain(0.02, "s", "length T of a prediction interval")
     weight_x1e: float = gain(10.0, "1", "state weight on x1e", "nonnegative")
@@ -52,7 +76,21 @@ class MPCParams:
 
 
 class MPCController:
-    """LTV-MPC with integral action; z = [x1d, x2d, x3d, I]."""
+    """Linear time-varying MPC of the chained form with integral action (see the module
+    docstring); z = [x1d, x2d, x3d, I].
+
+    Parameters
+    ----------
+    params : MPCParams, optional
+        The settings (default: the tuned ones).
+    reference : Reference, optional
+        The reference (default: the paper's).
+
+    Raises
+    ------
+    ValueError
+        If a setting is out of its range or the horizon is not a whole number.
+    """
 
     OUTPUTS = {"qp_iterations": ("1", "OSQP iterations of the last solve"),
                "qp_status": ("1", "last solve: 1 solved, 2 solved inaccurate, 0 failed "
@@ -67,16 +105,30 @@ class MPCController:
         self._setup_solver()
 
     def initial_state(self, xd0):
+        """The law's state at the start, z(0) = [xd(0), 0].
+
+        Parameters
+        ----------
+        xd0 : sequence of float
+            The reference state xd(0).
+
+        Returns
+        -------
+        numpy.ndarray
+        """
         return np.array([*xd0, 0.0])
 
     # --- the QP's fixed structure ------------------------------------------------------------
     def _x(self, j):
-        return NX * j            # column of X_j
+        """The QP column of X_j."""
+        return NX * j
 
     def _w(self, j):
+        """The QP column of W_j."""
         return NX * (self.N + 1) + NU * j
 
     def _setup_solver(self):
+        """The QP's fixed structure, and OSQP set up on it once."""
         p, N = self.p, self.N
         n = NX * (N + 1) + NU * N
         q = np.array([p.weight_x1e, p.weight_x2e, p.weight_x3e, p.weight_integral])
@@ -131,6 +183,26 @@ class MPCController:
         return values[self._perm]
 
     def control(self, t, z, e):
+        """The inputs for a sampled error: the first input of the QP's solution.
+
+        A failed solve, or a non-finite solution, gives u = ud (clipped to the bounds).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        z : numpy.ndarray
+            The law's state.
+        e : sequence of float
+            The sampled tracking error x - xd.
+
+        Returns
+        -------
+        u1, u2 : float
+            [1/s], within the bounds.
+        outputs : dict
+            The solve's iterations and status (`OUTPUTS`).
+        """
         p, N, xd = self.p, self.N, z[:3]
         x0 = np.array([e[0], e[1], e[2], z[3]])
         starts = np.arange(N) * p.prediction_step
@@ -150,4 +222,22 @@ class MPCController:
         return u1, u2, {"qp_iterations": float(result.info.iter), "qp_status": status}
 
     def derivatives(self, t, z, e, u):
+        """The law's state rates with the sampled error and the inputs held.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        z : numpy.ndarray
+            The law's state.
+        e : sequence of float
+            The sampled tracking error.
+        u : tuple of float
+            The inputs applied (not used).
+
+        Returns
+        -------
+        numpy.ndarray
+            (xd' of eq. 54, I' = x3e).
+        """
         return np.array([*reference_rates(self.ref, t, z[:3]), e[2]])

@@ -12,7 +12,25 @@ DEFAULT_GUARD = 1e-3
 
 
 def sig_pow(z, p, z0=DEFAULT_GUARD):
-    """Return (g, g', g'') of the guarded sig(z)^p at scalar z."""
+    """The guarded sign-preserving power sig(z)^p and its first two derivatives.
+
+    sig(z)^p = sign(z) |z|^p (eqs. 31, 34, 41, 46); inside |z| < z0 (for p < 1) the odd
+    cubic that matches it in value and slope at z0.
+
+    Parameters
+    ----------
+    z : float
+        The argument.
+    p : float
+        The power, > 0.
+    z0 : float
+        The guard radius.
+
+    Returns
+    -------
+    g, dg, ddg : float
+        sig(z)^p, its derivative and its second derivative at z.
+    """
     a = abs(z)
     if a >= z0 or p >= 1.0:
         if a == 0.0:        # only when p >= 1: sig(z)^p is smooth at the origin
@@ -25,7 +43,24 @@ def sig_pow(z, p, z0=DEFAULT_GUARD):
 
 
 def sig_pow_value(z, p, z0=DEFAULT_GUARD):
-    """sig_pow(z, p, z0)[0] alone (the laws need only the value of most of their powers)."""
+    """The guarded sig(z)^p alone, ``sig_pow(z, p, z0)[0]``.
+
+    The laws need only the value of most of their powers.
+
+    Parameters
+    ----------
+    z : float
+        The argument.
+    p : float
+        The power, > 0.
+    z0 : float
+        The guard radius.
+
+    Returns
+    -------
+    float
+        sig(z)^p, guarded.
+    """
     a = abs(z)
     if a >= z0 or p >= 1.0:
         return math.copysign(a ** p, z)
