@@ -14,6 +14,7 @@ import numpy as np
 from pythonfmu import Fmi2Causality
 
 from nwr_fmu_base import NWRSlave
+from t3nwr.paper import U1_START, U2_START
 
 P, IN, OUT = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
 CHANNELS = ("u1", "u2")
@@ -33,13 +34,13 @@ class Actuator(NWRSlave):
             for ch in CHANNELS:
                 setattr(self, f"{ch}_{name}", 0.0)
                 self.add_real(f"{ch}_{name}", P, unit, f"{ch}: {doc}")
-        for ch, start in zip(CHANNELS, (3.0, -2.0)):      # the controller's u(0), section 5
+        for ch, start in zip(CHANNELS, (U1_START, U2_START)):   # the controller's u(0)
             setattr(self, f"{ch}_command", start)
             self.add_real(f"{ch}_command", IN, "1/s", f"commanded {ch} from the controller")
         for i, ch in enumerate(CHANNELS):
             self.add_real(ch, OUT, "1/s", f"applied {ch} for the plant",
                           getter=lambda i=i: self.output(i), depends_on=(f"{ch}_command",))
-        self.y = np.array([3.0, -2.0])
+        self.y = np.array([U1_START, U2_START])
 
     def stateful(self, i):
         ch = CHANNELS[i]

@@ -4,7 +4,7 @@
   modelDescription.xml, which pythonfmu does not.
 * Errors never escape into the FMI layer: under pythonfmu 0.7 an exception becomes fmi2Fatal,
   so a bad parameter, input or step is logged at error level and do_step returns False
-  (fmi2Discard) until the cause is fixed or the instance is reset (../shared/INTERFACE.md).
+  (fmi2Discard) until the cause is fixed or the instance is reset (docs/interface.md).
 * Under our loader, sets of inputs and gets of current outputs are answered in C from a value
   cache that the class keeps true (value_cache.py).
 * FMU state covers every registered variable and the numpy arrays named in STATE_ARRAYS, as
@@ -20,6 +20,7 @@ from pythonfmu import (DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave,
                        Fmi2Variability, Real)
 from pythonfmu.enums import Fmi2Status
 
+from t3nwr.paper import STEP, STOP
 from value_cache import INPUT, OUTPUT, ValueCache, loader_of
 
 # pythonfmu 0.7's fmi2Instantiate releases one reference to the slave module's globals that it
@@ -39,7 +40,7 @@ _VARIABILITY = {Fmi2Causality.parameter: Fmi2Variability.fixed,
 class NWRSlave(Fmi2Slave):
     """Base of the project's FMUs: time keeping, checks, logging and state."""
 
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=20.0, step_size=1e-3)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=STOP, step_size=STEP)
     author = "t3nwr project"
     license = "MIT"
     STATE_ARRAYS = ()          # names of numpy-array attributes that belong to the FMU state

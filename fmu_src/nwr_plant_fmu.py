@@ -1,5 +1,6 @@
 """NWRPlant.fmu: the paper's chained-form robot (eq. 53, t3nwr.model.Plant) as an FMI 2.0
-co-simulation slave.  Variable names follow ../shared/INTERFACE.md.
+co-simulation slave.  Variable names follow docs/interface.md; the start values are the paper
+scenario's (t3nwr.paper).
 
 do_step(t, h) holds the inputs u1, u2 over the step (a zero-order hold, as FMI 2.0 does without
 input derivatives) and integrates eq. 53 by RK4 substeps of at most `max_internal_step`, so the
@@ -12,14 +13,14 @@ from pythonfmu import Fmi2Causality
 
 from nwr_fmu_base import NWRSlave
 from t3nwr.model import ChainedModel, Plant, paper_plus_sine
-from t3nwr.simulate import PAPER_X0
+from t3nwr.paper import PLANT_X0, U1_START, U2_START
 
 P, IN, OUT = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
 
 PARAMETERS = {   # name: (default, unit, description)
-    "x1_start": (PAPER_X0[0], "1", "initial state x1(0)"),
-    "x2_start": (PAPER_X0[1], "1", "initial state x2(0)"),
-    "x3_start": (PAPER_X0[2], "1", "initial state x3(0)"),
+    "x1_start": (PLANT_X0[0], "1", "initial state x1(0)"),
+    "x2_start": (PLANT_X0[1], "1", "initial state x2(0)"),
+    "x3_start": (PLANT_X0[2], "1", "initial state x3(0)"),
     "disturbance_scale": (1.0, "1", "multiplies the disturbance of eq. 53 (1: the paper, 0: none)"),
     "f_linear": (-1.0, "1/s", "coefficient of x1 in f (eq. 53: -1)"),
     "f_coupling": (3.0, "1/s", "coefficient of x2 (1 - x1^2) in f (eq. 53: 3)"),
@@ -43,10 +44,10 @@ class NWRPlant(NWRSlave):
         for name, (default, unit, doc) in PARAMETERS.items():
             setattr(self, name, float(default))
             self.add_real(name, P, unit, doc)
-        self.u1, self.u2 = 3.0, -2.0       # the controller's u(0) of section 5
+        self.u1, self.u2 = U1_START, U2_START      # the controller's u(0) of section 5
         self.add_real("u1", IN, "1/s", "control input u1 (x1' = u1)")
         self.add_real("u2", IN, "1/s", "control input u2 (x2' = u2)")
-        self.state = np.array(PAPER_X0, float)
+        self.state = np.array(PLANT_X0, float)
         for i, name in enumerate(("x1", "x2", "x3")):
             self.add_real(name, OUT, "1", f"chained-form state {name} (eq. 53)",
                           getter=lambda i=i: self.output(i))

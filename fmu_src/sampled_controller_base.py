@@ -1,6 +1,7 @@
 """What the baseline controller FMUs share: a pythonfmu slave around a sampled-data law of
-t3nwr (baselines.py, mpc.py).  Variable names follow ../shared/INTERFACE.md; the law's
-parameter dataclass supplies the parameters, with their units and descriptions.
+t3nwr (baselines.py, mpc.py).  Variable names follow docs/interface.md; the law's parameter
+dataclass supplies the parameters, with their units and descriptions, and the start values
+are the paper scenario's (t3nwr.paper).
 
 doStep(t, h): the law samples the tracking error e_k = x - xd at the instant the input x was
 measured, computes u_k, and integrates its own states over [t, t + h] with e_k and the
@@ -22,8 +23,8 @@ import numpy as np
 from pythonfmu import Fmi2Causality, Integer
 
 from nwr_fmu_base import NWRSlave
-from t3nwr.controller import InitialState
-from t3nwr.simulate import PAPER_X0, rk4_over
+from t3nwr.integrate import rk4_over
+from t3nwr.paper import PLANT_X0, REFERENCE_X0
 
 P, OUT = Fmi2Causality.parameter, Fmi2Causality.output
 INPUTS = ("x1", "x2", "x3")
@@ -46,9 +47,9 @@ class SampledController(NWRSlave):
             else:
                 self.add_real(f.name, P, unit, doc)
         for i, name in enumerate(("x1d_start", "x2d_start", "x3d_start")):
-            setattr(self, name, InitialState().xd[i])
+            setattr(self, name, REFERENCE_X0[i])
             self.add_real(name, P, "1", f"reference x{i + 1}d(0)")
-        self.add_controller_variables(PAPER_X0)
+        self.add_controller_variables(PLANT_X0)
         held = [("u1", "1/s", "control input u1 for the plant (held over a step)"),
                 ("u2", "1/s", "control input u2 for the plant (held over a step)")]
         held += [(name, unit, doc) for name, (unit, doc) in self.LAW.OUTPUTS.items()]

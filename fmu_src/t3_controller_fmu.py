@@ -1,13 +1,15 @@
 """T3Controller.fmu: the paper's proposed controller (t3nwr.controller.T3Controller) as an
-FMI 2.0 co-simulation slave.  Variable names follow ../shared/INTERFACE.md.
+FMI 2.0 co-simulation slave.  Variable names follow docs/interface.md; the start values are
+the paper scenario's (t3nwr.paper).
 
 do_step(t, h) integrates the controller's own states (u1, u2, eta, the reference xd, the
 observer filter and the T3-FLS parameters) over [t, t + h] by RK4 substeps, holding the sampled
 tracking error e_k = x_k - xd(t_k): inside the step the measurement is taken as
 x(tau) = xd(tau) + e_k, so measurement and reference stay at the same instant while the
-reference moves (SCENARIO.md, defect 7).  `input_sample_lead` says when x_k was measured:
-0 at t (Jacobi, controller-first Gauss-Seidel: the FMI convention), 1 at t + h (a master that
-steps the plant first and passes its new state to this step).
+reference moves (docs/paper-deviations.md, defect 7).  `input_sample_lead` says when x_k was
+measured: 0 at t (Jacobi, controller-first Gauss-Seidel: the FMI convention), 1 at t + h (a
+master that steps the plant first and passes its new state to this step).  The step is
+t3nwr.controller.SampledStep, whose plain form is t3nwr.controller.reference_step.
 """
 from contextlib import nullcontext
 from dataclasses import fields, replace
@@ -20,7 +22,7 @@ from nwr_fmu_base import NWRSlave
 from t3nwr.control import ControllerParams
 from t3nwr.controller import InitialState, SampledStep, T3Controller as ControlLaw
 from t3nwr.fuzzy import T3FLS, T3FLSConfig
-from t3nwr.simulate import PAPER_X0
+from t3nwr.paper import ETA_START, PLANT_X0, U1_START, U2_START
 
 P, OUT = Fmi2Causality.parameter, Fmi2Causality.output
 NO_CONTEXT = nullcontext()
@@ -60,9 +62,9 @@ SWITCHES = {
     "printed_surface": "ablation: the printed surface psi1 = x2e + x3e of eq. 41 (diverges)",
 }
 INITIAL = {   # name: (InitialState field or xd index, unit, description)
-    "u1_start": ("u1", "1/s", "u1(0) (section 5: 3)"),
-    "u2_start": ("u2", "1/s", "u2(0) (section 5: -2)"),
-    "eta_start": ("eta", "1", "observer state eta(0) (section 5: 0.6)"),
+    "u1_start": ("u1", "1/s", f"u1(0) (section 5: {U1_START:g})"),
+    "u2_start": ("u2", "1/s", f"u2(0) (section 5: {U2_START:g})"),
+    "eta_start": ("eta", "1", f"observer state eta(0) (section 5: {ETA_START:g})"),
     "x1d_start": (0, "1", "reference x1d(0)"),
     "x2d_start": (1, "1", "reference x2d(0)"),
     "x3d_start": (2, "1", "reference x3d(0)"),
@@ -116,7 +118,7 @@ class T3Controller(NWRSlave):
         self.add_parameter("fuzzy_sets_per_input", Integer,
                            "fuzzy sets per input of the T3-FLS, evenly spread over the "
                            f"scenario's ranges ({MIN_SETS}..{MAX_SETS}; rules: its cube)")
-        self.add_controller_variables(PAPER_X0)
+        self.add_controller_variables(PLANT_X0)
         for name, (unit, doc) in OUTPUTS.items():
             self.add_real(name, OUT, unit, doc, getter=lambda name=name: self.output(name),
                           depends_on=() if name in STATE_OUTPUTS else ("x1", "x2", "x3"))
@@ -162,7 +164,7 @@ class T3Controller(NWRSlave):
         return ""
 
     def _make_buffers(self):
-        """What a step works in, made once: the step allocates nothing (harness/bench.py)."""
+        """What a step works in, made once: the step allocates no arrays."""
         # keeps what the outputs' evaluation is for the step; none without a law (a state
         # restored from a refused initialisation, which neither steps nor evaluates)
         self._step = SampledStep(self.law) if self.law is not None else None
@@ -210,8 +212,8 @@ class T3Controller(NWRSlave):
         reuses it)."""
         key = (self.time, self.x1, self.x2, self.x3)
         if self._cache[0] != key:
-            # non-finite inputs give NaN outputs, quietly (do_step names the input); numpy's
-            # error state costs 1.3 us, so finite ones go without
+            # non-finite inputs give NaN outputs, quietly (do_step names the input); entering
+            # numpy's error state costs more than the check, so finite ones go without
             finite = math.isfinite(self.x1 + self.x2 + self.x3)
             with NO_CONTEXT if finite else np.errstate(all="ignore"):
                 values = self._step.outputs(self.time, self.z, key[1:], self._last_h,
