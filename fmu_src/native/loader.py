@@ -60,8 +60,13 @@ def c_string(text):
     return '"' + "".join(out) + '"'
 
 
-def compile_loader(model, real_library_bytes, runtime=None):
-    """The loader's shared library for `model` (bytes), built with cc."""
+# warnings are errors: the loader is small, and a warning in it is a bug until shown otherwise
+CFLAGS = ("-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-fvisibility=hidden")
+
+
+def compile_loader(model, real_library_bytes, runtime=None, extra_flags=()):
+    """The loader's shared library for `model` (bytes), built with cc.  extra_flags go after
+    CFLAGS (tests/native/sanitizer_checks.py builds it with AddressSanitizer so)."""
     cc = shutil.which("cc")
     if cc is None:
         raise RuntimeError("building the FMUs needs a C compiler on PATH as `cc` (for the "
@@ -78,8 +83,8 @@ def compile_loader(model, real_library_bytes, runtime=None):
         header = Path(tmp) / "loader_config.h"
         header.write_text("".join(f"#define {k} {v}\n" for k, v in config.items()))
         out = Path(tmp) / f"{model}.so"
-        cmd = [cc, "-shared", "-fPIC", "-O2", "-Wall", "-fvisibility=hidden",
-               "-include", str(header), "-o", str(out), str(SOURCE), "-ldl", "-lpthread"]
+        cmd = [cc, *CFLAGS, *extra_flags, "-include", str(header), "-o", str(out), str(SOURCE),
+               "-ldl", "-lpthread"]
         result = subprocess.run(cmd, capture_output=True, text=True)
         if result.returncode != 0:
             raise RuntimeError(f"compiling the FMU loader failed ({' '.join(cmd)}):\n"
