@@ -1,5 +1,6 @@
-"""The baseline controllers of Table 2 (SMC, MPC, T3-FLC): their mathematics in the package,
-their FMUs under a master written in the tests (tests/fmu_child.py), and harness/compare.py."""
+"""The baseline controllers of Table 2 (SMC, MPC, T3-FLC): their FMUs under a master written in
+the tests (tests/fmu_child.py), and harness/compare.py.  Their mathematics in the package is
+tested in tests/t3nwr/test_baselines_math.py and tests/t3nwr/test_mpc.py."""
 import json
 import subprocess
 import sys
@@ -7,13 +8,10 @@ import sys
 import numpy as np
 import pytest
 from fmpy import read_model_description
-from scipy.linalg import expm
 
 from conftest import ROOT, run_child
-from t3nwr.baselines import SMCController, SMCParams, T3FLCController
-from t3nwr.model import Reference
-from t3nwr.mpc import MPCController, MPCParams
-from t3nwr.simulate import rk4_over, simulate_sampled
+from t3nwr.baselines import SMCController
+from t3nwr.simulate import simulate_sampled
 
 BASELINES = ["SMCController", "MPCController", "T3FLCController"]
 INTERFACE_IO = {"input": {"x1", "x2", "x3"},
@@ -57,68 +55,6 @@ def test_in_process_loop_is_the_fmu_loop(dist):
         np.testing.assert_allclose(cols[f"plant.{name}"], direct.columns[name], rtol=0, atol=1e-9)
     # the u recorded at t_k + h is the one held over [t_k, t_k + h], computed at t_k
     np.testing.assert_allclose(cols["controller.u2"][1:], direct.columns["u2"][:-1], atol=1e-9)
-
-
-def test_mpc_discretisation_is_the_exact_one_for_frozen_a():
-    mpc = MPCController(MPCParams(horizon=5))
-    t, xd = 7.3, (9.0, 7.5, -300.0)
-    blocks = mpc._blocks(t, xd)
-    T = mpc.p.prediction_step
-    x1, x2, u1, _ = mpc.ref.kinematics_ahead(t, xd[0], xd[1], (np.arange(5) + 0.5) * T)
-    for j in range(5):
-        fx1, fx2 = mpc.ref.model.grad(x1[j], x2[j])
-        a = np.zeros((4, 4))
-        a[2, :2], a[3, 2] = (fx1, fx2 + u1[j]), 1.0
-        b = np.array([[1, 0], [0, 1], [x2[j], 0], [0, 0]], float)
-        m = expm(np.block([[a, b], [np.zeros((2, 6))]]) * T)
-        np.testing.assert_allclose(-blocks[j][:, :4], m[:4, :4], rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(-blocks[j][:, 8:], m[:4, 4:], rtol=1e-9, atol=1e-15)
-
-
-def test_mpc_keeps_its_input_bounds_and_solves():
-    """Bounds tighter than the nominal run's peak |u| bind, and are kept; every QP solves."""
-    law = MPCController(MPCParams(u1_limit=1.2, u2_limit=1.5))
-    r = simulate_sampled(law, stop=3.0)
-    assert r.ok
-    u1, u2 = np.abs(r.columns["u1"]), np.abs(r.columns["u2"])
-    assert u1.max() <= 1.2 + 1e-12 and u2.max() <= 1.5 + 1e-12
-    assert np.sum(u1 > 1.2 - 1e-6) > 10, "the bound must bind for the test to mean anything"
-    z = law.initial_state((2.0, 0.0, 0.0))
-    _, _, out = law.control(0.0, z, np.array([0.5, 0.5, 0.5]))
-    assert out["qp_status"] == 1.0 and out["qp_iterations"] > 0
-
-
-def test_smc_integral_removes_the_offset_a_plain_surface_leaves():
-    """phi is unknown to the SMC: without the integral its x3e settles near phi / lambda."""
-    plain = simulate_sampled(SMCController(SMCParams(surface_integral_gain=0.0)), stop=20.0)
-    full = simulate_sampled(SMCController(), stop=20.0)
-    assert plain.ok and full.ok
-    assert full.max_abs_error() < 0.5 * plain.max_abs_error()
-
-
-def test_t3flc_learning_reduces_the_error():
-    """Learning lowers the x3 error the law leaves with its weights frozen at zero (by 13 %
-    in RMSE and 19 % in late error at the defaults)."""
-    from t3nwr.baselines import T3FLCParams
-
-    frozen = simulate_sampled(T3FLCController(T3FLCParams(learning_rate=0.0)), stop=20.0)
-    learning = simulate_sampled(T3FLCController(), stop=20.0)
-    assert frozen.ok and learning.ok
-    assert learning.rmse()["x3e"] < 0.9 * frozen.rmse()["x3e"]
-    assert learning.max_abs_error() < 0.9 * frozen.max_abs_error()
-
-
-def test_reference_with_a_sine_in_u1d_is_integrated_exactly_ahead():
-    ref = Reference(u1_sine_amplitude=0.5, u1_sine_frequency=1.0)
-    t, xd = 3.3, np.array([5.0, 3.0, -10.0])
-    x1, x2, u1, u2 = ref.kinematics_ahead(t, xd[0], xd[1], np.array([0.5]))
-    y = rk4_over(ref.derivatives, t, xd, 0.5, 1e-3)
-    assert x1[0] == pytest.approx(y[0], abs=1e-10) and x2[0] == pytest.approx(y[1], abs=1e-10)
-    (u1d, du1d, _), _ = ref.inputs(t + 0.5)
-    assert u1[0] == pytest.approx(u1d)
-    h = 1e-6
-    numeric = (ref.inputs(t + h)[0][0] - ref.inputs(t - h)[0][0]) / (2 * h)
-    assert ref.inputs(t)[0][1] == pytest.approx(numeric, rel=1e-6)
 
 
 def test_compare_writes_the_table_for_every_controller(tmp_path):

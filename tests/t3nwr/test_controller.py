@@ -1,32 +1,26 @@
-"""The allocation-free step functions (harness/bench.py measures their speed) against the plain
-ones they replace, and that they allocate no arrays per step."""
-import math
+"""t3nwr.controller: the proposed controller's ODE, and its sampled step SampledStep (the
+controller FMU's) against the plain reference_step, which it must equal; SampledStep's
+buffers, and that a step allocates no arrays."""
+import sys
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from t3nwr.control import ControllerParams
-from t3nwr.controller import InitialState, SampledStep, T3Controller
+from t3nwr.controller import (N_FIXED, InitialState, SampledStep, T3Controller,
+                              reference_step)
 from t3nwr.fuzzy import T3FLS, T3FLSConfig
-from t3nwr.integrate import rk4_over
-from t3nwr.model import Plant, paper_plus_sine
-from t3nwr.simulate import PAPER_X0
+from t3nwr.integrate import rk4_over, rk4_step, substeps
+from t3nwr.paper import PLANT_X0
 
 RNG = np.random.default_rng(11)
-
-
-@pytest.mark.parametrize("unmodelled,max_step", [(0.0, 2.5e-4), (2.0, 1e-3), (0.0, 1e-2)])
-def test_plant_step_is_rk4_of_eq53(unmodelled, max_step):
-    plant = Plant(unmodelled_amplitude=unmodelled, disturbance=paper_plus_sine(1.5, 0.3, 2.0))
-    x0 = np.array([2.5, 0.5, 0.5])
-    expected = rk4_over(lambda t, x: plant.derivatives(t, x, 3.0, -2.0), 1.3, x0, 1e-2, max_step)
-    assert np.allclose(plant.step(1.3, x0, 3.0, -2.0, 1e-2, max_step), expected,
-                       rtol=1e-13, atol=1e-13)
+FMU_SRC = Path(__file__).resolve().parents[2] / "fmu_src"
 
 
 def random_law_state(law):
-    z = law.initial_state(InitialState(), PAPER_X0)
+    z = law.initial_state(InitialState(), PLANT_X0)
     z[:9] += RNG.normal(0.0, 0.3, 9)
     z[9:] = RNG.normal(0.0, 0.5, z.size - 9)
     return z
@@ -34,13 +28,61 @@ def random_law_state(law):
 
 PARAMS = [ControllerParams(), ControllerParams(measurement_filter_rate=0.0),
           ControllerParams(use_fuzzy=False)]
+LAWS = {"paper": lambda: T3Controller(),
+        "no filter": lambda: T3Controller(ControllerParams(measurement_filter_rate=0.0)),
+        "no T3-FLS": lambda: T3Controller(ControllerParams(use_fuzzy=False)),
+        "neither": lambda: T3Controller(ControllerParams(measurement_filter_rate=0.0,
+                                                         use_fuzzy=False)),
+        "4 sets, 3 slices": lambda: T3Controller(
+            fuzzy=T3FLS(T3FLSConfig(sets_per_input=4, n_slices=3)))}
+STEPS = [(1e-3, 1e-3), (2e-3, 5e-4), (1e-3, 3e-4), (5e-3, 1e-3), (1e-3, 1e-2)]
+
+
+def textbook_step(law, t, z, x, h, max_step, lead):
+    """RK4 written here again, substep by substep: e = x - xd(t + lead h) held, the
+    measurement inside the step xd(tau) + e."""
+    n, dt = substeps(h, max_step)
+    xd = np.array(z[3:6], float)
+    for i in range(n if lead else 0):
+        xd = rk4_step(law.ref.derivatives, t + i * dt, xd, dt)
+    e = np.array(x) - xd
+    y = np.array(z, float)
+    for i in range(n):
+        y = rk4_step(lambda tau, zz: law.evaluate(tau, zz, zz[3:6] + e)[0], t + i * dt, y, dt)
+    return y
+
+
+@pytest.mark.parametrize("law_name", list(LAWS))
+@pytest.mark.parametrize("lead", [0, 1])
+@pytest.mark.parametrize("h,max_step", STEPS)
+def test_reference_step_is_textbook_rk4_with_the_error_held(law_name, lead, h, max_step):
+    law = LAWS[law_name]()
+    z, x, t = random_law_state(law), (2.56, 0.47, 0.61), 0.4
+    expected = textbook_step(law, t, z, x, h, max_step, lead)
+    assert np.array_equal(reference_step(law, t, z, x, h, max_step, lead), expected)
+
+
+@pytest.mark.parametrize("law_name", list(LAWS))
+@pytest.mark.parametrize("lead", [0, 1])
+@pytest.mark.parametrize("h,max_step", STEPS)
+def test_sampled_step_is_the_reference_step(law_name, lead, h, max_step):
+    """The fast step (two stages' T3-FLS in one evaluation, stages computed ahead, buffers)
+    equals the plain one, at several times and states."""
+    law = LAWS[law_name]()
+    stepper = SampledStep(law)
+    for t in (0.0, 0.4, 7.3):
+        z = random_law_state(law)
+        x = tuple(z[3:6] + RNG.normal(0.0, 0.2, 3))
+        expected = reference_step(law, t, z, x, h, max_step, lead)
+        got = stepper.step(t, z, x, h, max_step, lead, np.empty_like(z))
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("params", PARAMS, ids=["paper", "no filter", "no T3-FLS"])
 @pytest.mark.parametrize("lead,h,max_step", [(0, 1e-3, 1e-3), (1, 1e-3, 1e-3), (0, 2e-3, 5e-4)])
 def test_sampled_step_is_rk4_of_the_law_with_the_error_held(params, lead, h, max_step):
-    """What the controller FMU did before it had buffers: RK4 of evaluate() with the error
-    e = x - xd(t + lead h) held, the measurement inside the step taken as xd(tau) + e."""
+    """RK4 of evaluate() with the error e = x - xd(t + lead h) held, the measurement inside
+    the step taken as xd(tau) + e: what reference_step computes, to the bit."""
     law = T3Controller(params)
     z = random_law_state(law)
     x, t = (2.56, 0.47, 0.61), 0.4
@@ -49,6 +91,7 @@ def test_sampled_step_is_rk4_of_the_law_with_the_error_held(params, lead, h, max
     expected = rk4_over(lambda tau, zz: law.evaluate(tau, zz, zz[3:6] + e)[0], t, z, h, max_step)
     got = SampledStep(law).step(t, z, x, h, max_step, lead, np.empty_like(z))
     assert np.allclose(got, expected, rtol=1e-12, atol=1e-12)
+    assert np.array_equal(reference_step(law, t, z, x, h, max_step, lead), expected)
 
 
 @pytest.mark.parametrize("params", PARAMS, ids=["paper", "no filter", "no T3-FLS"])
@@ -101,27 +144,6 @@ def test_sampled_step_reads_only_what_it_wrote():
     assert np.array_equal(dirty.step(0.4, z, x, 1e-3, 2.5e-4, 0, np.empty_like(z)), clean)
 
 
-@pytest.mark.parametrize("sets", [2, 3, 5])
-def test_regressors_of_two_points_are_each_ones_own(sets):
-    """One evaluation for two inputs (T3FLS.workspace(2)) gives, to the bit, what one
-    evaluation per input gives, inside the sets' ranges and beyond them."""
-    fls = T3FLS(T3FLSConfig(sets_per_input=sets))
-    pair = fls.workspace(2)
-    for _ in range(200):
-        a, b = (tuple(RNG.uniform([-5.0, -10.0, -2e5], [30.0, 30.0, 3e4])) for _ in range(2))
-        om_a, om_b = pair.regressors(a, b)
-        assert np.array_equal(om_a, fls.omega(a)) and np.array_equal(om_b, fls.omega(b))
-
-
-def test_regressor_is_omega_and_reused_buffer():
-    fls = T3FLS(T3FLSConfig(sets_per_input=4))
-    first = fls.regressor((3.0, 2.0, -50.0))
-    kept = first.copy()
-    second = fls.regressor((10.0, 5.0, -7e4))
-    assert second is first and not np.array_equal(kept, second)
-    assert np.array_equal(fls.omega((3.0, 2.0, -50.0)), kept)
-
-
 def peak_bytes_of(run, calls):
     """Peak traced memory above the start while run() is called `calls` times."""
     run()                                   # warm up: lazily built buffers, caches
@@ -137,11 +159,10 @@ def peak_bytes_of(run, calls):
 
 def test_controller_step_allocates_no_arrays():
     """With 7 sets per input the controller's state is 1381 floats, 11 KiB: one such array per
-    step would lift the peak by that much, the plain floats and tuples that come and go by
-    about 0.5 KiB (and what else a test worker allocates meanwhile, up to 2 KiB
-    seen) by well under half of it."""
+    step would lift the peak by that much; the plain floats and tuples that come and go, and
+    what else a test worker allocates meanwhile, by well under half of it."""
     law = T3Controller(fuzzy=T3FLS(T3FLSConfig(sets_per_input=7)))
-    z = law.initial_state(InitialState(), PAPER_X0)
+    z = law.initial_state(InitialState(), PLANT_X0)
     stepper, x = SampledStep(law), (2.5, 0.5, 0.5)
     state = {"t": 0.0, "z": z, "spare": np.empty_like(z)}
 
@@ -158,11 +179,8 @@ def test_controller_step_allocates_no_arrays():
 def test_a_step_that_raises_leaves_nothing_kept_for_the_next(monkeypatch):
     """The controller FMU's class: outputs read, then a step of two substeps that raises in its
     second (after k1's buffer and the kept T3-FLS were written over) is discarded; the retry
-    from the same t, z and x must not reuse them (found by review; injected exception)."""
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmu_src"))
+    from the same t, z and x must not reuse them (an injected exception)."""
+    sys.path.insert(0, str(FMU_SRC))
     from t3_controller_fmu import T3Controller as ControllerSlave
 
     def initialised():
@@ -190,3 +208,62 @@ def test_a_step_that_raises_leaves_nothing_kept_for_the_next(monkeypatch):
     assert slave.get_real(outputs) == fresh.get_real(outputs)
     assert slave.do_step(2e-3, 1e-3) and fresh.do_step(2e-3, 1e-3)
     assert np.array_equal(slave.z, fresh.z)
+
+
+def test_fuzzy_weights_stop_at_their_bound():
+    """Projection of eq. 24: a weight at the bound does not grow outward, and can come back."""
+    c = T3Controller(ControllerParams(fuzzy_parameter_bound=1.0))
+    z = c.initial_state(None, (2.5, 0.5, 0.5))
+    x = np.array([2.5, 0.5, 0.5])
+    free = c.evaluate(0.5, z, x)[0][N_FIXED:]
+    moving = np.flatnonzero(free)
+    assert moving.size > 0
+    z[N_FIXED:] = np.sign(free) * 1.0            # every weight at the bound, pushed outward
+    assert not np.any(c.evaluate(0.5, z, x)[0][N_FIXED:])
+    z[N_FIXED:] = -np.sign(free) * 1.0           # at the bound, pushed inward: free to move
+    assert np.count_nonzero(c.evaluate(0.5, z, x)[0][N_FIXED:]) == moving.size
+
+
+# --- the ODE itself ------------------------------------------------------------------------
+def test_initial_state_is_the_initial_values_and_the_first_measurement():
+    law = T3Controller()
+    init = InitialState(u1=1.5, u2=-0.5, eta=0.2, xd=(1.0, 2.0, 3.0))
+    z = law.initial_state(init, (4.0, 5.0, 6.0))
+    assert z.size == N_FIXED + law.fls.n_params
+    assert z[:N_FIXED].tolist() == [1.5, -0.5, 0.2, 1.0, 2.0, 3.0, 0.0, 4.0, 5.0]
+    assert not np.any(z[N_FIXED:])
+    assert law.initial_state(init)[7:9].tolist() == [1.0, 2.0]     # no measurement: at xd(0)
+
+
+def test_evaluate_is_rates_into_and_its_outputs():
+    law = T3Controller()
+    z, t = random_law_state(law), 3.1
+    x = (z[3] + 0.1, z[4] - 0.2, z[5] + 0.3)
+    dz, outputs = law.evaluate(t, z, x)
+    into = np.empty_like(z)
+    values = law.rates_into(t, z, x, into)
+    assert np.array_equal(dz, into)
+    assert list(outputs) == list(T3Controller.OUTPUTS)
+    assert list(outputs.values()) == list(values)
+    assert (outputs["e1"], outputs["e2"], outputs["e3"]) == (x[0] - z[3], x[1] - z[4],
+                                                             x[2] - z[5])
+    assert outputs["s"] == z[2] - x[2]                               # eq. 33
+    assert (dz[0], dz[1]) == (outputs["v1"], outputs["v2"])          # u' = v
+
+
+def test_reference_entries_follow_eq54():
+    law = T3Controller()
+    z, t = random_law_state(law), 2.2
+    dz, _ = law.evaluate(t, z, PLANT_X0)
+    np.testing.assert_array_equal(dz[3:6], law.ref.derivatives(t, z[3:6]))
+
+
+def test_without_the_reference_prior_f_hat_is_the_t3fls_alone():
+    law, bare = T3Controller(), T3Controller(f_prior="none")
+    z = random_law_state(law)
+    x = tuple(z[3:6] + 0.1)
+    t3 = float(z[N_FIXED:] @ law.fls.omega((z[7], z[8], x[2])))
+    assert bare.evaluate(1.0, z, x)[1]["f_hat"] == pytest.approx(t3, rel=1e-12)
+    assert law.evaluate(1.0, z, x)[1]["f_hat"] != pytest.approx(t3, rel=1e-3)
+    with pytest.raises(ValueError, match="f_prior"):
+        T3Controller(f_prior="plant")

@@ -1,11 +1,12 @@
-"""T3-FLS (paper section 3) against its definition, written here a second time with loops."""
+"""t3nwr.fuzzy: the T3-FLS (paper section 3) against its definition, written here a second time
+with loops, and the fast T3FLS.regressor against the package's plain regressor_reference."""
 import itertools
 import math
 
 import numpy as np
 import pytest
 
-from t3nwr.fuzzy import T3FLS, T3FLSConfig, SCENARIO_RANGES
+from t3nwr.fuzzy import T3FLS, T3FLSConfig, SCENARIO_RANGES, grid_sets, regressor_reference
 
 RNG = np.random.default_rng(7)
 
@@ -120,3 +121,90 @@ def test_bad_configuration_is_refused():
         T3FLS(T3FLSConfig(fou=0.5))
     with pytest.raises(ValueError, match="spreads"):
         T3FLS(T3FLSConfig(sets=[([0, 1], [1, 0], [1, 1])] * 3))
+
+
+# --- the fast path against the plain reference --------------------------------------------
+REFERENCE_RNG = np.random.default_rng(19)
+
+
+def points_within_and_beyond(n):
+    """Inputs over the scenario's ranges and well beyond them on every side."""
+    return REFERENCE_RNG.uniform([-10.0, -15.0, -3e5], [35.0, 35.0, 2e5], (n, 3))
+
+
+@pytest.mark.parametrize("sets_per_input", [2, 3, 4, 6])
+@pytest.mark.parametrize("n_slices", [1, 2, 3])
+def test_regressor_is_the_plain_reference(sets_per_input, n_slices):
+    """T3FLS.regressor (index matrices, buffers) equals regressor_reference (loops over rules
+    and levels, eqs. 5-23) for several set and slice counts, inside the ranges and beyond."""
+    fls = T3FLS(T3FLSConfig(sets_per_input=sets_per_input, n_slices=n_slices))
+    points = np.vstack([points_within_and_beyond(60),
+                        [c[0] for c in fls.centres], [c[-1] for c in fls.centres]])
+    for x in points:
+        expected = regressor_reference(fls, x)
+        np.testing.assert_allclose(fls.regressor(x), expected, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("fou", [1.0, 1.5, 4.0])
+def test_regressor_is_the_plain_reference_for_other_footprints_and_sets(fou):
+    """Uneven explicit sets (other spreads on each side) and other footprints."""
+    sets = [([0.0, 1.0, 5.0], [0.7, 1.0, 2.0], [1.0, 4.0, 3.0]),
+            ([-4.0, 24.0], [28.0, 28.0], [28.0, 28.0]),
+            ([-1e5, -1e3, 0.0, 5e3], [1e5, 9.9e4, 1e3, 5e3], [9.9e4, 1e3, 5e3, 5e3])]
+    fls = T3FLS(T3FLSConfig(sets=sets, n_slices=2, fou=fou))
+    for x in points_within_and_beyond(100):
+        np.testing.assert_allclose(fls.regressor(x), regressor_reference(fls, x),
+                                   rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("sets_per_input,n_slices", [(3, 2), (4, 3)])
+def test_regressor_reference_is_the_type_reduced_output(sets_per_input, n_slices):
+    """theta^T Omega of the reference is eqs. 9-16 computed directly (plain_output): the
+    reference is the definition, not a copy of the fast path."""
+    fls = T3FLS(T3FLSConfig(sets_per_input=sets_per_input, n_slices=n_slices))
+    for x in points_within_and_beyond(20):
+        theta = REFERENCE_RNG.normal(0.0, 1e3, fls.n_params)
+        om = regressor_reference(fls, x)
+        assert np.all(om >= 0.0) and om.sum() == pytest.approx(1.0, abs=1e-12)
+        assert theta @ om == pytest.approx(plain_output(fls, theta, x), rel=1e-12, abs=1e-9)
+
+
+def test_grid_sets_reach_the_neighbouring_centres():
+    centres, left, right = grid_sets(-4.0, 24.0, 5)
+    np.testing.assert_allclose(centres, [-4.0, 3.0, 10.0, 17.0, 24.0])
+    np.testing.assert_allclose(left, [7.0] * 5)
+    np.testing.assert_allclose(right, [7.0] * 5)
+    np.testing.assert_allclose(centres[1:] - left[1:], centres[:-1])
+    np.testing.assert_allclose(centres[:-1] + right[:-1], centres[1:])
+
+
+def test_levels_are_evenly_spaced_and_interleaved():
+    sig_lo, sig_up = T3FLSConfig(n_slices=3).levels()
+    np.testing.assert_allclose(sig_lo, [1 / 6, 3 / 6, 5 / 6])
+    np.testing.assert_allclose(sig_up, [2 / 6, 4 / 6, 1.0])
+
+
+# --- the buffers of the fast path -----------------------------------------------------------
+BUFFER_RNG = np.random.default_rng(11)
+
+
+@pytest.mark.parametrize("sets", [2, 3, 5])
+def test_regressors_of_two_points_are_each_ones_own(sets):
+    """One evaluation for two inputs (T3FLS.workspace(2)) gives, to the bit, what one
+    evaluation per input gives, inside the sets' ranges and beyond them."""
+    fls = T3FLS(T3FLSConfig(sets_per_input=sets))
+    pair = fls.workspace(2)
+    for _ in range(200):
+        a, b = (tuple(BUFFER_RNG.uniform([-5.0, -10.0, -2e5], [30.0, 30.0, 3e4]))
+                for _ in range(2))
+        om_a, om_b = pair.regressors(a, b)
+        assert np.array_equal(om_a, fls.omega(a)) and np.array_equal(om_b, fls.omega(b))
+
+
+def test_regressor_is_omega_and_reused_buffer():
+    fls = T3FLS(T3FLSConfig(sets_per_input=4))
+    first = fls.regressor((3.0, 2.0, -50.0))
+    kept = first.copy()
+    second = fls.regressor((10.0, 5.0, -7e4))
+    assert second is first and not np.array_equal(kept, second)
+    assert np.array_equal(fls.omega((3.0, 2.0, -50.0)), kept)

@@ -1,0 +1,70 @@
+"""t3nwr.baselines: the SMC and T3-FLC baselines of Table 2, their shared pieces and their
+loops in process (their FMUs are tested in tests/test_baselines.py)."""
+import math
+
+import numpy as np
+import pytest
+
+from t3nwr.baselines import (SMCController, SMCParams, T3FLCController, T3FLCParams, channel,
+                             e3_rate_model, reference_rates, sat, validate)
+from t3nwr.model import Reference
+from t3nwr.simulate import simulate_sampled
+
+
+def test_smc_integral_removes_the_offset_a_plain_surface_leaves():
+    """phi is unknown to the SMC: without the integral its x3e settles near phi / lambda."""
+    plain = simulate_sampled(SMCController(SMCParams(surface_integral_gain=0.0)), stop=20.0)
+    full = simulate_sampled(SMCController(), stop=20.0)
+    assert plain.ok and full.ok
+    assert full.max_abs_error() < 0.5 * plain.max_abs_error()
+
+
+def test_t3flc_learning_reduces_the_error():
+    """Learning lowers the x3 error the law leaves with its weights frozen at zero (by 13 %
+    in RMSE and 19 % in late error at the defaults)."""
+    frozen = simulate_sampled(T3FLCController(T3FLCParams(learning_rate=0.0)), stop=20.0)
+    learning = simulate_sampled(T3FLCController(), stop=20.0)
+    assert frozen.ok and learning.ok
+    assert learning.rmse()["x3e"] < 0.9 * frozen.rmse()["x3e"]
+    assert learning.max_abs_error() < 0.9 * frozen.max_abs_error()
+
+
+def test_sat_clips_to_the_boundary_layer():
+    assert [sat(z) for z in (-3.0, -1.0, -0.25, 0.0, 0.6, 1.0, 7.0)] == [
+        -1.0, -1.0, -0.25, 0.0, 0.6, 1.0, 1.0]
+
+
+@pytest.mark.parametrize("bad,match", [(dict(surface_gain=0.0), "surface_gain"),
+                                       (dict(surface_integral_gain=-1.0), "surface_integral"),
+                                       (dict(boundary_layer=math.nan), "boundary_layer")])
+def test_validate_names_the_bad_gain(bad, match):
+    assert validate(SMCParams()) == SMCParams()
+    validate(SMCParams(surface_integral_gain=0.0))          # nonnegative: 0 is allowed
+    with pytest.raises(ValueError, match=match):
+        SMCController(SMCParams(**bad))
+
+
+def test_channel_gain_along_the_reference_and_at_its_floor():
+    ref = Reference()
+    t, xd = 1.5, (3.0, 1.2, -20.0)
+    c = channel(ref, t, xd, min_gain=1.0)
+    (u1d, du1d, _), (u2d, du2d, _) = ref.inputs(t)
+    assert (c.u1d, c.du1d, c.u2d, c.du2d) == (u1d, du1d, u2d, du2d)
+    assert c.g == pytest.approx(u1d + 3.0 * (1.0 - 9.0), rel=1e-15)     # u1d + df/dx2(xd)
+    assert c.dg == pytest.approx(du1d - 6.0 * xd[0] * u1d, rel=1e-15)  # d/dt along x1d' = u1d
+    # near x1d = 1.2 the gain crosses zero: held at the floor with its sign, not moving
+    floored = channel(ref, t, (math.sqrt(1.0 + u1d / 3.0), 0.0, 0.0), min_gain=1.0)
+    assert abs(floored.g) == 1.0 and floored.dg == 0.0
+
+
+def test_e3_rate_model_is_eq28_linearised():
+    ref = Reference()
+    t, xd, e, u1 = 2.0, (4.0, 2.5, -80.0), (0.1, -0.05, 0.3), 1.3
+    c = channel(ref, t, xd, 1.0)
+    f = ref.model.f
+    x = (xd[0] + e[0], xd[1] + e[1])
+    # to first order in e, x2 u1 - x2d u1d + f(x) - f(xd)
+    exact = x[1] * u1 - xd[1] * c.u1d + f(*x) - f(xd[0], xd[1])
+    assert e3_rate_model(e, xd, u1, c) == pytest.approx(exact, abs=0.1)
+    assert e3_rate_model((0.0, 0.0, 0.0), xd, c.u1d, c) == pytest.approx(0.0, abs=1e-12)
+    assert reference_rates(ref, t, xd) == tuple(ref.derivatives(t, xd).tolist())

@@ -1,0 +1,131 @@
+"""t3nwr.simulate: the reference simulation's record (Result) and its checks, and the closed
+loop on the paper scenario with the controller's default parameters."""
+import numpy as np
+import pytest
+
+from t3nwr.baselines import SMCController
+from t3nwr.control import ControllerParams
+from t3nwr.controller import InitialState, T3Controller
+from t3nwr.model import Plant
+from t3nwr.paper import TABLE2_PROPOSED
+from t3nwr.simulate import COLUMNS, Result, simulate, simulate_sampled
+
+PAPER = TABLE2_PROPOSED
+
+
+def late_max(result, t_from=10.0):
+    m = result.time >= t_from
+    return [float(np.max(np.abs(result.columns[f"e{i}"][m]))) for i in (1, 2, 3)]
+
+
+# --- Result and the checks of simulate -----------------------------------------------------
+def known_result(ok=True):
+    time = np.arange(5) * 5.0                                  # 0, 5, 10, 15, 20
+    columns = {"e1": np.array([3.0, -4.0, 0.0, 1.0, -2.0]),
+               "e2": np.array([0.0, 0.0, 0.5, -0.5, 0.5]),
+               "e3": np.array([10.0, 1.0, -0.1, 0.2, 0.0])}
+    return Result(time, columns, 1.0, ok)
+
+
+def test_rmse_of_a_known_record():
+    rmse = known_result().rmse()
+    assert rmse == pytest.approx({"x1e": np.sqrt(30.0 / 5), "x2e": np.sqrt(0.75 / 5),
+                                  "x3e": np.sqrt(101.05 / 5)}, rel=1e-15)
+
+
+def test_max_abs_error_counts_from_t_from_on():
+    result = known_result()
+    assert result.max_abs_error() == 2.0                # t >= 10: e1 reaches -2
+    assert result.max_abs_error(t_from=0.0) == 10.0
+    assert result.max_abs_error(t_from=15.0) == 2.0
+    assert result.max_abs_error(t_from=17.0) == 2.0     # the point at 20 s alone
+    assert np.isnan(result.max_abs_error(t_from=25.0))  # ended before
+    assert np.isnan(known_result(ok=False).max_abs_error())
+
+
+@pytest.mark.parametrize("stop,step", [(0.0105, 1e-3), (1.0, 0.3), (0.0, 1e-3)])
+def test_a_stop_that_is_not_a_whole_number_of_steps_is_refused(stop, step):
+    with pytest.raises(ValueError, match="whole number of steps"):
+        simulate(stop=stop, step=step)
+
+
+def test_a_short_run_records_every_communication_point_and_streams_it():
+    rows = []
+    r = simulate(stop=0.01, step=1e-3, on_row=lambda t, values: rows.append((t, values.copy())))
+    assert r.ok and r.message == "completed"
+    np.testing.assert_allclose(r.time, np.arange(11) * 1e-3)
+    assert list(r.columns) == list(COLUMNS)
+    assert [t for t, _ in rows] == pytest.approx(r.time.tolist())
+    np.testing.assert_array_equal(np.array([v for _, v in rows]),
+                                  np.column_stack([r.columns[n] for n in COLUMNS]))
+    assert r.wall_s > 0
+
+
+def test_a_run_that_diverges_says_where():
+    """A plant whose x3 blows up overflows; the record ends there, ok False."""
+    plant = Plant(disturbance=lambda t: 1e300 * np.exp(50.0 * t))
+    r = simulate(plant=plant, stop=1.0)
+    assert not r.ok and r.message.startswith("diverged at t = ")
+    assert len(r.time) < 1001 and all(len(c) == len(r.time) for c in r.columns.values())
+
+
+def test_simulate_sampled_records_the_loop_of_the_fmus():
+    r = simulate_sampled(SMCController(), stop=0.01)
+    assert r.ok and len(r.time) == 11
+    e = np.column_stack([r.columns[f"e{i}"] for i in (1, 2, 3)])
+    x = np.column_stack([r.columns[f"x{i}"] for i in (1, 2, 3)])
+    xd = np.column_stack([r.columns[f"x{i}d"] for i in (1, 2, 3)])
+    np.testing.assert_array_equal(e, x - xd)
+
+
+# --- the closed loop on the paper scenario -------------------------------------------------
+@pytest.fixture(scope="module")
+def paper_run():
+    return simulate(T3Controller(), Plant(), stop=20.0, step=1e-3)
+
+
+def test_paper_scenario_runs_20s_without_nan(paper_run):
+    assert paper_run.ok, paper_run.message
+    assert paper_run.time[-1] == pytest.approx(20.0)
+    for name, col in paper_run.columns.items():
+        assert np.all(np.isfinite(col)), name
+
+
+def test_paper_scenario_controls_bounded(paper_run):
+    assert np.max(np.abs(paper_run.columns["u1"])) <= 5.0
+    assert np.max(np.abs(paper_run.columns["u2"])) <= 30.0
+
+
+def test_paper_scenario_beats_table2_proposed_row(paper_run):
+    rmse = paper_run.rmse()
+    for key, target in PAPER.items():
+        assert rmse[key] <= target, (key, rmse[key], target)
+
+
+def test_paper_scenario_errors_below_0p1_after_10s(paper_run):
+    assert max(late_max(paper_run)) < 0.1
+    # and they keep shrinking: the last second is tighter still
+    assert max(late_max(paper_run, 19.0)) < 0.02
+
+
+def test_printed_surface_diverges():
+    """docs/paper-deviations.md, defect 1: psi1 = x2e + x3e has unstable zero dynamics."""
+    r = simulate(T3Controller(ControllerParams(printed_surface=True)), stop=20.0)
+    diverged = (not r.ok) or max(late_max(r)) > 1.0
+    assert diverged
+
+
+def test_observer_feedforward_is_what_makes_x3e_small(paper_run):
+    r = simulate(T3Controller(ControllerParams(feedforward_observer=False)), stop=20.0)
+    assert r.ok
+    assert r.rmse()["x3e"] > 1.5 * paper_run.rmse()["x3e"]
+    assert late_max(r)[2] > 2.0 * late_max(paper_run)[2]
+
+
+def test_reference_through_zero_channel_gain_stays_finite():
+    """From x1d(0) = 0 the x3 channel's gain g_d = u1d + 3 (1 - x1d^2) crosses zero near
+    x1d = 1.2: uncontrollable there, but the law must stay finite (min_channel_gain)."""
+    r = simulate(T3Controller(), Plant(), x0=(0.3, 0.2, 0.2),
+                 init=InitialState(xd=(0.0, 0.0, 0.0)), stop=3.0)
+    assert r.ok, r.message
+    assert all(np.all(np.isfinite(c)) for c in r.columns.values())
