@@ -1,5 +1,5 @@
 """The built FMUs as an FMI importer sees them, driven through fmpy in child processes
-(tests/fmu_child.py), never by importing the slave classes."""
+(tests/fmus/fmu_child.py), never by importing the slave classes."""
 import math
 import subprocess
 import sys
@@ -10,7 +10,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 import build_fmu
-from conftest import ROOT, run_child
+from conftest import run_child
 
 CONTROLLER_IO = {"input": {"x1", "x2", "x3"},
                  "output": {"u1", "u2", "x1d", "x2d", "x3d", "e1", "e2", "e3", "s", "psi1",
@@ -63,21 +63,6 @@ def test_each_fmu_bundles_the_package_under_its_own_script_name(dist):
             assert "resources/t3nwr/controller.py" in names
             scripts.add(zf.read("resources/slavemodule.txt").decode())
     assert len(scripts) == 2
-
-
-def test_build_skips_current_fmus_and_force_rebuilds(tmp_path):
-    def build(*extra):
-        return subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--out",
-                               str(tmp_path), *extra], capture_output=True, text=True,
-                              timeout=300)
-    n = len(build_fmu.FMUS)
-    first = build()
-    assert first.returncode == 0 and first.stdout.count("built ") == n, first.stderr
-    stamp = (tmp_path / "T3Controller.fmu").stat().st_mtime_ns
-    second = build()
-    assert second.stdout.count("up to date") == n
-    assert (tmp_path / "T3Controller.fmu").stat().st_mtime_ns == stamp
-    assert build("--force").stdout.count("built ") == n
 
 
 def test_rolled_back_step_is_bit_identical(dist):

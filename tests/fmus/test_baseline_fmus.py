@@ -1,15 +1,12 @@
 """The baseline controllers of Table 2 (SMC, MPC, T3-FLC): their FMUs under a master written in
-the tests (tests/fmu_child.py), and harness/compare.py.  Their mathematics in the package is
-tested in tests/t3nwr/test_baselines_math.py and tests/t3nwr/test_mpc.py."""
-import json
-import subprocess
-import sys
-
+the tests (tests/fmus/fmu_child.py) and under ours.  Their mathematics in the package is tested
+in tests/t3nwr/test_baselines_math.py and tests/t3nwr/test_mpc.py, harness/compare.py in
+tests/test_compare_cli.py."""
 import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from conftest import ROOT, run_child
+from conftest import run_child
 from t3nwr.baselines import SMCController
 from t3nwr.simulate import simulate_sampled
 
@@ -55,22 +52,6 @@ def test_in_process_loop_is_the_fmu_loop(dist):
         np.testing.assert_allclose(cols[f"plant.{name}"], direct.columns[name], rtol=0, atol=1e-9)
     # the u recorded at t_k + h is the one held over [t_k, t_k + h], computed at t_k
     np.testing.assert_allclose(cols["controller.u2"][1:], direct.columns["u2"][:-1], atol=1e-9)
-
-
-def test_compare_writes_the_table_for_every_controller(tmp_path):
-    r = subprocess.run([sys.executable, str(ROOT / "harness" / "compare.py"), "--out",
-                        str(tmp_path), "--stop", "2", "--repeats", "1", "--no-cases"],
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stdout + r.stderr
-    summary = json.loads((tmp_path / "compare.json").read_text())
-    names = {row["controller"] for row in summary["paper"]}
-    assert names == {"T3Controller", *BASELINES}
-    for row in summary["paper"]:
-        assert row["ended"] == "completed"
-        assert row["wall_s"] > 0 and row["controller_step_us"] > 0
-    assert "1.0154" in r.stdout and "0.5014" in r.stdout      # the paper's rows beside ours
-    assert (tmp_path / "compare.csv").read_text().count("\n") == 5
-    assert (tmp_path / "compare_errors.png").stat().st_size > 10_000
 
 
 def test_every_fmu_instantiates_again_in_one_process(dist):

@@ -2,7 +2,7 @@
 JSON object; the tests run it with subprocess and check the exit code, so a host crash, at
 exit included, fails the test instead of killing pytest.
 
-    python tests/fmu_child.py CASE DIST_DIR [ARGS...]
+    python tests/fmus/fmu_child.py CASE DIST_DIR [ARGS...]
 """
 import json
 import os
@@ -60,7 +60,7 @@ class Fmu:
             return exc.status
 
     def free(self):
-        """Free the instance but keep the library loaded (as harness/master.py does): fmpy's
+        """Free the instance but keep the library loaded (as harness/core/fmu.py does): fmpy's
         freeInstance would dlclose it, and reloading pythonfmu's native layer has aborted
         hosts at exit."""
         self.s.terminate()

@@ -1,5 +1,5 @@
 """Property-based test of every FMU at the FMI boundary: random call sequences and values,
-driven through fmpy in a child process (tests/fmu_child.py), checked against the behaviour
+driven through fmpy in a child process (tests/fmus/fmu_child.py), checked against the behaviour
 table of docs/fmi-behaviour.md, which `allowed` below encodes.  Also: the child exits
 cleanly, and a reset instance behaves like a fresh one."""
 import copy
