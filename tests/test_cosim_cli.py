@@ -1,13 +1,19 @@
-"""`python harness/cosim.py` as a user runs it: the default fmpy engine and the reference one."""
+"""`python harness/cosim.py` as a user runs it: the default fmpy engine and the reference one,
+the result files, bad systems and settings, Ctrl-C and a killed run; and its own helpers
+(parse_set, the progress bar).  The libcosim and ecos engines: tests/engines/; SSP export and
+import: tests/core/test_ssp.py."""
 import csv
+import io
 import json
+import signal
 import subprocess
 import sys
-from pathlib import Path
+import time
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT, csv_rows, interrupt_through_fifo
+from harness import cosim as cosim_command
 
 
 def cosim(*args):
@@ -53,25 +59,19 @@ def test_bad_step_is_refused(tmp_path):
 
 @pytest.mark.parametrize("engine", ["reference", "fmpy", "libcosim"])
 def test_ctrl_c_keeps_results_written_so_far(tmp_path, engine):
-    import signal
-    import time
-    proc = subprocess.Popen([sys.executable, str(ROOT / "harness" / "cosim.py"), "--engine",
-                             engine, "--out", str(tmp_path), "--no-plots"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    csv_path = tmp_path / "results.csv"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:    # rows reach the file while the run goes on
-        if csv_path.exists() and csv_path.stat().st_size > 50_000:
-            break
-        time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err
-    m = json.loads((tmp_path / "metrics.json").read_text())
+    """Ctrl-C while results.csv (a FIFO here) holds the run back: the run cannot have ended
+    before the signal, whatever its speed (conftest.interrupt_through_fifo)."""
+    code, before, data, said = interrupt_through_fifo(
+        [sys.executable, str(ROOT / "harness" / "cosim.py"), "--engine", engine, "--out",
+         str(tmp_path / "out"), "--no-plots"], tmp_path / "out")
+    assert code == 1, said
+    m = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert m["ended"].startswith("interrupted") and 0 < m["last_time"] < 20.0
-    with open(csv_path) as fh:
-        rows = list(csv.reader(fh))
+    rows = csv_rows(data)
     assert len(rows) - 1 == m["rows"] and float(rows[-1][0]) == m["last_time"]
+    # whole rows only, those read before the signal among them
+    assert data.endswith(b"\r\n") and all(len(r) == len(rows[0]) for r in rows)
+    assert before.count(b"\n") - 1 <= m["rows"]
 
 
 def test_fmpy_engine_is_the_default_and_writes_contract_files(tmp_path):
@@ -175,29 +175,43 @@ def test_config_parameters_reach_the_fmus_and_set_overrides_them(tmp_path):
     assert x1_at_0 == {"config": 3.0, "set": 2.5}
 
 
-def test_killed_run_leaves_readable_partial_results(tmp_path):
-    import signal
-    import time
-    proc = subprocess.Popen([sys.executable, str(ROOT / "harness" / "cosim.py"), "--out",
-                             str(tmp_path), "--no-plots"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    csv_path = tmp_path / "results.csv"
+def test_killed_run_leaves_readable_partial_results(tmp_path, dist):
+    """SIGKILL mid-run: a system of the plant alone for 1e5 s, 1e8 steps (hours), so the run
+    is going on when the kill lands.  Its inputs u are held at 0, so its state stays finite."""
+    config = tmp_path / "plant.toml"
+    config.write_text(f'[fmus]\nplant = "{dist / "NWRPlant.fmu"}"\n'
+                      '[parameters.plant]\nu1 = 0.0\nu2 = 0.0\n')
+    proc = subprocess.Popen([sys.executable, str(ROOT / "harness" / "cosim.py"), "--config",
+                             str(config), "--stop", "100000", "--out", str(tmp_path / "out"),
+                             "--no-plots"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    csv_path = tmp_path / "out" / "results.csv"
+    stop = 100000.0
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        if csv_path.exists() and csv_path.stat().st_size > 100_000:
-            break
-        time.sleep(0.1)
-    proc.send_signal(signal.SIGKILL)
-    proc.communicate(timeout=60)
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if csv_path.exists() and csv_path.stat().st_size > 100_000:
+                break
+            time.sleep(0.1)
+        assert proc.poll() is None, proc.communicate()[1]
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
     assert proc.returncode == -signal.SIGKILL
     with open(csv_path) as fh:
         rows = list(csv.reader(fh))
     header, body = rows[0], rows[1:]
+    assert header == ["time", "plant.x1", "plant.x2", "plant.x3"]
     assert len(body) > 10 and all(len(r) == len(header) for r in body)
     times = [float(r[0]) for r in body]            # every row whole and numeric
-    assert all(b > a for a, b in zip(times, times[1:])) and times[-1] < 20.0
-    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert all(b > a for a, b in zip(times, times[1:])) and times[-1] < stop
+    assert [float(v) for v in body[-1][1:3]] == [2.5, 0.5]            # x1' = u1, x2' = u2
+    assert all(abs(float(v)) < 1e6 for r in body for v in r[1:])
+    m = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert m["ended"].startswith("unfinished") and m["engine"] == "fmpy"
+    assert m["stop"] == stop
     # metrics.json follows the rows it describes, so a kill between the two writes leaves it
     # one flush behind, never ahead
     assert m["rows"] <= len(body)
@@ -215,3 +229,38 @@ def test_controller_is_swapped_in_by_name(tmp_path):
     assert "controller.s2" in header and "controller.psi1" not in header
     bad = cosim("--controller", "PIDController", "--stop", "0.5", "--out", str(tmp_path / "b"))
     assert bad.returncode != 0 and "not one of T3Controller" in bad.stderr
+
+
+# ---- the command's own helpers ----------------------------------------------------------------
+
+def test_parse_set_reads_fmu_variable_value():
+    assert cosim_command.parse_set(["plant.x1_start=3", "controller.k=1e1"]) == {
+        ("plant", "x1_start"): 3.0, ("controller", "k"): 10.0}
+    assert cosim_command.parse_set([]) == {}
+
+
+@pytest.mark.parametrize("item, said", [
+    ("plant.x1_start", "expected fmu.variable=value"), ("x1_start=3", "expected fmu.variable"),
+    (".x1=3", "expected fmu.variable"), ("plant.=3", "expected fmu.variable"),
+    ("plant.x1=three", "value 'three' is not a number"),
+    ("plant.x1=inf", "value must be finite"), ("plant.x1=nan", "value must be finite"),
+])
+def test_parse_set_refuses_a_bad_item_by_name(item, said):
+    with pytest.raises(SystemExit, match=said) as exc:
+        cosim_command.parse_set([item])
+    assert repr(item) in str(exc.value)
+
+
+def test_progress_draws_only_when_enabled(monkeypatch):
+    err = io.StringIO()
+    monkeypatch.setattr(cosim_command.sys, "stderr", err)
+    cosim_command.Progress(20.0, enabled=False)(10, 20)
+    assert err.getvalue() == ""
+    bar = cosim_command.Progress(20.0, enabled=True)
+    bar(10, 20)
+    bar(11, 20)                         # within 0.2 s of the last: not drawn again
+    bar(20, 20)                         # the end is always drawn, with a newline
+    lines = err.getvalue().split("\r")[1:]
+    assert len(lines) == 2 and "50.0 %" in lines[0] and "t =  10.000 s" in lines[0]
+    assert lines[1].startswith("[" + "#" * 30 + "]") and lines[1].endswith("\n")
+
