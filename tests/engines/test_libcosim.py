@@ -1,20 +1,21 @@
-"""Engines we did not write (libcosim) against our masters, and the SSP packages that carry a
-system between tools: `python harness/cosim.py --engine libcosim`, `--export-ssp FILE`,
-`--config FILE.ssp`.  Every run that loads an FMU is a child process (the CLI, or
-tests/fmu_child.py)."""
+"""harness/engines/libcosim.py: the libcosim engine (the Open Simulation Platform's libcosim,
+an engine we did not write) against our masters: `python harness/cosim.py --engine libcosim`,
+on a TOML system and on an SSP package; and its pieces that run no FMU.  Every run that loads
+an FMU is a child process (the CLI)."""
 import csv
 import json
+import os
 import subprocess
 import sys
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_child
-from harness.core import ssp
+from conftest import ROOT, fake_fmu
 from harness.core.errors import CosimError
+from harness.core.system import System
+from harness.engines import libcosim
 
 H = 1e-3
 STATES = [f"plant.x{i}" for i in (1, 2, 3)] + [f"controller.x{i}d" for i in (1, 2, 3)]
@@ -140,7 +141,7 @@ def test_libcosim_passes_a_feedthrough_fmu_on_one_step_late(tmp_path):
         assert np.array_equal(jac[f"sensor.y{i}"], jac[f"plant.x{i}"])
 
 
-# ---------------------------------------------------------------- SSP
+# ---- on an SSP package ---------------------------------------------------------------
 
 SETTINGS = ("--set", "plant.x1_start=3", "--set", "controller.use_fuzzy=0",
             "--set", "controller.k=12")
@@ -155,58 +156,6 @@ def exported(tmp_path_factory):
     assert f"wrote {path}" in r.stdout
     assert sorted(p.name for p in folder.iterdir()) == ["paper.ssp"]     # and ran nothing
     return path
-
-
-def test_export_writes_a_valid_ssp_1_0(exported):
-    from lxml import etree
-    import importlib.resources
-
-    with zipfile.ZipFile(exported) as zf:
-        names = set(zf.namelist())
-        ssd = zf.read("SystemStructure.ssd")
-    assert names == {"SystemStructure.ssd", "resources/NWRPlant.fmu",
-                     "resources/T3Controller.fmu"}
-    schemas = importlib.resources.files("pyssp_standard") / "resources"
-    wrapper = "".join(f'<xs:import namespace="{ns}" schemaLocation="{schemas / name}"/>'
-                      for ns, name in ((ssp.NS["ssd"], "SystemStructureDescription.xsd"),
-                                       (ssp.NS["ssv"], "SystemStructureParameterValues.xsd")))
-    schema = etree.XMLSchema(etree.fromstring(
-        f'<xs:schema xmlns:xs="http://www.w3.org/2001/XMLSchema">{wrapper}</xs:schema>'))
-    doc = etree.fromstring(ssd)
-    assert schema.validate(doc), schema.error_log
-    ns = ssp.NS
-    assert [c.get("name") for c in doc.iterfind(".//ssd:Component", ns)] == ["controller",
-                                                                             "plant"]
-    values = {(c.get("name"), p.get("name")): p[0].get("value")
-              for c in doc.iterfind(".//ssd:Component", ns)
-              for p in c.iterfind(".//ssv:Parameter", ns)}
-    assert values == {("plant", "x1_start"): "3.0", ("controller", "use_fuzzy"): "false",
-                      ("controller", "k"): "12.0"}
-    assert len(doc.findall(".//ssd:Connection", ns)) == 5
-    assert ssp.default_experiment(exported) == (1.0, 1e-3)
-
-
-def test_ssp_round_trip_runs_as_the_direct_run(exported, tmp_path):
-    """The exported package, run by our master with its own stop and step, gives the rows
-    of the direct run of the same system, to the bit (its columns come in the order of the
-    package's components, the Gauss-Seidel order)."""
-    a = cosim("--config", exported, "--out", tmp_path / "ssp")
-    b = cosim("--stop", "1", *SETTINGS, "--out", tmp_path / "direct")
-    assert a.returncode == b.returncode == 0, a.stderr + b.stderr
-    ra, rb = results(tmp_path / "ssp"), results(tmp_path / "direct")
-    assert sorted(ra) == sorted(rb) and len(ra["time"]) == 1001
-    assert all(np.array_equal(ra[c], rb[c]) for c in ra)
-    assert ra["plant.x1"][0] == 3.0
-    assert metrics(tmp_path / "ssp")["rmse"] == metrics(tmp_path / "direct")["rmse"]
-
-
-def test_exported_ssp_opens_in_libcosim_as_it_is(exported):
-    """libcosim's own SSP loader, nothing of ours: its step from the OSP annotation, its
-    parameter values from the package (x1_start = 3)."""
-    got = run_child("libcosim_ssp", ROOT / "dist", exported, 10)
-    assert got["ok"] and got["slaves"] == ["controller", "plant"]
-    assert got["time"] == pytest.approx(10 * H)
-    assert got["values"]["plant.x1"] == pytest.approx(3.0 + 10 * H * 2.9, abs=0.01)
 
 
 def test_libcosim_engine_runs_an_ssp_and_set_reaches_it(exported, tmp_path):
@@ -224,7 +173,7 @@ def test_libcosim_engine_runs_an_ssp_and_set_reaches_it(exported, tmp_path):
 
 def test_libcosim_names_the_failing_fmu_and_keeps_the_rows(tmp_path):
     """The printed surface of eq. 41 makes the controller diverge at about 7.5 s (as in
-    test_cli): its FMU discards the step, libcosim stops there."""
+    test_cosim_cli.py): its FMU discards the step, libcosim stops there."""
     r = cosim("--engine", "libcosim", "--stop", "10", "--out", tmp_path,
               "--set", "controller.printed_surface=1")
     assert r.returncode == 1
@@ -236,67 +185,25 @@ def test_libcosim_names_the_failing_fmu_and_keeps_the_rows(tmp_path):
     assert np.all(np.diff(cols["time"]) > 0)
 
 
-def write_zip(path, entries):
-    with zipfile.ZipFile(path, "w") as zf:
-        for name, data in entries.items():
-            zf.writestr(name, data)
-    return path
+# ---- what runs no FMU --------------------------------------------------------------------
+
+@pytest.mark.parametrize("before", [None, "/somewhere/else"])
+def test_private_tmpdir_points_tmpdir_at_the_folder_and_back(monkeypatch, tmp_path, before):
+    if before is None:
+        monkeypatch.delenv("TMPDIR", raising=False)
+    else:
+        monkeypatch.setenv("TMPDIR", before)
+    with pytest.raises(RuntimeError, match="inside"):
+        with libcosim.private_tmpdir(tmp_path):
+            assert os.environ["TMPDIR"] == str(tmp_path)
+            raise RuntimeError("inside")
+    assert os.environ.get("TMPDIR") == before
 
 
-def test_bad_ssp_input_is_refused_with_the_reason(tmp_path, exported):
-    with zipfile.ZipFile(exported) as zf:
-        entries = {n: zf.read(n) for n in zf.namelist()}
-    ssd = entries["SystemStructure.ssd"].decode()
-    transformed = ssd.replace(
-        'endConnector="x1" />',
-        'endConnector="x1"><ssc:LinearTransformation factor="2" /></ssd:Connection>', 1)
-    cases = {
-        tmp_path / "missing.ssp": "SSP file not found",
-        write_zip(tmp_path / "empty.ssp", {}): "no SystemStructure.ssd",
-        write_zip(tmp_path / "other.ssp", {"readme.txt": "hello"}): "no SystemStructure.ssd",
-        write_zip(tmp_path / "xml.ssp", {"SystemStructure.ssd": "<a/>"}):
-            "not an SSP system structure description",
-        write_zip(tmp_path / "lt.ssp", {**entries, "SystemStructure.ssd": transformed}):
-            "connection transformations are not supported",
-    }
-    (tmp_path / "plain.ssp").write_text("not a zip")
-    cases[tmp_path / "plain.ssp"] = "not a zip archive"
-    for path, expected in cases.items():
-        with pytest.raises(CosimError, match=expected):
-            ssp.load_ssp(path, cache=tmp_path / "cache")
-    r = cosim("--config", tmp_path / "other.ssp", "--out", tmp_path / "o")
-    assert r.returncode != 0 and "is not an SSP package" in r.stderr
-
-
-def test_ssp_edited_in_another_tool_keeps_its_order_and_parameter_files(tmp_path, exported):
-    """A tool that puts the plant first and moves the plant's values into an .ssv file with
-    a prefix: the Gauss-Seidel order follows the elements, the values are read."""
-    from lxml import etree
-
-    ns = ssp.NS
-    with zipfile.ZipFile(exported) as zf:
-        entries = {n: zf.read(n) for n in zf.namelist()}
-    doc = etree.fromstring(entries["SystemStructure.ssd"])
-    elements = doc.find(".//ssd:Elements", ns)
-    plant = elements.find("ssd:Component[@name='plant']", ns)
-    elements.remove(plant)
-    elements.insert(0, plant)
-    bindings = plant.find("ssd:ParameterBindings", ns)
-    plant.remove(bindings)
-    binding = etree.SubElement(etree.SubElement(plant, f"{{{ns['ssd']}}}ParameterBindings"),
-                               f"{{{ns['ssd']}}}ParameterBinding",
-                               source="values/plant.ssv", prefix="robot.")
-    assert binding is not None
-    entries["values/plant.ssv"] = (
-        f'<ssv:ParameterSet xmlns:ssv="{ns["ssv"]}" version="1.0" name="p"><ssv:Parameters>'
-        '<ssv:Parameter name="robot.x1_start"><ssv:Real value="4"/></ssv:Parameter>'
-        '<ssv:Parameter name="robot.disturbance_scale"><ssv:Integer value="2"/>'
-        '</ssv:Parameter></ssv:Parameters></ssv:ParameterSet>')
-    entries["SystemStructure.ssd"] = etree.tostring(doc, xml_declaration=True,
-                                                    encoding="UTF-8")
-    system = ssp.load_ssp(write_zip(tmp_path / "edited.ssp", entries), cache=tmp_path / "c")
-    assert system.order == ["plant", "controller"]
-    assert system.parameters == {("plant", "x1_start"): 4.0,
-                                 ("plant", "disturbance_scale"): 2.0,
-                                 ("controller", "use_fuzzy"): 0.0, ("controller", "k"): 12.0}
-    assert all(path.is_file() for path in system.fmus.values())
+def test_a_step_that_is_not_whole_nanoseconds_is_refused_before_libcosim_loads_it(tmp_path):
+    fmu = fake_fmu(tmp_path / "A.fmu", [("y", "output", "Real", [])])
+    system = System({"a": fmu}, [], ["a"])
+    with pytest.raises(CosimError, match="step 2.5e-10 s is not a whole number of nanoseconds"):
+        libcosim.LibcosimEngine(system, 1e-9, 2.5e-10)
+    with pytest.raises(CosimError, match="whole number of steps"):
+        libcosim.LibcosimEngine(system, 1.0, 0.3)
