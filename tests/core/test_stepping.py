@@ -1,6 +1,6 @@
-"""The master's loop in C (harness/stepping.py, harness/native/stepping.c): it must give what
-the Python loop gives, to the bit, stop where it does with the same error, and keep the
-FMUs' counts and times."""
+"""harness/core/stepping.py: the master's loop in C (harness/core/native/stepping.c).  It must
+give what the Python loop gives, to the bit, stop where it does with the same error, and keep
+the FMUs' counts and times."""
 import ctypes
 from ctypes import CFUNCTYPE, POINTER, c_double, c_int, c_size_t, c_uint, c_void_p
 from dataclasses import replace
@@ -20,7 +20,7 @@ SENSOR_ACTUATOR = Path(PAPER_CONFIG).with_name("sensor_actuator.toml")
 def test_the_loop_builds_here():
     """CI has a C compiler (.ci/run installs gcc): without one the master would run its
     Python loop, and the tests below would compare it with itself."""
-    assert stepping.library() is not None, "harness/native/stepping.c did not build (no cc?)"
+    assert stepping.library() is not None, "harness/core/native/stepping.c did not build (no cc?)"
 
 
 def run(system, algorithm, stop, native, settings=None):
@@ -140,3 +140,11 @@ def test_the_loop_times_counts_and_stops_at_the_call_that_fails(fail):
     full = len(rows) - (fail in ("step", "set after the step"))
     assert b.steps == full + (fail == "step" or fail == "set after the step")
     assert a.io_s > 0 and b.step_s > 0 and b.io_s == 0 and a.step_s == 0
+
+
+def test_the_loop_is_off_with_t3nwr_native_loop_0(monkeypatch):
+    """T3NWR_NATIVE_LOOP=0: no library (the master then runs its Python loop)."""
+    monkeypatch.setenv("T3NWR_NATIVE_LOOP", "0")
+    assert stepping.library.__wrapped__() is None
+    monkeypatch.setenv("T3NWR_NATIVE_LOOP", "1")
+    assert stepping.library.__wrapped__() is not None

@@ -1,0 +1,61 @@
+"""harness/benchmark/measure.py: the quick bench run (harness/bench.py --quick) end to end, what
+it writes, not how fast (timing targets are the benchmark's to report, not a test's to assert
+on a noisy machine); and the pieces that make its figures: medians, the table, the verdicts."""
+import json
+import math
+import subprocess
+import sys
+
+from conftest import ROOT
+from harness.benchmark import measure
+
+KEYS = ("cosim_wall_s", "direct_wall_s", "master_overhead_fraction", "controller_step_us",
+        "noop_step_us")
+
+
+def test_quick_bench_writes_every_figure(tmp_path):
+    r = subprocess.run([sys.executable, str(ROOT / "harness" / "bench.py"), "--quick",
+                        "--repeats", "1", "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr[-3000:]
+    b = json.loads((tmp_path / "bench.json").read_text())
+    for key in KEYS:
+        assert math.isfinite(b[key]) and b[key] > 0, key
+    assert 0 < b["master_overhead_fraction"] < 1
+    # the direct-call baseline runs the very step functions of the FMUs: same trajectory
+    assert b["direct_equals_cosim"] < 1e-9
+    # and so do the FMU classes driven in Python, without the FMI layer, to the bit
+    assert b["slaves_equal_cosim"] == 0.0
+    assert set(b["engines_wall_s"]) == {"gauss-seidel", "jacobi", "python loop", "direct",
+                                        "slaves", "reference", "libcosim"}
+    assert all(w > 0 for w in b["engines_wall_s"].values())
+    assert set(b["sets"]) == {"3", "5", "7"}
+    assert all(r["controller_step_us"] > 0 for r in b["sets"].values())
+    assert len(b["steps"]["10000"]["rss_mib"]) >= 10
+    assert b["controller"]["direct_step_us"] > 0 and b["floor"]["get_real_us"] > 0
+    for line in ("FMI call floor", "direct-call baseline", "targets"):
+        assert line in r.stdout
+
+
+def test_medians_are_per_key_over_runs():
+    runs = [{"wall_s": 3.0, "us": 10.0}, {"wall_s": 1.0, "us": 30.0}, {"wall_s": 2.0, "us": 20.0}]
+    assert measure.medians(runs) == {"wall_s": 2.0, "us": 20.0}
+    calls = iter(runs)
+    assert measure.median_of(3, lambda: next(calls)) == {"wall_s": 2.0, "us": 20.0}
+
+
+def figures(gs=1.0, direct=0.9, libcosim=2.0, overhead=0.05, step_us=40.0, rss=(50.0, 51.0)):
+    """A bench.json of the full benchmark, with the figures the verdicts look at."""
+    steps = {str(n): {"wall_s": n * 1e-5, "rss_mib": list(rss)} for n in (1000, 10000, 100000,
+                                                                         1000000)}
+    return {"stop": 20.0, "cosim_wall_s": gs, "master_overhead_fraction": overhead,
+            "controller_step_us": step_us, "steps": steps,
+            "engines_wall_s": {"gauss-seidel": gs, "direct": direct, "libcosim": libcosim}}
+
+
+def test_verdicts_meet_and_miss_each_target():
+    assert all(line.startswith("met   ") for line in measure.verdicts(figures()))
+    missed = measure.verdicts(figures(gs=3.0, direct=1.0, libcosim=2.0, overhead=0.2,
+                                      step_us=80.0, rss=(50.0, 60.0)))
+    assert [line.split()[0] for line in missed] == ["MISSED"] * 5 + ["met", "MISSED"]
+    assert "co-simulation <= 1.25 x direct-call baseline: 3" in missed[0]
