@@ -1,0 +1,85 @@
+"""harness/studies/catalog.py: the project's FMUs (names, where they are built, which are
+controllers) and --controller, which swaps the one project controller of a system."""
+import re
+from pathlib import Path
+
+import pytest
+
+import build_fmu
+from harness.core.config import PAPER_CONFIG, load_config
+from harness.core.errors import CosimError
+from harness.core.system import System
+from harness.studies import catalog
+
+
+def test_controllers_are_the_models_named_controller():
+    assert catalog.controllers() == ["T3Controller", "SMCController", "MPCController",
+                                     "T3FLCController"]
+    assert set(catalog.controllers()) < set(build_fmu.FMUS.values())
+
+
+def test_fmu_path_is_in_dist(tmp_path):
+    assert catalog.fmu_path("Sensor", tmp_path) == tmp_path / "Sensor.fmu"
+    assert catalog.fmu_path("Sensor") == catalog.DIST / "Sensor.fmu"
+
+
+def test_with_controller_swaps_the_one_controller(tmp_path):
+    system = load_config(PAPER_CONFIG, tmp_path)
+    before = dict(system.fmus)
+    assert catalog.controller_instance(system) == "controller"
+    assert catalog.with_controller(system, "MPCController", tmp_path) is system
+    assert system.fmus == {**before, "controller": tmp_path / "MPCController.fmu"}
+    assert catalog.controller_instance(system) == "controller"     # still one
+
+
+def test_an_unknown_model_is_refused(tmp_path):
+    system = load_config(PAPER_CONFIG, tmp_path)
+    with pytest.raises(CosimError, match=re.escape(
+            "--controller 'PIDController': not one of T3Controller, SMCController, "
+            "MPCController, T3FLCController")):
+        catalog.with_controller(system, "PIDController", tmp_path)
+    with pytest.raises(CosimError, match="not one of"):
+        catalog.with_controller(system, "NWRPlant", tmp_path)      # a project FMU, no controller
+    assert system.fmus["controller"] == tmp_path / "T3Controller.fmu"
+
+
+@pytest.mark.parametrize("fmus, found", [
+    ({"plant": Path("d/NWRPlant.fmu")}, "0: none"),
+    ({"plant": Path("d/NWRPlant.fmu"), "mine": Path("d/MyController.fmu")}, "0: none"),
+    ({"a": Path("d/T3Controller.fmu"), "b": Path("d/SMCController.fmu")}, "2: a, b"),
+])
+def test_a_system_without_exactly_one_project_controller_is_refused(fmus, found):
+    system = System(fmus, [], list(fmus))
+    with pytest.raises(CosimError, match="--controller: the system needs exactly one "
+                                         "controller FMU of the project .* to replace; it has "
+                                         + re.escape(found)):
+        catalog.with_controller(system, "SMCController")
+
+
+def test_build_project_fmus_leaves_other_files_alone(tmp_path, monkeypatch):
+    built = []
+    monkeypatch.setattr(build_fmu, "build_all", lambda *a, **k: built.append(a))
+    catalog.build_project_fmus([tmp_path / "elsewhere" / "NWRPlant.fmu"], tmp_path / "dist")
+    assert built == []
+    catalog.build_project_fmus([tmp_path / "dist" / "NWRPlant.fmu"], tmp_path / "dist")
+    assert built == [(tmp_path / "dist",)]
+
+
+def test_a_failed_build_is_a_cosim_error_with_the_reason(tmp_path, monkeypatch):
+    def fail(*args, **kwargs):
+        raise RuntimeError("NWRPlant.fmu fails validation")
+
+    monkeypatch.setattr(build_fmu, "build_all", fail)
+    with pytest.raises(CosimError, match=f"building the FMUs into {tmp_path} failed: "
+                                         "NWRPlant.fmu fails validation"):
+        catalog.ensure_built(tmp_path)
+
+
+def test_prepared_swaps_builds_and_checks_the_files(tmp_path, monkeypatch):
+    monkeypatch.setattr(build_fmu, "build_all", lambda *a, **k: None)    # builds nothing
+    with pytest.raises(CosimError, match="FMU file not found: .*NWRPlant.fmu"):
+        catalog.prepared(PAPER_CONFIG, "SMCController", tmp_path)
+    for model in ("NWRPlant", "SMCController"):
+        (tmp_path / f"{model}.fmu").write_bytes(b"")
+    system = catalog.prepared(PAPER_CONFIG, "SMCController", tmp_path)
+    assert system.fmus["controller"] == tmp_path / "SMCController.fmu"
