@@ -1,0 +1,34 @@
+"""harness/ablations.py, the command: its options (its variants:
+tests/studies/test_ablations.py)."""
+import subprocess
+import sys
+
+import pytest
+
+from conftest import ROOT
+
+SCRIPT = ROOT / "harness" / "ablations.py"
+OPTIONS = ("--out",)
+
+
+def run(*args, timeout=120):
+    return subprocess.run([sys.executable, str(SCRIPT), *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_help_names_every_option():
+    r = run("--help")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("usage: ablations.py")
+    for option in OPTIONS:
+        assert option in r.stdout, option
+
+
+@pytest.mark.parametrize("args, said", [
+    (["--bogus"], "unrecognized arguments: --bogus"),
+    (["--stop", "3"], "unrecognized arguments: --stop 3"),
+])
+def test_a_bad_option_is_refused_before_anything_runs(tmp_path, args, said):
+    r = run(*args, "--out", tmp_path / "out") if "--out" in OPTIONS else run(*args)
+    assert r.returncode == 2 and said in r.stderr, r.stderr
+    assert not (tmp_path / "out").exists()
