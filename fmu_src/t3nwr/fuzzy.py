@@ -55,10 +55,6 @@ def grid_sets(lo, hi, n):
     return centres, left, right
 
 
-# The input ranges of the paper scenario (t3nwr.paper.FUZZY_RANGES), by their older name.
-SCENARIO_RANGES = FUZZY_RANGES
-
-
 @dataclass
 class T3FLSConfig:
     """The structure of a T3-FLS.

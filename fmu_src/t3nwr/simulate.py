@@ -16,11 +16,7 @@ import numpy as np
 from .controller import T3Controller
 from .integrate import rk4_over, rk4_step
 from .model import Plant
-from .paper import PLANT_X0, REFERENCE_X0, STEP, STOP, TABLE2
-
-# The names from before t3nwr.paper, kept while harness/ still imports them from here.
-PAPER_X0 = PLANT_X0
-PAPER_TABLE2 = TABLE2
+from .paper import PLANT_X0, REFERENCE_X0, STEP, STOP
 
 
 @dataclass

@@ -77,11 +77,20 @@ def load_config(path=PAPER_CONFIG, dist=DIST):
         if not isinstance(values, dict):
             raise CosimError(f"config {path}: [parameters.{fmu}] must be a table")
         for var, value in values.items():
-            parameters[(fmu, var)] = float(value)
+            parameters[(fmu, var)] = number(value, f"config {path}: parameter {fmu}.{var}")
     tracking = [tracked(item, f"config {path}, tracking {i + 1}")
                 for i, item in enumerate(data.get("tracking", []))]
     check_tracking(tracking, fmus, f"config {path}")
     return System(fmus, connections, order, parameters, tracking)
+
+
+def number(value, role):
+    """A TOML parameter value as the float the masters set (true/false as 1/0)."""
+    if isinstance(value, bool):
+        return float(value)
+    if not isinstance(value, (int, float)):
+        raise CosimError(f"{role}: {value!r} is not a number")
+    return float(value)
 
 
 def tracked(item, role):

@@ -39,8 +39,8 @@ class Call(ctypes.Structure):
 
 @functools.cache
 def library():
-    """The loop's library, built when missing or older than its source (once per process);
-    None without cc."""
+    """The loop's library, once per process: built into dist/native/ under the hash of its
+    source and compile flags when no build of them is there; None without cc."""
     if os.environ.get("T3NWR_NATIVE_LOOP", "1") == "0":
         return None
     flags = ["-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror"]

@@ -137,11 +137,6 @@ def test_an_ssp_path_is_read_as_a_package(tmp_path):
         load_config(tmp_path / "system.SSP")
 
 
-@pytest.mark.xfail(strict=True, raises=(ValueError, TypeError),
-                   reason="harness bug: config.py converts parameter values with a bare "
-                          "float(value), so a value that is not a number escapes as "
-                          "ValueError/TypeError (a traceback from cosim.py), not a CosimError "
-                          "naming the parameter")
 @pytest.mark.parametrize("value", ['"three"', "[1, 2]", "{ v = 1 }"])
 def test_a_parameter_value_that_is_not_a_number_is_refused_by_name(tmp_path, value):
     path = write(tmp_path, f'[fmus]\nplant = "P.fmu"\n[parameters.plant]\nx1_start = {value}\n')

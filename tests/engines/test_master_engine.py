@@ -9,9 +9,10 @@ from harness.core.config import PAPER_CONFIG, load_config
 from harness.core.errors import CosimError
 from harness.core.master import MASTERS
 from harness.engines.master import MasterEngine, sample_leads, simulate_system
-from t3nwr.simulate import PAPER_TABLE2, simulate
+from t3nwr.paper import TABLE2
+from t3nwr.simulate import simulate
 
-PAPER = dict(zip(("x1e", "x2e", "x3e"), PAPER_TABLE2["proposed"][:3]))
+PAPER = dict(zip(("x1e", "x2e", "x3e"), TABLE2["proposed"][:3]))
 
 
 def errors(cols):
@@ -79,7 +80,7 @@ def test_plant_first_gauss_seidel_tracks(dist):
 
 
 def test_plant_first_without_the_sample_lead_shows_the_timing_error(dist):
-    """SCENARIO.md defect 7: a measurement one step ahead of the reference gives a false x3
+    """docs/paper-deviations.md, defect 7: a measurement one step ahead of the reference gives a false x3
     error of about x3d' h, which the loop turns into a real one (x3d' ~ -0.65 per ms at 6 s)."""
     settings = {("controller", "input_sample_lead"): 0.0}
     t, cols, _ = simulate_system(plant_first(dist), "gauss-seidel", 7.0, 1e-3, settings)

@@ -153,7 +153,7 @@ def case_two_instances(dist):
 
 
 def case_bad_inputs(dist):
-    """Each bad input of INTERFACE.md: the status of the first doStep, the error-level log
+    """Each bad input of docs/interface.md: the status of the first doStep, the error-level log
     messages it caused, and whether a fixed cause lets the instance step again."""
     results = {}
     bad_params = {"a0": 6.0, "k": -1.0, "b3": math.nan, "learning_rate": -1.0,

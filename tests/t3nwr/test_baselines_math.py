@@ -1,8 +1,7 @@
 """t3nwr.baselines: the SMC and T3-FLC baselines of Table 2, their shared pieces and their
-loops in process (their FMUs are tested in tests/test_baselines.py)."""
+loops in process (their FMUs are tested in tests/fmus/test_baseline_fmus.py)."""
 import math
 
-import numpy as np
 import pytest
 
 from t3nwr.baselines import (SMCController, SMCParams, T3FLCController, T3FLCParams, channel,

@@ -6,14 +6,15 @@ import math
 import numpy as np
 import pytest
 
-from t3nwr.fuzzy import T3FLS, T3FLSConfig, SCENARIO_RANGES, grid_sets, regressor_reference
+from t3nwr.fuzzy import T3FLS, T3FLSConfig, grid_sets, regressor_reference
+from t3nwr.paper import FUZZY_RANGES
 
 RNG = np.random.default_rng(7)
 
 
 def scenario_points(n):
-    lo = np.array([r[0] for r in SCENARIO_RANGES])
-    hi = np.array([r[1] for r in SCENARIO_RANGES])
+    lo = np.array([r[0] for r in FUZZY_RANGES])
+    hi = np.array([r[1] for r in FUZZY_RANGES])
     return lo + (hi - lo) * RNG.random((n, 3))
 
 

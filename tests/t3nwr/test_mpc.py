@@ -1,5 +1,5 @@
 """t3nwr.mpc: the predictive baseline of Table 2 (its FMU is tested in
-tests/test_baselines.py)."""
+tests/fmus/test_baseline_fmus.py)."""
 import numpy as np
 from scipy.linalg import expm
 

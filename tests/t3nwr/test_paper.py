@@ -7,12 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from t3nwr import paper
 from t3nwr.controller import InitialState
-from t3nwr.fuzzy import SCENARIO_RANGES, T3FLS, T3FLSConfig
+from t3nwr.fuzzy import T3FLS, T3FLSConfig
 from t3nwr.paper import (ETA_START, FUZZY_RANGES, PLANT_X0, REFERENCE_X0, STEP, STOP, TABLE2,
                          TABLE2_PROPOSED, U1_START, U2_START)
-from t3nwr.simulate import PAPER_TABLE2, PAPER_X0, simulate, simulate_sampled
+from t3nwr.simulate import simulate, simulate_sampled
 
 FMU_SRC = Path(__file__).resolve().parents[2] / "fmu_src"
 
@@ -39,10 +38,6 @@ def test_fuzzy_ranges_cover_the_reference():
     x3d = r.columns["x3d"]
     assert lo < x3d[r.time <= 19.9].min() and x3d.max() < hi
     assert x3d[-1] == pytest.approx(-1.42e5, rel=0.01)
-
-
-def test_the_old_names_are_the_new_constants():
-    assert PAPER_X0 is PLANT_X0 and PAPER_TABLE2 is TABLE2 and SCENARIO_RANGES is FUZZY_RANGES
 
 
 def test_the_package_defaults_are_the_constants():

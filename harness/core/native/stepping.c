@@ -1,4 +1,5 @@
-/* The stepping loop of harness/master.py, in C (harness/stepping.py builds and drives it).
+/* The stepping loop of harness/core/master.py, in C (harness/core/stepping.py builds and
+ * drives it).
  *
  * Once the master has seen that two iterations of its loop make the same FMI calls (fixed
  * wiring makes them the same every iteration), it hands that list of calls to run_iterations,
@@ -18,7 +19,7 @@ typedef int (*get_real_fn)(void *, const unsigned *, size_t, double *);
 typedef int (*set_real_fn)(void *, const unsigned *, size_t, const double *);
 typedef int (*do_step_fn)(void *, double, double, int);
 
-typedef struct {               /* as harness/stepping.py's Call */
+typedef struct {               /* as harness/core/stepping.py's Call */
     int kind;                  /* CALL_* */
     void *function;            /* fmi2GetReal, fmi2SetReal or fmi2DoStep of the FMU */
     void *component;

@@ -1,0 +1,80 @@
+"""The commands of harness/ (the command line only: their work is in harness/studies and
+harness/benchmark, tested in tests/studies and tests/benchmark): each shows its options and
+refuses a bad one before anything runs; compare.py end to end.  harness/cosim.py has
+tests/test_cosim_cli.py."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from conftest import ROOT
+
+BASELINES = ("SMCController", "MPCController", "T3FLCController")
+# command -> (its options, [(bad arguments, what it says), ...])
+COMMANDS = {
+    "ablations.py": (("--out",), [
+        (["--bogus"], "unrecognized arguments: --bogus"),
+        (["--stop", "3"], "unrecognized arguments: --stop 3")]),
+    "bench.py": (("--out", "--repeats", "--quick"), [
+        (["--bogus"], "unrecognized arguments: --bogus"),
+        (["--repeats", "0"], "--repeats must be >= 1"),
+        (["--repeats", "two"], "argument --repeats: invalid int value: 'two'")]),
+    "compare.py": (("--out", "--master", "--repeats", "--stop", "--no-cases"), [
+        (["--bogus"], "unrecognized arguments: --bogus"),
+        (["--repeats", "0"], "--repeats must be at least 1"),
+        (["--master", "newton"], "argument --master: invalid choice: 'newton'"),
+        (["--stop", "soon"], "argument --stop: invalid float value: 'soon'")]),
+    "convergence.py": (("--stop",), [
+        (["--bogus"], "unrecognized arguments: --bogus"),
+        (["--stop", "soon"], "argument --stop: invalid float value: 'soon'"),
+        (["--out", "x"], "unrecognized arguments: --out")]),
+    "robustness.py": (("--out", "--stop"), [
+        (["--bogus"], "unrecognized arguments: --bogus"),
+        (["--stop", "soon"], "argument --stop: invalid float value: 'soon'")]),
+    "tune.py": (("--out", "--stop"), [
+        (["--bogus"], "unrecognized arguments: --bogus"),
+        (["--stop"], "argument --stop: expected one argument")]),
+    "unseen_plants.py": (("--out",), [
+        (["--bogus"], "unrecognized arguments: --bogus"),
+        (["--out"], "argument --out: expected one argument")]),
+}
+BAD = [(command, args, said) for command, (_, cases) in COMMANDS.items()
+       for args, said in cases]
+
+
+def run(command, *args, timeout=120):
+    return subprocess.run([sys.executable, str(ROOT / "harness" / command), *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_help_names_every_option(command):
+    r = run(command, "--help")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith(f"usage: {command}")
+    for option in COMMANDS[command][0]:
+        assert option in r.stdout, option
+
+
+@pytest.mark.parametrize("command, args, said", BAD)
+def test_a_bad_option_is_refused_before_anything_runs(tmp_path, command, args, said):
+    takes_out = "--out" in COMMANDS[command][0] and "--out" not in args
+    r = run(command, *args, *(["--out", tmp_path / "out"] if takes_out else []))
+    assert r.returncode == 2 and said in r.stderr, r.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_compare_writes_the_table_for_every_controller(tmp_path):
+    r = run("compare.py", "--out", tmp_path, "--stop", "2", "--repeats", "1", "--no-cases",
+            timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    summary = json.loads((tmp_path / "compare.json").read_text())
+    names = {row["controller"] for row in summary["paper"]}
+    assert names == {"T3Controller", *BASELINES}
+    for row in summary["paper"]:
+        assert row["ended"] == "completed"
+        assert row["wall_s"] > 0 and row["controller_step_us"] > 0
+    assert "1.0154" in r.stdout and "0.5014" in r.stdout      # the paper's rows beside ours
+    assert (tmp_path / "compare.csv").read_text().count("\n") == 5
+    assert (tmp_path / "compare_errors.png").stat().st_size > 10_000
