@@ -130,3 +130,24 @@ def interrupt_through_fifo(command, out, min_bytes=50_000, min_rows=0, timeout=3
 def csv_rows(data):
     """The rows of results.csv bytes, header first."""
     return list(csv.reader(data.decode().splitlines()))
+
+
+def run_cosim(*args, cwd=None, timeout=600):
+    """`python harness/cosim.py ARGS` as a user types it; the finished process."""
+    return subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout, cwd=cwd)
+
+
+def read_results(out):
+    """The columns of OUT/results.csv by name, as arrays."""
+    import numpy as np
+
+    with open(Path(out) / "results.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    body = np.array(rows[1:], float)
+    return {name: body[:, i] for i, name in enumerate(rows[0])}
+
+
+def read_metrics(out):
+    """OUT/metrics.json."""
+    return json.loads((Path(out) / "metrics.json").read_text())

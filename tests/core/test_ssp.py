@@ -3,21 +3,16 @@
 libcosim's own SSP loader (tests/fmus/fmu_child.py), packages edited by other tools and bad
 ones; and, on FMU files that hold a model description only, the round trip of a System (its
 tracked variables too) and the cache the FMUs of a package are extracted into."""
-import csv
 import hashlib
-import json
 import os
 import stat
-import subprocess
-import sys
 import tempfile
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import ROOT, fake_fmu, run_child
+from conftest import ROOT, fake_fmu, read_metrics, read_results, run_child, run_cosim
 from harness.core import ssp
 from harness.core.errors import CosimError
 from harness.core.system import System
@@ -28,25 +23,7 @@ STATES = [f"plant.x{i}" for i in (1, 2, 3)] + [f"controller.x{i}d" for i in (1, 
 
 
 def cosim(*args, cwd=None):
-    return subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), "--no-plots",
-                           "--no-progress", *map(str, args)],
-                          capture_output=True, text=True, timeout=600, cwd=cwd)
-
-
-def results(out):
-    with open(Path(out) / "results.csv", newline="") as fh:
-        rows = list(csv.reader(fh))
-    body = np.array(rows[1:], float)
-    return {name: body[:, i] for i, name in enumerate(rows[0])}
-
-
-def metrics(out):
-    return json.loads((Path(out) / "metrics.json").read_text())
-
-
-def tracking_errors(cols):
-    """plant x_i - controller x_id at each row: the tracking errors at one instant."""
-    return np.stack([cols[f"plant.x{i}"] - cols[f"controller.x{i}d"] for i in (1, 2, 3)], 1)
+    return run_cosim("--no-plots", "--no-progress", *args, cwd=cwd)
 
 
 SETTINGS = ("--set", "plant.x1_start=3", "--set", "controller.use_fuzzy=0",
@@ -100,11 +77,11 @@ def test_ssp_round_trip_runs_as_the_direct_run(exported, tmp_path):
     a = cosim("--config", exported, "--out", tmp_path / "ssp")
     b = cosim("--stop", "1", *SETTINGS, "--out", tmp_path / "direct")
     assert a.returncode == b.returncode == 0, a.stderr + b.stderr
-    ra, rb = results(tmp_path / "ssp"), results(tmp_path / "direct")
+    ra, rb = read_results(tmp_path / "ssp"), read_results(tmp_path / "direct")
     assert sorted(ra) == sorted(rb) and len(ra["time"]) == 1001
     assert all(np.array_equal(ra[c], rb[c]) for c in ra)
     assert ra["plant.x1"][0] == 3.0
-    assert metrics(tmp_path / "ssp")["rmse"] == metrics(tmp_path / "direct")["rmse"]
+    assert read_metrics(tmp_path / "ssp")["rmse"] == read_metrics(tmp_path / "direct")["rmse"]
 
 
 def test_exported_ssp_opens_in_libcosim_as_it_is(exported):

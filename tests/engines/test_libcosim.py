@@ -2,17 +2,12 @@
 an engine we did not write) against our masters: `python harness/cosim.py --engine libcosim`,
 on a TOML system and on an SSP package; and its pieces that run no FMU.  Every run that loads
 an FMU is a child process (the CLI)."""
-import csv
-import json
 import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import ROOT, fake_fmu
+from conftest import ROOT, fake_fmu, read_metrics, read_results, run_cosim
 from harness.core.errors import CosimError
 from harness.core.system import System
 from harness.engines import libcosim
@@ -22,20 +17,7 @@ STATES = [f"plant.x{i}" for i in (1, 2, 3)] + [f"controller.x{i}d" for i in (1, 
 
 
 def cosim(*args, cwd=None):
-    return subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), "--no-plots",
-                           "--no-progress", *map(str, args)],
-                          capture_output=True, text=True, timeout=600, cwd=cwd)
-
-
-def results(out):
-    with open(Path(out) / "results.csv", newline="") as fh:
-        rows = list(csv.reader(fh))
-    body = np.array(rows[1:], float)
-    return {name: body[:, i] for i, name in enumerate(rows[0])}
-
-
-def metrics(out):
-    return json.loads((Path(out) / "metrics.json").read_text())
+    return run_cosim("--no-plots", "--no-progress", *args, cwd=cwd)
 
 
 def tracking_errors(cols):
@@ -53,7 +35,7 @@ def paper_runs(tmp_path_factory):
         out = tmp_path_factory.mktemp(name)
         r = cosim(*args, "--out", out)
         assert r.returncode == 0, r.stderr[-3000:]
-        runs[name] = (results(out), metrics(out))
+        runs[name] = (read_results(out), read_metrics(out))
     return runs
 
 
@@ -134,7 +116,7 @@ def test_libcosim_passes_a_feedthrough_fmu_on_one_step_late(tmp_path):
                          "jacobi": ("--engine", "fmpy", "--master", "jacobi")}.items():
         r = cosim(*args, "--config", config, "--stop", "0.1", "--out", tmp_path / engine)
         assert r.returncode == 0, r.stderr[-3000:]
-        runs[engine] = results(tmp_path / engine)
+        runs[engine] = read_results(tmp_path / engine)
     for i in (1, 2, 3):
         lc, jac = runs["libcosim"], runs["jacobi"]
         assert np.array_equal(lc[f"sensor.y{i}"][1:], lc[f"plant.x{i}"][:-1])
@@ -166,7 +148,7 @@ def test_libcosim_engine_runs_an_ssp_and_set_reaches_it(exported, tmp_path):
     c = cosim("--engine", "libcosim", "--config", exported, "--stop", "0.2",
               "--set", "plant.x2_start=1", "--out", tmp_path / "ssp_set")
     assert a.returncode == b.returncode == c.returncode == 0, a.stderr + b.stderr + c.stderr
-    ra, rb, rc = (results(tmp_path / d) for d in ("ssp", "toml", "ssp_set"))
+    ra, rb, rc = (read_results(tmp_path / d) for d in ("ssp", "toml", "ssp_set"))
     assert (ra["plant.x1"][0], ra["plant.x2"][0], rb["plant.x2"][0]) == (3.0, 0.5, 1.0)
     assert all(np.array_equal(rb[k], rc[k]) for k in rb)
 
@@ -177,10 +159,10 @@ def test_libcosim_names_the_failing_fmu_and_keeps_the_rows(tmp_path):
     r = cosim("--engine", "libcosim", "--stop", "10", "--out", tmp_path,
               "--set", "controller.printed_surface=1")
     assert r.returncode == 1
-    m = metrics(tmp_path)
+    m = read_metrics(tmp_path)
     assert m["ended"].startswith("error: FMU controller: fmi2DoStep did not complete at t = ")
     assert 5.0 < m["last_time"] < 10.0 and str(m["last_time"])[:3] in m["ended"]
-    cols = results(tmp_path)
+    cols = read_results(tmp_path)
     assert len(cols["time"]) == m["rows"] and cols["time"][-1] == m["last_time"]
     assert np.all(np.diff(cols["time"]) > 0)
 
