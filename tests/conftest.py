@@ -1,7 +1,9 @@
 """What the tests share: the repository root, the FMUs built once per session (`dist`), a
 child process that drives FMUs through plain fmpy (`run_child`), FMU files that hold a model
-description only (`fake_fmu`), for the tests of what reads one and runs none, and a Ctrl-C of
-a cosim.py run at a point it cannot have passed (`interrupt_through_fifo`).
+description only (`fake_fmu`), for the tests of what reads one and runs none, a Ctrl-C of
+a cosim.py run at a point it cannot have passed (`interrupt_through_fifo`), cosim.py runs and
+their result files (`run_cosim`, `read_results`, `read_metrics`), and an exported SSP package
+of the paper's system (`exported`).
 
 The harness and build_fmu are installed (pip install -e .): nothing is put on sys.path here.
 """
@@ -146,6 +148,24 @@ def read_results(out):
         rows = list(csv.reader(fh))
     body = np.array(rows[1:], float)
     return {name: body[:, i] for i, name in enumerate(rows[0])}
+
+
+# the settings of the exported package (`exported`), as --set options
+SSP_SETTINGS = ("--set", "plant.x1_start=3", "--set", "controller.use_fuzzy=0",
+                "--set", "controller.k=12")
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    """The paper's system with SSP_SETTINGS, 1 s, as a package `cosim.py --export-ssp` wrote
+    (and nothing run)."""
+    folder = tmp_path_factory.mktemp("ssp")
+    path = folder / "paper.ssp"
+    r = run_cosim("--export-ssp", path, "--stop", "1", *SSP_SETTINGS, cwd=folder)
+    assert r.returncode == 0, r.stderr
+    assert f"wrote {path}" in r.stdout
+    assert sorted(p.name for p in folder.iterdir()) == ["paper.ssp"]     # and ran nothing
+    return path
 
 
 def read_metrics(out):

@@ -12,7 +12,8 @@ import zipfile
 import numpy as np
 import pytest
 
-from conftest import ROOT, fake_fmu, read_metrics, read_results, run_child, run_cosim
+from conftest import (ROOT, SSP_SETTINGS, fake_fmu, read_metrics, read_results, run_child,
+                      run_cosim)
 from harness.core import ssp
 from harness.core.errors import CosimError
 from harness.core.system import System
@@ -26,19 +27,6 @@ def cosim(*args, cwd=None):
     return run_cosim("--no-plots", "--no-progress", *args, cwd=cwd)
 
 
-SETTINGS = ("--set", "plant.x1_start=3", "--set", "controller.use_fuzzy=0",
-            "--set", "controller.k=12")
-
-
-@pytest.fixture(scope="module")
-def exported(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("ssp")
-    path = folder / "paper.ssp"
-    r = cosim("--export-ssp", path, "--stop", "1", *SETTINGS, cwd=folder)
-    assert r.returncode == 0, r.stderr
-    assert f"wrote {path}" in r.stdout
-    assert sorted(p.name for p in folder.iterdir()) == ["paper.ssp"]     # and ran nothing
-    return path
 
 
 def test_export_writes_a_valid_ssp_1_0(exported):
@@ -75,7 +63,7 @@ def test_ssp_round_trip_runs_as_the_direct_run(exported, tmp_path):
     of the direct run of the same system, to the bit (its columns come in the order of the
     package's components, the Gauss-Seidel order)."""
     a = cosim("--config", exported, "--out", tmp_path / "ssp")
-    b = cosim("--stop", "1", *SETTINGS, "--out", tmp_path / "direct")
+    b = cosim("--stop", "1", *SSP_SETTINGS, "--out", tmp_path / "direct")
     assert a.returncode == b.returncode == 0, a.stderr + b.stderr
     ra, rb = read_results(tmp_path / "ssp"), read_results(tmp_path / "direct")
     assert sorted(ra) == sorted(rb) and len(ra["time"]) == 1001

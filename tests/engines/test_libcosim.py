@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-from conftest import ROOT, fake_fmu, read_metrics, read_results, run_cosim
+from conftest import ROOT, SSP_SETTINGS, fake_fmu, read_metrics, read_results, run_cosim
 from harness.core.errors import CosimError
 from harness.core.system import System
 from harness.engines import libcosim
@@ -125,25 +125,12 @@ def test_libcosim_passes_a_feedthrough_fmu_on_one_step_late(tmp_path):
 
 # ---- on an SSP package ---------------------------------------------------------------
 
-SETTINGS = ("--set", "plant.x1_start=3", "--set", "controller.use_fuzzy=0",
-            "--set", "controller.k=12")
-
-
-@pytest.fixture(scope="module")
-def exported(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("ssp")
-    path = folder / "paper.ssp"
-    r = cosim("--export-ssp", path, "--stop", "1", *SETTINGS, cwd=folder)
-    assert r.returncode == 0, r.stderr
-    assert f"wrote {path}" in r.stdout
-    assert sorted(p.name for p in folder.iterdir()) == ["paper.ssp"]     # and ran nothing
-    return path
 
 
 def test_libcosim_engine_runs_an_ssp_and_set_reaches_it(exported, tmp_path):
     a = cosim("--engine", "libcosim", "--config", exported, "--stop", "0.2",
               "--out", tmp_path / "ssp")
-    b = cosim("--engine", "libcosim", "--stop", "0.2", *SETTINGS, "--set", "plant.x2_start=1",
+    b = cosim("--engine", "libcosim", "--stop", "0.2", *SSP_SETTINGS, "--set", "plant.x2_start=1",
               "--out", tmp_path / "toml")
     c = cosim("--engine", "libcosim", "--config", exported, "--stop", "0.2",
               "--set", "plant.x2_start=1", "--out", tmp_path / "ssp_set")
