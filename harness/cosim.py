@@ -111,13 +111,17 @@ def run(args, settings, info):
         system = load_config(args.config)
     else:
         system = prepared(args.config, args.controller)
+    if not system.tracking:
+        print("note: the system names no tracked variables ([[tracking]] tables in a TOML "
+              "file, the org.t3nwr.tracking annotation in an SSP): the run has no RMSE and no "
+              "figures", file=sys.stderr)
     engine = make_engine(args.engine, system, args.stop, args.step, args.master,
                          log_path=Path(args.out) / "ecos.log")
     ended = "completed"
     try:
         engine.initialise(settings)
         writer = ResultWriter(args.out, engine.columns, system.tracking,
-                              {**info, "master": engine.algorithm,
+                              {**info, **engine.info, "master": engine.algorithm,
                                "config": str(Path(args.config).resolve()),
                                "fmus": {n: str(p) for n, p in system.fmus.items()}})
         interrupt = catch_ctrl_c()

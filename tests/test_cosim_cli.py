@@ -264,3 +264,15 @@ def test_progress_draws_only_when_enabled(monkeypatch):
     assert len(lines) == 2 and "50.0 %" in lines[0] and "t =  10.000 s" in lines[0]
     assert lines[1].startswith("[" + "#" * 30 + "]") and lines[1].endswith("\n")
 
+
+
+@pytest.mark.parametrize("engine", ["fmpy", "libcosim", "ecos", "reference"])
+def test_a_refused_setting_leaves_the_results_of_an_earlier_run(tmp_path, engine):
+    """Every engine refuses a bad setting before it opens the result files."""
+    earlier = "time,plant.x1\r\n0.0,2.5\r\n"
+    (tmp_path / "results.csv").write_bytes(earlier.encode())
+    r = cosim("--engine", engine, "--stop", "0.1", "--out", str(tmp_path), "--no-plots",
+              "--set", "plant.nope=1")
+    assert r.returncode != 0 and "plant.nope" in r.stderr, r.stderr
+    assert (tmp_path / "results.csv").read_bytes() == earlier.encode()
+    assert not (tmp_path / "metrics.json").exists()

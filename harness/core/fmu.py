@@ -8,6 +8,8 @@ last error the FMU logged.
 """
 from ctypes import CDLL, byref, c_double, c_int, c_size_t, c_uint, c_void_p
 from dataclasses import dataclass
+import atexit
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -27,8 +29,19 @@ def extract_once(path):
     """The folder an FMU file is extracted to, extracting it on the first call only."""
     key = str(Path(path).resolve())
     if key not in _EXTRACTED:
+        if not _EXTRACTED:
+            atexit.register(remove_extracted)
         _EXTRACTED[key] = extract(key)
     return _EXTRACTED[key]
+
+
+def remove_extracted():
+    """Remove the folders this process extracted FMUs into.  A library loaded from one stays
+    mapped (Linux keeps a removed file's pages), so this runs at the very end of a process:
+    at interpreter exit, or from run_and_exit before the process ends without it."""
+    for folder in _EXTRACTED.values():
+        shutil.rmtree(folder, ignore_errors=True)
+    _EXTRACTED.clear()
 
 
 def value_refs(vrs):

@@ -3,6 +3,8 @@ import os
 import sys
 import traceback
 
+from harness.core.fmu import remove_extracted
+
 
 def run_and_exit(main):
     """Run a command's ``main()`` and end the process with its exit code.
@@ -30,6 +32,7 @@ def run_and_exit(main):
     if isinstance(code, str):
         print(code, file=sys.stderr)
         code = 1
+    remove_extracted()          # os._exit runs no atexit handler
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code or 0)

@@ -354,7 +354,8 @@ def extract_folder(cache):
         info = folder.lstat()
         if not stat.S_ISDIR(info.st_mode) or info.st_uid != uid or info.st_mode & 0o077:
             raise CosimError(f"the FMU cache {folder} is not a folder private to this user "
-                             "(owner and mode 0700): remove it, or pass another cache folder")
+                             "(owner and mode 0700): remove it, or set TMPDIR to another "
+                             "folder")
     return folder
 
 

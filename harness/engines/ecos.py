@@ -234,7 +234,7 @@ class EcosEngine:
     stop, step : float
         Stop time and communication step [s].
     log_path : str or pathlib.Path, optional
-        Where ecos's log goes (default: its scratch folder, removed after the run).
+        Where ecos's log goes (default: the engine's scratch folder, removed by free()).
     """
     name = "ecos"
     algorithm = COUPLING
@@ -245,35 +245,37 @@ class EcosEngine:
         self.columns = output_columns(system)
         self.program = ecos_program()
         self.log_path = Path(log_path) if log_path else None
-        self.settings = {}
         self.wall_s, self.interrupted = None, False
         self.info = {"coupling": COUPLING, "ecospy": ecospy_version()}
+        self.work = None            # the scratch folder of initialise() and run()
+        self.command = self.components = None
 
     def initialise(self, settings):
-        """Keep `settings` for the SSP that run() writes (ecos applies them itself)."""
-        self.settings = dict(settings)
+        """Write the SSP of the system with `settings` (ecos applies them itself) and what
+        ecos needs beside it into a scratch folder, so that every refusal (a bad setting, an
+        ecos that does not start) comes before any row."""
+        self.work = tempfile.mkdtemp(prefix="t3nwr_ecos_")
+        program = runnable_copy(self.program, self.work)
+        ssp = Path(self.work) / "system.ssp"
+        export_ssp(self.system, settings, ssp, self.stop, self.step)
+        sets, self.components = ssp_facts(ssp)
+        if len(sets) > 1:
+            raise CosimError(f"the SSP has several parameter sets {sets}; ecos applies one")
+        config = Path(self.work) / "csv_config.xml"
+        write_csv_config(config, self.columns)
+        # ecos 0.7.2 stops one step short of --stopTime (its last row is at stop - h)
+        self.command = [str(program), "simulate", "--path", str(ssp),
+                        "--stopTime", repr(self.stop + self.step / 2),
+                        "--stepSize", repr(self.step), "--csvConfig", str(config),
+                        "-l", "info"] + (["--parameterSet", sets[0]] if sets else [])
 
     def run(self, on_row, progress=None, should_stop=None):
-        """Write the SSP, run ecos on it, pass its rows on as they come; raises CosimError
-        for a failed step (after the rows up to it) or a failed ecos."""
-        with tempfile.TemporaryDirectory(prefix="t3nwr_ecos_") as work:
-            program = runnable_copy(self.program, work)
-            ssp = Path(work) / "system.ssp"
-            export_ssp(self.system, self.settings, ssp, self.stop, self.step)
-            sets, components = ssp_facts(ssp)
-            if len(sets) > 1:
-                raise CosimError(f"the SSP has several parameter sets {sets}; ecos applies one")
-            config = Path(work) / "csv_config.xml"
-            write_csv_config(config, self.columns)
-            # ecos 0.7.2 stops one step short of --stopTime (its last row is at stop - h)
-            command = [str(program), "simulate", "--path", str(ssp),
-                       "--stopTime", repr(self.stop + self.step / 2),
-                       "--stepSize", repr(self.step), "--csvConfig", str(config), "-l", "info"]
-            command += ["--parameterSet", sets[0]] if sets else []
-            log_path = self.log_path or Path(work) / LOG_NAME
-            log_path.parent.mkdir(parents=True, exist_ok=True)
-            self._simulate(command, work, log_path, components, on_row, progress,
-                           should_stop or (lambda: False))
+        """Run ecos on the SSP that initialise() wrote, pass its rows on as they come; raises
+        CosimError for a failed step (after the rows up to it) or a failed ecos."""
+        log_path = self.log_path or Path(self.work) / LOG_NAME
+        log_path.parent.mkdir(parents=True, exist_ok=True)
+        self._simulate(self.command, self.work, log_path, self.components, on_row, progress,
+                       should_stop or (lambda: False))
         return self.wall_s
 
     def _simulate(self, command, work, log_path, components, on_row, progress, should_stop):
@@ -335,13 +337,25 @@ class EcosEngine:
         if self.interrupted:
             return
         if code != 0:
-            said = "; ".join(watch.errors[-3:]) or f"see {log_path}"
+            said = "; ".join(watch.errors[-3:]) or self._log_hint(log_path)
             raise CosimError(f"ecos exited with code {code} at t = {last_time} s: {said}")
         if rows != self.n + 1:
-            raise CosimError(f"ecos wrote {rows} rows, expected {self.n + 1} (see {log_path})")
+            raise CosimError(f"ecos wrote {rows} rows, expected {self.n + 1} "
+                             f"({self._log_hint(log_path)})")
+
+    def _log_hint(self, log_path):
+        """Where the user reads ecos's log: the file, or its last lines when it goes with the
+        scratch folder."""
+        if self.log_path:
+            return f"see {log_path}"
+        lines = Path(log_path).read_text(errors="replace").strip().splitlines()[-3:]
+        return "ecos's log ends: " + " | ".join(lines)
 
     def free(self):
-        """Nothing to free: ecos ran in its own process."""
+        """Remove the scratch folder (ecos ran in its own process, which has ended)."""
+        if self.work is not None:
+            shutil.rmtree(self.work, ignore_errors=True)
+            self.work = None
 
 
 def failure_text(name, t, status, message):

@@ -2,7 +2,7 @@
 tracked variables (harness/core/tracking.py), its RMSE, the largest error after the transient,
 and whether the run tracks.
 
-    summary = tracking_summary(t, columns, tracking, stop, bound)
+    errors, summary = tracking_summary(t, columns, tracking, stop, bound)
 """
 import numpy as np
 

@@ -6,7 +6,8 @@ from pathlib import Path
 
 
 def run_table(run_case, names, first_column, out_file):
-    """run_case(name) -> (name, summarise(result)); prints a Markdown table, writes JSON."""
+    """run_case(name) -> (name, metrics.result_summary(result)); prints a Markdown table and
+    writes the rows as JSON to out_file."""
     with ProcessPoolExecutor(max_workers=2) as pool:
         rows = dict(pool.map(run_case, names))
     print(f"| {first_column} | x1e | x2e | x3e | max abs e after 10 s | ended |")

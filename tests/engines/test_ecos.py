@@ -12,6 +12,7 @@ import subprocess
 import sys
 import xml.etree.ElementTree as ET
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -252,7 +253,11 @@ def test_the_engine_says_what_it_is_before_it_runs(fake_system):
     assert (engine.name, engine.algorithm, engine.n) == ("ecos", "jacobi", 2)
     assert engine.columns == ["b.w", "a.y", "a.z"]
     assert engine.info == {"coupling": "jacobi", "ecospy": ecos_engine.ecospy_version()}
-    engine.initialise({("a", "k"): 3.0})
-    assert engine.settings == {("a", "k"): 3.0}
+    engine.initialise({("a", "k"): 3.0})      # the SSP ecos runs, written before any row
+    written = ssp.load_ssp(Path(engine.work) / "system.ssp", cache=Path(engine.work) / "fmus")
+    assert written.parameters == {("a", "k"): 3.0}
+    assert "--parameterSet" in engine.command
+    engine.free()
+    assert engine.work is None
     with pytest.raises(CosimError, match="whole number of steps"):
         ecos_engine.EcosEngine(fake_system, 1.0, 0.3)
