@@ -23,7 +23,7 @@ from pathlib import Path
 from t3nwr.paper import TABLE2, TABLE2_PROPOSED
 
 from harness.core import ssp
-from harness.core.config import PAPER_CONFIG
+from harness.core.config import PAPER_CONFIG, load_config
 from harness.core.errors import CosimError
 from harness.core.master import MASTERS
 from harness.core.process import run_and_exit
@@ -106,8 +106,7 @@ def export(args, settings):
 def run(args, settings, info):
     """Run the system on the chosen engine into a ResultWriter; returns (writer, how the run
     ended, the engine's figures for metrics.json).  Raises CosimError before any row."""
-    if args.engine == "reference":
-        from harness.core.config import load_config
+    if args.engine == "reference":          # its FMUs are not run: none to build
         system = load_config(args.config)
     else:
         system = prepared(args.config, args.controller)

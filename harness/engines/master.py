@@ -12,7 +12,7 @@ import sys
 import numpy as np
 
 from harness.core.experiment import steps_for
-from harness.core.master import MASTERS, Master  # noqa: F401 -- MASTERS: the engine's choices
+from harness.core.master import Master
 
 SAMPLE_LEAD = "input_sample_lead"
 
