@@ -15,18 +15,23 @@ A law provides: initial_state(xd0) -> z with z[:3] = xd;
 control(t, z, e) -> (u1, u2, outputs); derivatives(t, z, e, u) -> dz.
 
 The x3 channel: near the reference, x3e' ~ g_d x2e + phi with g_d = u1d + df/dx2(xd).  Along
-the paper's path g_d <= -8, but its sign changes on a reference through x1d = 1.155, where the
+the paper's path g_d <= -9, but its sign changes on a reference through x1d = 1.155, where the
 printed surface's assumption fails (docs/paper-deviations.md, defect 1).  Both baselines make
 x2e the virtual control of x3e through a surface that divides x3e by g_d, as the proposed one
-does.
+does, and divide through the same regularised inverse n(g_d) (`t3nwr.channel`): 1/g_d where
+|g_d| is at least the threshold, and going smoothly to 0 where g_d passes zero, so that there
+the surface reduces to x2e.
 """
 from dataclasses import dataclass, field, fields
 import math
 
 import numpy as np
 
+from . import channel as gain_inverse
 from .fuzzy import T3FLS
 from .model import Reference
+
+CHANNEL_THRESHOLD = gain_inverse.DEFAULT_THRESHOLD
 
 
 def gain(default, unit, doc, check="positive"):
@@ -110,9 +115,16 @@ class Channel:
     fx1, fx2 : float
         df/dx1 and df/dx2 of the reference model at xd [1/s].
     g : float
-        g_d = u1d + df/dx2(xd) [1/s], kept at least min_gain away from 0.
+        g_d = u1d + df/dx2(xd) [1/s].
     dg : float
-        g_d' [1/s2] (0 while g_d is held at the floor).
+        g_d' [1/s2].
+    inverse : float
+        n(g_d) [s], the regularised inverse of g_d (`t3nwr.channel`).
+    inverse_rate : float
+        n(g_d)' = n'(g_d) g_d' [1].
+    free : float
+        F(g_d) = 1 - g_d n(g_d), the weight of x2e's own tracking (0 where |g_d| is at least
+        the threshold).
     """
     u1d: float
     du1d: float
@@ -120,11 +132,14 @@ class Channel:
     du2d: float
     fx1: float          # df/dx1 at xd (reference model)
     fx2: float          # df/dx2 at xd
-    g: float            # g_d = u1d + df/dx2(xd), kept at least min_gain away from 0
+    g: float            # g_d = u1d + df/dx2(xd)
     dg: float           # g_d'
+    inverse: float      # n(g_d)
+    inverse_rate: float     # n(g_d)'
+    free: float         # 1 - g_d n(g_d)
 
 
-def channel(ref, t, xd, min_gain):
+def channel(ref, t, xd, threshold):
     """The reference inputs and the x3 channel's gain at (t, xd).
 
     Parameters
@@ -135,8 +150,8 @@ def channel(ref, t, xd, min_gain):
         Time [s].
     xd : sequence of float
         The reference state.
-    min_gain : float
-        The smallest |g_d| [1/s]; a smaller g_d is held at it, with its sign.
+    threshold : float
+        The channel gain g0 [1/s] at and above which n(g_d) = 1/g_d (`t3nwr.channel`).
 
     Returns
     -------
@@ -146,9 +161,9 @@ def channel(ref, t, xd, min_gain):
     fx1, fx2 = ref.model.grad(xd[0], xd[1])
     g = u1d + fx2
     dg = du1d + ref.model.grad_x2_rate(xd[0], u1d)
-    if abs(g) < min_gain:           # held at the floor, where it does not move
-        g, dg = math.copysign(min_gain, g), 0.0
-    return Channel(u1d, du1d, u2d, du2d, fx1, fx2, g, dg)
+    return Channel(u1d, du1d, u2d, du2d, fx1, fx2, g, dg, gain_inverse.inverse(g, threshold),
+                   gain_inverse.inverse_slope(g, threshold) * dg,
+                   gain_inverse.free_weight(g, threshold))
 
 
 def e3_rate_model(e, xd, u1, c):
@@ -210,19 +225,21 @@ class SMCParams:
     reaching_gain, switching_gain, boundary_layer : float
         k2 [1/s], K2 [1/s] and phi2 of the x2/x3 reaching law.
     min_channel_gain : float
-        The smallest |g_d| the surface divides by [1/s].
+        The threshold g0 of the regularised inverse of g_d [1/s] (`t3nwr.channel`).
     """
     x1_gain: float = gain(5.0, "1/s", "x1 channel: linear gain k1 on the surface s1 = x1e")
     x1_switching_gain: float = gain(0.5, "1/s", "x1 channel: switching gain K1")
     x1_boundary_layer: float = gain(0.05, "1", "x1 channel: boundary layer of sat(s1/phi1)")
-    surface_gain: float = gain(25.0, "1/s", "x3 surface gain lambda: s2 = x2e + (lambda x3e "
-                               "+ lambda_i int x3e) / g_d")
+    surface_gain: float = gain(25.0, "1/s", "x3 surface gain lambda: s2 = x2e + n(g_d) "
+                               "(lambda x3e + lambda_i int x3e)")
     surface_integral_gain: float = gain(25.0, "1/s2", "x3 surface integral gain lambda_i",
                                         "nonnegative")
     reaching_gain: float = gain(25.0, "1/s", "linear reaching gain k2 on s2")
     switching_gain: float = gain(1.0, "1/s", "switching gain K2 on s2")
     boundary_layer: float = gain(0.05, "1", "boundary layer of sat(s2/phi2)")
-    min_channel_gain: float = gain(1.0, "1/s", "smallest |g_d| the surface divides by")
+    min_channel_gain: float = gain(
+        CHANNEL_THRESHOLD, "1/s", "channel gain g0 below which the surface's 1/g_d is "
+        "regularised, going to 0 at g_d = 0")
 
 
 class SMCController:
@@ -230,9 +247,10 @@ class SMCController:
     observer): linear surfaces, linear plus boundary-layer switching reaching laws.
 
         x1 channel:  s1 = x1e,  u1 = u1d - k1 s1 - K1 sat(s1 / phi1)
-        x2/x3 channel: s2 = x2e + (lambda x3e + lambda_i I) / g_d,  I' = x3e,
-            u2 = u2d - (lambda x3e'_model + lambda_i x3e) / g_d
-                 + (lambda x3e + lambda_i I) g_d' / g_d^2 - k2 s2 - K2 sat(s2 / phi2)
+        x2/x3 channel: s2 = x2e + n(g_d) (lambda x3e + lambda_i I),  I' = x3e,
+            u2 = u2d - n(g_d) (lambda x3e'_model + lambda_i x3e)
+                 - n(g_d)' (lambda x3e + lambda_i I) - k2 s2 - K2 sat(s2 / phi2)
+    with n(g_d) = 1/g_d where |g_d| >= min_channel_gain (`t3nwr.channel`).
     On s2 = 0, x3e' ~ -lambda x3e - lambda_i I + phi: the integral rejects the slow phi that
     a plain linear surface would leave as an offset phi / lambda.  The matched part
     lambda phi / g_d of s2' is up to 8 at the start, where |g_d| is smallest, and below the
@@ -298,10 +316,10 @@ class SMCController:
         s1 = e[0]
         u1 = c.u1d - p.x1_gain * s1 - p.x1_switching_gain * sat(s1 / p.x1_boundary_layer)
         lam, lam_i = p.surface_gain, p.surface_integral_gain
-        s2 = e[1] + (lam * e[2] + lam_i * integral) / c.g
+        surface = lam * e[2] + lam_i * integral
+        s2 = e[1] + c.inverse * surface
         e3_dot = e3_rate_model(e, xd, u1, c)
-        u2 = (c.u2d - (lam * e3_dot + lam_i * e[2]) / c.g
-              + (lam * e[2] + lam_i * integral) * c.dg / c.g ** 2
+        u2 = (c.u2d - c.inverse * (lam * e3_dot + lam_i * e[2]) - c.inverse_rate * surface
               - p.reaching_gain * s2 - p.switching_gain * sat(s2 / p.boundary_layer))
         return u1, u2, {"s1": s1, "s2": s2}
 
@@ -346,15 +364,17 @@ class T3FLCParams:
     fuzzy_parameter_bound : float
         The bound of each weight (projection).
     min_channel_gain : float
-        The smallest |g_d| the surface divides by [1/s].
+        The threshold g0 of the regularised inverse of g_d [1/s] (`t3nwr.channel`).
     """
     x1_gain: float = gain(5.0, "1/s", "x1 channel: u1 = u1d - k1 x1e")
-    surface_gain: float = gain(10.0, "1/s", "x3 surface gain lambda: sigma = x3e + g_d x2e / lambda")
+    surface_gain: float = gain(10.0, "1/s", "x3 surface gain lambda: s = x2e + lambda n(g_d) x3e")
     reaching_gain: float = gain(25.0, "1/s", "linear reaching gain k2 on sigma")
     learning_rate: float = gain(125.0, "1/s", "adaptation rate gamma of the T3-FLS weights",
                                 "nonnegative")
     fuzzy_parameter_bound: float = gain(100.0, "1/s", "bound of each T3-FLS weight (projection)")
-    min_channel_gain: float = gain(1.0, "1/s", "smallest |g_d| the surface divides by")
+    min_channel_gain: float = gain(
+        CHANNEL_THRESHOLD, "1/s", "channel gain g0 below which the surface's 1/g_d is "
+        "regularised, going to 0 at g_d = 0")
 
 
 class T3FLCController:
@@ -362,10 +382,14 @@ class T3FLCController:
     learns the x3 channel's unknown part Delta = x3e' - x3e'_model (phi and the plant's
     departure from the reference model) online, by the Lyapunov rule of
     V = sigma^2 / 2 + |theta - theta*|^2 / (2 gamma), on the surface
-        sigma = x3e + g_d x2e / lambda      (sigma = 0: x2e = -lambda x3e / g_d)
-        u2 = u2d - lambda (x3e'_model + T3(x; theta) + g_d' x2e / lambda + k2 sigma) / g_d
-        theta' = gamma sigma Omega(x)       (projected onto |theta_i| <= bound)
-    so that sigma' = -k2 sigma + Delta - T3 and V' = -k2 sigma^2 + approximation error.
+        s = x2e + lambda n(g_d) x3e        (s = 0: x2e = -lambda x3e / g_d)
+        u2 = u2d - lambda n(g_d) (x3e'_model + T3(x; theta)) - lambda n(g_d)' x3e
+             - (k2 + g_d' n(g_d)) s
+        theta' = gamma sigma Omega(x),  sigma = g_d s / lambda   (projected: |theta_i| <= bound)
+    with n(g_d) = 1/g_d where |g_d| >= min_channel_gain (`t3nwr.channel`).  There
+    sigma = x3e + g_d x2e / lambda, sigma' = -k2 sigma + Delta - T3 and
+    V' = -k2 sigma^2 + approximation error.  Where g_d passes zero, s reduces to x2e and the
+    learning signal sigma to 0: the weights hold while the channel has no authority.
 
     z = [x1d, x2d, x3d, theta...].
 
@@ -384,7 +408,8 @@ class T3FLCController:
         If a gain is out of its range.
     """
 
-    OUTPUTS = {"sigma": ("1", "x2/x3 sliding surface sigma = x3e + g_d x2e / lambda"),
+    OUTPUTS = {"sigma": ("1", "x2/x3 learning signal sigma = g_d s / lambda of the surface "
+                              "s = x2e + lambda n(g_d) x3e"),
                "fuzzy_term": ("1/s", "the T3-FLS estimate of the unknown part of x3e'")}
 
     def __init__(self, params=None, fuzzy=None, reference=None):
@@ -407,8 +432,10 @@ class T3FLCController:
         return np.concatenate([np.asarray(xd0, float), np.zeros(self.fls.n_params)])
 
     def _surface(self, t, z, e):
+        """The channel, the surface s and the learning signal sigma at (t, z, e)."""
         c = channel(self.ref, t, z[:3], self.p.min_channel_gain)
-        return c, e[2] + c.g * e[1] / self.p.surface_gain
+        s = e[1] + self.p.surface_gain * c.inverse * e[2]
+        return c, s, c.g * s / self.p.surface_gain
 
     def control(self, t, z, e):
         """The inputs for a sampled error.
@@ -430,12 +457,12 @@ class T3FLCController:
             The surface sigma and the T3-FLS term [1/s] (`OUTPUTS`).
         """
         p, xd = self.p, z[:3]
-        c, sigma = self._surface(t, z, e)
+        c, s, sigma = self._surface(t, z, e)
         u1 = c.u1d - p.x1_gain * e[0]
         fuzzy_term = self.fls.output(z[3:], xd + e)[0]
-        u2 = c.u2d - p.surface_gain * (e3_rate_model(e, xd, u1, c) + fuzzy_term
-                                       + c.dg * e[1] / p.surface_gain
-                                       + p.reaching_gain * sigma) / c.g
+        lam = p.surface_gain
+        u2 = (c.u2d - lam * c.inverse * (e3_rate_model(e, xd, u1, c) + fuzzy_term)
+              - lam * c.inverse_rate * e[2] - (p.reaching_gain + c.dg * c.inverse) * s)
         return u1, u2, {"sigma": sigma, "fuzzy_term": fuzzy_term}
 
     def derivatives(self, t, z, e, u):
@@ -458,7 +485,7 @@ class T3FLCController:
             (xd' of eq. 54, theta' = gamma sigma Omega, projected).
         """
         p, theta = self.p, z[3:]
-        _, sigma = self._surface(t, z, e)
+        sigma = self._surface(t, z, e)[2]
         d_theta = p.learning_rate * sigma * self.fls.omega(z[:3] + e)
         d_theta[(np.abs(theta) >= p.fuzzy_parameter_bound) & (d_theta * theta > 0)] = 0.0
         return np.concatenate([reference_rates(self.ref, t, z[:3]), d_theta])

@@ -22,6 +22,7 @@ from the estimator and the model:
 """
 from dataclasses import dataclass, fields
 
+from .channel import DEFAULT_THRESHOLD
 from .powers import sig_pow, sig_pow_value, DEFAULT_GUARD
 
 
@@ -57,7 +58,9 @@ class ControllerParams:
         Weight of the paper's "+ s" in psi3 (eq. 41); 0 removes it
         (docs/paper-deviations.md, defect 3).
     min_channel_gain : float
-        Smallest |g_d| the surfaces divide by [1/s] (|g_d| >= 9 along the paper's reference).
+        The threshold g0 [1/s] of the regularised inverse n(g_d) that the x3 surfaces divide
+        by (`t3nwr.channel`): 1/g_d where |g_d| >= g0, going to 0 at g_d = 0
+        (|g_d| >= 9 along the paper's reference).
     min_gain_ratio : float
         Smallest g_u / g_d the law divides by (about 1 near the path).
     fuzzy_parameter_bound : float
@@ -98,8 +101,8 @@ class ControllerParams:
     power_guard: float = DEFAULT_GUARD
     # The paper's "+ s" in psi3 (eq. 41); 0 removes it (docs/paper-deviations.md, defect 3)
     s_weight: float = 0.0
-    # Smallest |g_d| the surfaces divide by (|g_d| >= 9 along the paper's reference)
-    min_channel_gain: float = 1.0
+    # Threshold g0 of the regularised inverse of g_d (channel.py; |g_d| >= 9 on the paper's path)
+    min_channel_gain: float = DEFAULT_THRESHOLD
     # Smallest |g_u / g_d| the law divides by (the x3 channel's gain ratio, ~1 near the path)
     min_gain_ratio: float = 0.1
     # Bound of each T3-FLS weight (projection of eq. 24; nominal |theta| stays below 2.5)
@@ -172,7 +175,7 @@ def x1_law(e1, w1, u1d_dot, p):
             - p.x1_reaching_gain * sig_pow_value(sigma, p.x1_power, p.power_guard))
 
 
-def x23_law(e3, d1, d2, gain_ratio, u2d_dot, s, p):
+def x23_law(e3, d1, d2, gain_ratio, u2d_dot, s, p, free_e2=0.0, free_w2=0.0):
     """The x2/x3 channel's law: v2 = u2' from the recursive terminal surfaces (eqs. 41-47,
     repaired).
 
@@ -182,17 +185,21 @@ def x23_law(e3, d1, d2, gain_ratio, u2d_dot, s, p):
     Parameters
     ----------
     e3 : float
-        psi1 = x3e / g_d.
+        psi1 = n(g_d) x3e, n the channel gain's regularised inverse (`t3nwr.channel`).
     d1, d2 : float
-        Its model derivatives x3e' / g_d [1/s] and x3e'' / g_d [1/s2].
+        Its model derivatives n(g_d) x3e' [1/s] and n(g_d) x3e'' [1/s2].
     gain_ratio : float
-        g_u / g_d, the coefficient of (v2 - u2d') in psi1''' (floored at min_gain_ratio).
+        n(g_d) g_u + (1 - g_d n(g_d)), the coefficient of (v2 - u2d') in psi2'' (floored at
+        min_gain_ratio); g_u / g_d where |g_d| is at or above the threshold.
     u2d_dot : float
         u2d' [1/s2].
     s : float
         The observer surface s of eq. 33 (weighted by s_weight in psi3).
     p : ControllerParams
         The gains and powers.
+    free_e2, free_w2 : float
+        (1 - g_d n(g_d)) x2e and (1 - g_d n(g_d)) (u2 - u2d): the share of x2's own
+        tracking in psi2 and psi2' where the channel gain is below the threshold (0 above).
 
     Returns
     -------
@@ -204,8 +211,8 @@ def x23_law(e3, d1, d2, gain_ratio, u2d_dot, s, p):
     z0 = p.power_guard
     psi1 = e3
     q1, dq1, ddq1 = sig_pow(psi1, p.a1 / p.b1, z0)
-    psi2 = d1 + p.rho1 * q1
-    psi2_dot = d2 + p.rho1 * dq1 * d1
+    psi2 = d1 + free_e2 + p.rho1 * q1
+    psi2_dot = d2 + free_w2 + p.rho1 * dq1 * d1
     q2, dq2, _ = sig_pow(psi2, p.a2 / p.b2, z0)
     psi3 = psi2_dot + p.rho2 * q2 + p.s_weight * s
     q3 = sig_pow_value(psi3, p.a3 / p.b3, z0)

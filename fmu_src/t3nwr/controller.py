@@ -23,14 +23,13 @@ tracking error held.  `reference_step` is that step written plainly, RK4 of
 T3-FLS of two RK4 stages in one evaluation.  The tests pin the two to each other.
 """
 from dataclasses import dataclass
-import math
 
 import numpy as np
 
 from .control import ControllerParams, x1_law, x23_law, printed_x23_law
 from .fuzzy import T3FLS
 from .model import Reference
-from . import observer
+from . import channel, observer
 from .integrate import rk4_over, substeps
 from .paper import ETA_START, REFERENCE_X0, U1_START, U2_START
 
@@ -207,11 +206,14 @@ class T3Controller:
         if p.printed_surface:
             v2, psi = printed_x23_law(e2, e3, w2, e3_dot, e3_ddot, du2d, p)
         else:
-            # The x3 channel's gain along the reference; where a reference makes it cross 0
-            # the channel is uncontrollable, and the floor keeps the law finite there.
+            # psi1 = n(g_d) x3e, n the regularised inverse of the x3 channel's gain: where g_d
+            # passes zero the law hands x2e back to x2's own tracking.  The surfaces' rates
+            # take g_d as frozen.
             g_d = u1d + fx2_d
-            g_d = math.copysign(max(abs(g_d), p.min_channel_gain), g_d)
-            v2, psi = x23_law(e3 / g_d, e3_dot / g_d, e3_ddot / g_d, g_u / g_d, du2d, s, p)
+            n = channel.inverse(g_d, p.min_channel_gain)
+            free = channel.free_weight(g_d, p.min_channel_gain)
+            v2, psi = x23_law(n * e3, n * e3_dot, n * e3_ddot, n * g_u + free, du2d, s, p,
+                              free * e2, free * w2)
 
         rate = p.measurement_filter_rate      # the chained structure x1' = u1, x2' = u2 (eq. 53)
         # entries 3, 4, 5, 7, 8 as tracked_rates gives them (tested to the bit)

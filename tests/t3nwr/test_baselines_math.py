@@ -43,23 +43,44 @@ def test_validate_names_the_bad_gain(bad, match):
         SMCController(SMCParams(**bad))
 
 
-def test_channel_gain_along_the_reference_and_at_its_floor():
+def test_channel_gain_along_the_reference_and_its_inverse():
     ref = Reference()
     t, xd = 1.5, (3.0, 1.2, -20.0)
-    c = channel(ref, t, xd, min_gain=1.0)
+    c = channel(ref, t, xd, threshold=6.0)
     (u1d, du1d, _), (u2d, du2d, _) = ref.inputs(t)
     assert (c.u1d, c.du1d, c.u2d, c.du2d) == (u1d, du1d, u2d, du2d)
     assert c.g == pytest.approx(u1d + 3.0 * (1.0 - 9.0), rel=1e-15)     # u1d + df/dx2(xd)
     assert c.dg == pytest.approx(du1d - 6.0 * xd[0] * u1d, rel=1e-15)  # d/dt along x1d' = u1d
-    # near x1d = 1.2 the gain crosses zero: held at the floor with its sign, not moving
-    floored = channel(ref, t, (math.sqrt(1.0 + u1d / 3.0), 0.0, 0.0), min_gain=1.0)
-    assert abs(floored.g) == 1.0 and floored.dg == 0.0
+    assert (c.inverse, c.free) == (1.0 / c.g, 0.0)                      # |g_d| >= 6 here
+    assert c.inverse_rate == pytest.approx(-c.dg / c.g ** 2, rel=1e-15)
+    # at x1d = sqrt(1 + u1d / 3) the gain is zero: no x3 authority, the surface is x2e's
+    zero = channel(ref, t, (math.sqrt(1.0 + u1d / 3.0), 0.0, 0.0), threshold=6.0)
+    assert zero.g == pytest.approx(0.0, abs=1e-12)
+    assert zero.inverse == pytest.approx(0.0, abs=1e-12) and zero.free == pytest.approx(1.0)
+    assert zero.inverse_rate == pytest.approx(3.0 * zero.dg / 36.0)     # n'(0) g_d'
+
+
+def test_at_zero_channel_gain_the_surfaces_reduce_to_x2e():
+    """Where g_d = 0 no x3 error is asked of x2e: the SMC's s2 is x2e and drives it back, and
+    the T3-FLC's learning signal is 0 (its weights hold)."""
+    ref = Reference()
+    t = 1.5
+    (u1d, _, _), (u2d, _, _) = ref.inputs(t)
+    xd = (math.sqrt(1.0 + u1d / 3.0), 0.4, -3.0)
+    smc, flc = SMCController(reference=ref), T3FLCController(reference=ref)
+    for e2, e3 in ((0.1, 0.0), (0.1, 5.0), (-0.1, 5.0)):
+        u1, u2, out = smc.control(t, smc.initial_state(xd), (0.0, e2, e3))
+        assert out["s2"] == pytest.approx(e2, abs=1e-12)
+        assert flc.control(t, flc.initial_state(xd), (0.0, e2, e3))[2]["sigma"] == \
+            pytest.approx(0.0, abs=1e-12)
+    z = smc.initial_state(xd)
+    assert smc.control(t, z, (0.0, 0.1, 0.0))[1] < u2d < smc.control(t, z, (0.0, -0.1, 0.0))[1]
 
 
 def test_e3_rate_model_is_eq28_linearised():
     ref = Reference()
     t, xd, e, u1 = 2.0, (4.0, 2.5, -80.0), (0.1, -0.05, 0.3), 1.3
-    c = channel(ref, t, xd, 1.0)
+    c = channel(ref, t, xd, 6.0)
     f = ref.model.f
     x = (xd[0] + e[0], xd[1] + e[1])
     # to first order in e, x2 u1 - x2d u1d + f(x) - f(xd)

@@ -122,10 +122,13 @@ def test_observer_feedforward_is_what_makes_x3e_small(paper_run):
     assert late_max(r)[2] > 2.0 * late_max(paper_run)[2]
 
 
-def test_reference_through_zero_channel_gain_stays_finite():
-    """From x1d(0) = 0 the x3 channel's gain g_d = u1d + 3 (1 - x1d^2) crosses zero near
-    x1d = 1.2: uncontrollable there, but the law must stay finite (min_channel_gain)."""
-    r = simulate(T3Controller(), Plant(), x0=(0.3, 0.2, 0.2),
-                 init=InitialState(xd=(0.0, 0.0, 0.0)), stop=3.0)
+def test_reference_through_zero_channel_gain_tracks():
+    """From x1d(0) = 0.9 the x3 channel's gain g_d = u1d + 3 (1 - x1d^2) passes zero near
+    x1d = 1.155 in the first second: the law stays bounded there and tracks after."""
+    r = simulate(T3Controller(), Plant(), x0=(1.4, 0.5, 0.5),
+                 init=InitialState(xd=(0.9, 0.0, 0.0)), stop=12.0)
     assert r.ok, r.message
-    assert all(np.all(np.isfinite(c)) for c in r.columns.values())
+    g_d = (1.0 - np.exp(-2.0 * r.time)) + 3.0 * (1.0 - r.columns["x1d"] ** 2)
+    assert g_d[0] > 0 > g_d[-1]
+    assert max(np.abs(r.columns["u1"]).max(), np.abs(r.columns["u2"]).max()) < 50.0
+    assert r.max_abs_error(10.0) < 0.01

@@ -1,0 +1,48 @@
+"""Every controller FMU on a family of references it was not tuned for, where the x3
+channel's gain passes zero (harness/studies/reference_family.py).
+
+    python harness/reference_family.py [--out DIR] [--workers N] [--controller MODEL ...]
+                                       [--part start|sine ...] [--stop S]
+        writes DIR/reference_family.json and DIR/reference_family.png
+
+Each member runs 20 s at 1 ms under our master, N at a time (default 2).  The exit code is 1
+when the proposed controller misses a target on a member it ran (docs/results.md).
+"""
+import argparse
+
+from harness.core.process import run_and_exit
+from harness.studies import reference_family as family
+from harness.studies.catalog import controllers, ensure_built
+
+
+def main(argv=None):
+    """Run the family, print its table, write its files; returns the exit code."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out", help="output folder (default out/)")
+    ap.add_argument("--workers", type=int, default=2, help="runs at a time (default 2)")
+    ap.add_argument("--controller", action="append", choices=controllers(),
+                    help="a controller to run (repeatable; default: all)")
+    ap.add_argument("--part", action="append", choices=("start", "sine"),
+                    help="a part of the family (repeatable; default: both)")
+    ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
+    args = ap.parse_args(argv)
+    if args.workers < 1:
+        ap.error("--workers must be at least 1")
+    parts = set(args.part or ("start", "sine"))
+    members = [m for m in family.members()
+               if ("sine" if m.sine_amplitude else "start") in parts]
+    ensure_built()
+    rows = family.run(args.controller or controllers(), members, args.stop,
+                      workers=args.workers)
+    print(family.table(rows))
+    verdicts = family.verdicts(rows)
+    missed = [name for name, v in verdicts.items() if not v["ok"]]
+    print(f"{family.TARGET_CONTROLLER}: targets met on {len(verdicts) - len(missed)} of "
+          f"{len(verdicts)} members" + (f"; missed on {', '.join(missed)}" if missed else ""))
+    for path in family.write(rows, args.out):
+        print(f"wrote {path}")
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    run_and_exit(main)
