@@ -2,7 +2,7 @@
 channel's gain passes zero (harness/studies/reference_family.py).
 
     python harness/reference_family.py [--out DIR] [--workers N] [--controller MODEL ...]
-                                       [--part start|sine ...] [--stop S]
+                                       [--part start|sine ...] [--start X ...] [--stop S]
         writes DIR/reference_family.json and DIR/reference_family.png
 
 Each member runs 20 s at 1 ms under our master, N at a time (default 2).  The exit code is 1
@@ -24,13 +24,16 @@ def main(argv=None):
                     help="a controller to run (repeatable; default: all)")
     ap.add_argument("--part", action="append", choices=("start", "sine"),
                     help="a part of the family (repeatable; default: both)")
+    ap.add_argument("--start", action="append", type=float,
+                    help="only the start members with this x1d(0) (repeatable)")
     ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
     args = ap.parse_args(argv)
     if args.workers < 1:
         ap.error("--workers must be at least 1")
     parts = set(args.part or ("start", "sine"))
     members = [m for m in family.members()
-               if ("sine" if m.sine_amplitude else "start") in parts]
+               if ("sine" if m.sine_amplitude else "start") in parts
+               and (args.start is None or m.sine_amplitude or m.x1d_start in args.start)]
     ensure_built()
     rows = family.run(args.controller or controllers(), members, args.stop,
                       workers=args.workers)

@@ -29,6 +29,12 @@ COMMANDS = {
         (["--bogus"], "unrecognized arguments: --bogus"),
         (["--stop", "soon"], "argument --stop: invalid float value: 'soon'"),
         (["--out", "x"], "unrecognized arguments: --out")]),
+    "reference_family.py": (("--out", "--workers", "--controller", "--part", "--start",
+                             "--stop"), [
+        (["--bogus"], "unrecognized arguments: --bogus"),
+        (["--workers", "0"], "--workers must be at least 1"),
+        (["--controller", "PID"], "argument --controller: invalid choice: 'PID'"),
+        (["--part", "circle"], "argument --part: invalid choice: 'circle'")]),
     "robustness.py": (("--out", "--stop"), [
         (["--bogus"], "unrecognized arguments: --bogus"),
         (["--stop", "soon"], "argument --stop: invalid float value: 'soon'")]),
@@ -78,3 +84,18 @@ def test_compare_writes_the_table_for_every_controller(tmp_path):
     assert "1.0154" in r.stdout and "0.5014" in r.stdout      # the paper's rows beside ours
     assert (tmp_path / "compare.csv").read_text().count("\n") == 5
     assert (tmp_path / "compare_errors.png").stat().st_size > 10_000
+
+
+def test_reference_family_writes_its_verdicts_and_plot(tmp_path):
+    r = run("reference_family.py", "--out", tmp_path, "--part", "start", "--start", "0.8",
+            "--start", "2", "--controller", "T3Controller", "--controller", "SMCController",
+            "--stop", "12", timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    summary = json.loads((tmp_path / "reference_family.json").read_text())
+    runs = {(row["controller"], row["case"]) for row in summary["runs"]}
+    assert runs == {(c, f"x1d(0)={x} {o}") for c in ("T3Controller", "SMCController")
+                    for x in ("0.8", "2") for o in ("offset", "no offset")}
+    assert set(summary["verdicts"]) == {case for _, case in runs}
+    assert all(v["ok"] and v["rmse_vs_mpc"] is None for v in summary["verdicts"].values())
+    assert "targets met on 4 of 4 members" in r.stdout
+    assert (tmp_path / "reference_family.png").stat().st_size > 10_000

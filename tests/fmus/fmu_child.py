@@ -211,22 +211,28 @@ def case_initial_outputs(dist):
 
 def case_loop(dist, ordering, stop, *plant_settings):
     """The closed loop by a master written here: 'jacobi', 'controller-first' or
-    'plant-first' Gauss-Seidel; plant_settings are name=value, and controller=MODEL picks
-    the controller FMU.  Returns the RMSE and the largest |e| from 10 s on, with
-    e = plant x - controller xd (not the controller's own e outputs)."""
+    'plant-first' Gauss-Seidel; plant_settings are name=value, c.name=value sets a controller
+    parameter, and controller=MODEL picks the controller FMU.  Returns the RMSE and the
+    largest |e| from 10 s on, with e = plant x - controller xd (not the controller's own e
+    outputs), and the largest |u1|, |u2| over every step (or where u stopped being finite)."""
     stop, h = float(stop), 1e-3
     settings = dict(item.split("=") for item in plant_settings)
     model = settings.pop("controller", "T3Controller")     # controller=SMCController: a baseline
+    own = {k[2:]: float(settings.pop(k)) for k in list(settings) if k.startswith("c.")}
     c, p = Fmu(dist / f"{model}.fmu", "c", []), Fmu(dist / "NWRPlant.fmu", "p", [])
-    c.init(input_sample_lead=1.0 if ordering == "plant-first" else 0.0)
+    c.init(input_sample_lead=1.0 if ordering == "plant-first" else 0.0, **own)
     p.init(**{k: float(v) for k, v in settings.items()})
+    peak_u = [0.0, 0.0]
     xs, us = ["x1", "x2", "x3"], ["u1", "u2"]
 
     def to_controller():
         c.s.setReal([c.vr[n] for n in xs], p.get(*xs))
 
     def to_plant():
-        p.s.setReal([p.vr[n] for n in us], c.get(*us))
+        u = c.get(*us)
+        for i in (0, 1):
+            peak_u[i] = max(peak_u[i], abs(u[i])) if math.isfinite(u[i]) else math.inf
+        p.s.setReal([p.vr[n] for n in us], u)
 
     n, sq, late, rows = int(round(stop / h)), [0.0] * 3, [0.0] * 3, 0
     for k in range(n + 1):
@@ -255,10 +261,10 @@ def case_loop(dist, ordering, stop, *plant_settings):
             to_controller()
             status = status or c.step(t, h)
         if status:
-            return {"failed_at": t}
+            return {"failed_at": t, "peak_u": peak_u}
     c.free()
     p.free()
-    return {"rmse": [math.sqrt(s / rows) for s in sq], "late_max": late}
+    return {"rmse": [math.sqrt(s / rows) for s in sq], "late_max": late, "peak_u": peak_u}
 
 
 def run_ops(f, ops, outputs=(), seen=None):
