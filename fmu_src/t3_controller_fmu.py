@@ -61,6 +61,8 @@ PARAMETERS = {   # name: (unit, description); defaults are ControllerParams'
     "fuzzy_parameter_bound": ("1/s", "bound of each T3-FLS weight (projection of eq. 24)"),
 }
 SWITCHES = {
+    "observer_starts_at_measurement": "observer state eta(0) = the first measured x3 "
+                                      "(s(0) = 0); false: eta(0) = eta_start",
     "feedforward_observer": "feed the observer's disturbance estimate forward (x3 channel)",
     "use_fuzzy": "use the T3-FLS estimate of f (off: reference-model prior only)",
     "printed_surface": "ablation: the printed surface psi1 = x2e + x3e of eq. 41 (diverges)",
@@ -68,7 +70,8 @@ SWITCHES = {
 INITIAL = {   # name: (InitialState field or xd index, unit, description)
     "u1_start": ("u1", "1/s", f"u1(0) (section 5: {U1_START:g})"),
     "u2_start": ("u2", "1/s", f"u2(0) (section 5: {U2_START:g})"),
-    "eta_start": ("eta", "1", f"observer state eta(0) (section 5: {ETA_START:g})"),
+    "eta_start": ("eta", "1", f"observer state eta(0) (section 5: {ETA_START:g}), with "
+                  "observer_starts_at_measurement false"),
     "x1d_start": (0, "1", "reference x1d(0)"),
     "x2d_start": (1, "1", "reference x2d(0)"),
     "x3d_start": (2, "1", "reference x3d(0)"),
@@ -263,6 +266,8 @@ class T3Controller(NWRSlave):
         x = (self.x1, self.x2, self.x3)
         if not self.filter_started:     # the measurement filter starts at the first sample
             self.z[7:9] = x[:2]
+            if self.law.p.observer_starts_at_measurement:      # and the observer, s(0) = 0
+                self.z[2] = x[2]
             self.filter_started = True
             self._cache = (None, None)
         lead = self.input_sample_lead

@@ -75,6 +75,9 @@ class ControllerParams:
         Bound of each T3-FLS weight, the projection of eq. 24 (nominally |theta| < 2.5).
     measurement_filter_rate : float
         Rate l of the kinematic filter of the measured x1, x2 [1/s]; 0: none (the paper).
+    observer_starts_at_measurement : bool
+        The observer state starts at the first measured x3, s(0) = 0 (True), or at the
+        initial value eta(0) given (False: the paper's 0.6, section 5).
     feedforward_observer, use_fuzzy, printed_surface : bool
         Ablations: feed the observer's estimate forward; use the T3-FLS; the printed surface
         psi1 = x2e + x3e of eq. 41 instead of ours.
@@ -120,6 +123,8 @@ class ControllerParams:
     fuzzy_parameter_bound: float = 100.0
     # Rate [1/s] of the kinematic filter of the measured x1, x2 (controller.py); 0: none
     measurement_filter_rate: float = 10.0
+    # eta(0) = the first measured x3 (s(0) = 0), or the eta(0) given (docs/paper-deviations.md)
+    observer_starts_at_measurement: bool = True
     # Ablations: feed the observer's estimate forward, use the T3-FLS, the printed surface
     feedforward_observer: bool = True
     use_fuzzy: bool = True

@@ -103,17 +103,20 @@ class T3Controller:
         init : InitialState, optional
             u1(0), u2(0), eta(0), xd(0) (default: the paper scenario's).
         x0 : sequence of float, optional
-            The first measurement, where the filter of x1, x2 starts (default: xd(0)).
+            The first measurement, where the filter of x1, x2 starts, and the observer with
+            ``observer_starts_at_measurement`` (default: xd(0)).
 
         Returns
         -------
         numpy.ndarray
-            z(0): phi_lag and theta at 0.
+            z(0): phi_lag and theta at 0; eta(0) = x3(0) (s(0) = 0) with
+            ``observer_starts_at_measurement``, else init.eta.
         """
         init = init or InitialState()
         x0 = init.xd if x0 is None else x0
+        eta = x0[2] if self.p.observer_starts_at_measurement else init.eta
         z = np.zeros(self.n_state)
-        z[:N_FIXED] = (init.u1, init.u2, init.eta, *init.xd, 0.0, x0[0], x0[1])
+        z[:N_FIXED] = (init.u1, init.u2, eta, *init.xd, 0.0, x0[0], x0[1])
         return z
 
     def evaluate(self, t, z, x):
