@@ -53,9 +53,6 @@ PARAMETERS = {   # name: (unit, description); defaults are ControllerParams'
     "s_weight": ("1", "weight of the paper's + s in psi3 (eq. 41); 0 removes it"),
     "min_channel_gain": ("1/s", "channel gain g0 below which the x3 surfaces' 1/g_d is "
                          "regularised, going to 0 at g_d = 0"),
-    "x1_assist_gain": ("s", "kappa of the x1 channel's hold on x3e where |g_d| is below "
-                       "min_channel_gain: x1e* = -F L tanh(kappa df/dx1 x3e / L); 0: off"),
-    "x1_assist_limit": ("1", "L, the largest x1e* of the x1 channel's hold on x3e"),
     "min_gain_ratio": ("1", "smallest gain ratio (g_u/g_d near the path) the x3 law divides by"),
     "measurement_filter_rate": ("1/s", "rate of the kinematic filter of measured x1, x2 (0: none)"),
     "fuzzy_parameter_bound": ("1/s", "bound of each T3-FLS weight (projection of eq. 24)"),

@@ -25,7 +25,6 @@ estimator and the model:
     x3e''' = (u1 + df/dx2)(v2 - u2d') + terms neglected (the law's robustness covers them).
 """
 from dataclasses import dataclass, fields
-import math
 
 from .channel import DEFAULT_THRESHOLD
 from .powers import sig_pow, sig_pow_value, DEFAULT_GUARD
@@ -68,9 +67,6 @@ class ControllerParams:
         (|g_d| >= 9 along the paper's reference).
     min_gain_ratio : float
         Smallest g_u / g_d the law divides by (about 1 near the path).
-    x1_assist_gain, x1_assist_limit : float
-        kappa [s] and L of the x1 channel's hold on x3e where the channel gain is below the
-        threshold (`x1_assist`); kappa = 0 turns it off.
     fuzzy_parameter_bound : float
         Bound of each T3-FLS weight, the projection of eq. 24 (nominally |theta| < 2.5).
     measurement_filter_rate : float
@@ -116,9 +112,6 @@ class ControllerParams:
     min_channel_gain: float = DEFAULT_THRESHOLD
     # Smallest |g_u / g_d| the law divides by (the x3 channel's gain ratio, ~1 near the path)
     min_gain_ratio: float = 0.1
-    # The x1 channel's hold on x3e where g_d is small (x1_assist; docs/paper-deviations.md)
-    x1_assist_gain: float = 0.3
-    x1_assist_limit: float = 1.0
     # Bound of each T3-FLS weight (projection of eq. 24; nominal |theta| stays below 2.5)
     fuzzy_parameter_bound: float = 100.0
     # Rate [1/s] of the kinematic filter of the measured x1, x2 (controller.py); 0: none
@@ -148,7 +141,7 @@ class ControllerParams:
         positive = ("k", "mu", "epsilon", "a0", "b0", "a1", "b1", "a2", "b2", "a3", "b3",
                     "rho1", "rho2", "delta", "zeta", "x1_surface_gain", "x1_reaching_gain",
                     "x1_power", "power_guard", "min_gain_ratio", "phi_filter_time", "min_channel_gain",
-                    "fuzzy_parameter_bound", "x1_assist_limit")
+                    "fuzzy_parameter_bound")
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"parameter {name} = {getattr(self, name)} must be > 0")
@@ -158,7 +151,7 @@ class ControllerParams:
                                  f"{getattr(self, b)} (terminal power {a}/{b} < 1)")
         if self.x1_power >= 1:
             raise ValueError(f"parameter x1_power = {self.x1_power} must be < 1")
-        for name in ("learning_rate", "s_weight", "measurement_filter_rate", "x1_assist_gain"):
+        for name in ("learning_rate", "s_weight", "measurement_filter_rate"):
             if getattr(self, name) < 0:
                 raise ValueError(f"parameter {name} = {getattr(self, name)} must be >= 0")
 
@@ -189,40 +182,6 @@ def x1_law(e1, w1, u1d_dot, p):
     sigma = w1 + p.x1_surface_gain * g
     return (u1d_dot - p.x1_surface_gain * dg * w1
             - p.x1_reaching_gain * sig_pow_value(sigma, p.x1_power, p.power_guard))
-
-
-def x1_assist(e3, fx1, free, p):
-    """The x1 error x1e* that the x1 law tracks where the x3 channel's gain is small.
-
-    Near the reference x3e' = g_d x2e + df/dx1 x1e + x2 x1e' + ..., so where g_d passes zero
-    x1e is the one input path left to x3e, with gain df/dx1(xd).  The x1 law then tracks
-    x1d + x1e* with the damping (no division) virtual control
-
-        x1e* = -F L tanh(kappa df/dx1 x3e / L),
-
-    F the free weight of the channel gain (`t3nwr.channel`: 0 where |g_d| >= threshold), so
-    that x3e' gains -F kappa (df/dx1)^2 x3e for small errors, and |x1e*| <= L.
-
-    Parameters
-    ----------
-    e3 : float
-        x3e.
-    fx1 : float
-        df/dx1 of the reference model at xd [1/s].
-    free : float
-        F(g_d), in [0, 1].
-    p : ControllerParams
-        kappa = x1_assist_gain, L = x1_assist_limit.
-
-    Returns
-    -------
-    float
-        x1e* (0 where F = 0 or kappa = 0).
-    """
-    if free == 0.0 or p.x1_assist_gain == 0.0:
-        return 0.0
-    limit = p.x1_assist_limit
-    return -free * limit * math.tanh(p.x1_assist_gain * fx1 * e3 / limit)
 
 
 def x23_law(e3, d1, d2, gain_ratio, u2d_dot, s, p, free_e2=0.0, free_w2=0.0):

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .control import ControllerParams, x1_assist, x1_law, x23_law, printed_x23_law
+from .control import ControllerParams, x1_law, x23_law, printed_x23_law
 from .fuzzy import T3FLS
 from .model import Reference
 from . import channel, observer
@@ -198,9 +198,7 @@ class T3Controller:
         phi_hat = observer.disturbance_estimate(s, p)
         d_eta = observer.eta_rate(phi_hat, f_hat, y2, u1)
 
-        # where g_d is small the x1 law tracks x1d + x1e*, the x1 channel's hold on x3e
-        free = channel.free_weight(u1d + fx2_d, p.min_channel_gain)
-        v1 = x1_law(e1 - x1_assist(e3, fx1_d, free, p), w1, du1d, p)
+        v1 = x1_law(e1, w1, du1d, p)
         lumped = f_hat + (phi_hat if p.feedforward_observer else 0.0)
         e3_dot = y2 * u1 - x2d * u1d + lumped - f_d                            # eq. 28
         g_u = u1 + fx2_d
@@ -214,7 +212,9 @@ class T3Controller:
             # psi1 = n(g_d) x3e, n the regularised inverse of the x3 channel's gain: where g_d
             # passes zero the law hands x2e back to x2's own tracking.  The surfaces' rates
             # take g_d as frozen.
-            n = channel.inverse(u1d + fx2_d, p.min_channel_gain)
+            g_d = u1d + fx2_d
+            n = channel.inverse(g_d, p.min_channel_gain)
+            free = channel.free_weight(g_d, p.min_channel_gain)
             v2, psi = x23_law(n * e3, n * e3_dot, n * e3_ddot, n * g_u + free, du2d, s, p,
                               free * e2, free * w2)
 

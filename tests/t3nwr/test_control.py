@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from t3nwr.control import ControllerParams, printed_x23_law, x1_assist, x1_law, x23_law
+from t3nwr.control import ControllerParams, printed_x23_law, x1_law, x23_law
 from t3nwr.controller import T3Controller
 from t3nwr.integrate import rk4_step
 from t3nwr.powers import sig_pow_value
@@ -104,24 +104,6 @@ def test_x23_law_floors_the_gain_ratio():
     floored = x23_law(0.1, 0.2, 0.3, 1e-9, 0.0, 0.0, p)[0]
     assert floored == x23_law(0.1, 0.2, 0.3, p.min_gain_ratio, 0.0, 0.0, p)[0]
     assert math.isfinite(floored)
-
-
-def test_x1_assist_acts_only_where_the_channel_gain_is_small():
-    p = ControllerParams()
-    assert x1_assist(2.0, -5.0, 0.0, p) == 0.0                  # |g_d| >= threshold: F = 0
-    assert x1_assist(2.0, -5.0, 1.0, ControllerParams(x1_assist_gain=0.0)) == 0.0
-
-
-def test_x1_assist_is_a_bounded_damping_virtual_control():
-    """x1e* = -F L tanh(kappa df/dx1 x3e / L): df/dx1 x1e* opposes x3e, |x1e*| <= F L, and
-    for small x3e it is -F kappa df/dx1 x3e."""
-    p = ControllerParams()
-    for fx1, e3 in ((-5.0, 2.0), (-5.0, -2.0), (3.0, 0.4), (-40.0, 100.0)):
-        star = x1_assist(e3, fx1, 0.7, p)
-        assert fx1 * star * e3 < 0
-        assert abs(star) <= 0.7 * p.x1_assist_limit
-    small = x1_assist(1e-6, -5.0, 0.7, p)
-    assert small == pytest.approx(-0.7 * p.x1_assist_gain * -5.0 * 1e-6, rel=1e-9)
 
 
 def test_x23_law_at_zero_channel_gain_is_x2_tracking():

@@ -214,6 +214,7 @@ def test_fuzzy_weights_stop_at_their_bound():
     """Projection of eq. 24: a weight at the bound does not grow outward, and can come back."""
     c = T3Controller(ControllerParams(fuzzy_parameter_bound=1.0))
     z = c.initial_state(None, (2.5, 0.5, 0.5))
+    z[2] = 0.6                  # s = eta - x3 = 0.1: a disturbance estimate the weights learn
     x = np.array([2.5, 0.5, 0.5])
     free = c.evaluate(0.5, z, x)[0][N_FIXED:]
     moving = np.flatnonzero(free)
@@ -230,9 +231,12 @@ def test_initial_state_is_the_initial_values_and_the_first_measurement():
     init = InitialState(u1=1.5, u2=-0.5, eta=0.2, xd=(1.0, 2.0, 3.0))
     z = law.initial_state(init, (4.0, 5.0, 6.0))
     assert z.size == N_FIXED + law.fls.n_params
-    assert z[:N_FIXED].tolist() == [1.5, -0.5, 0.2, 1.0, 2.0, 3.0, 0.0, 4.0, 5.0]
+    # the observer starts at the measured x3 (s(0) = 0), the filter at the measured x1, x2
+    assert z[:N_FIXED].tolist() == [1.5, -0.5, 6.0, 1.0, 2.0, 3.0, 0.0, 4.0, 5.0]
     assert not np.any(z[N_FIXED:])
-    assert law.initial_state(init)[7:9].tolist() == [1.0, 2.0]     # no measurement: at xd(0)
+    assert law.initial_state(init)[[2, 7, 8]].tolist() == [3.0, 1.0, 2.0]   # none: at xd(0)
+    given = T3Controller(ControllerParams(observer_starts_at_measurement=False))
+    assert given.initial_state(init, (4.0, 5.0, 6.0))[2] == 0.2           # eta(0) as given
 
 
 def test_evaluate_is_rates_into_and_its_outputs():

@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from t3nwr.controller import InitialState
+from t3nwr.control import ControllerParams
+from t3nwr.controller import InitialState, T3Controller
 from t3nwr.fuzzy import T3FLS, T3FLSConfig
 from t3nwr.paper import (ETA_START, FUZZY_RANGES, PLANT_X0, REFERENCE_X0, STEP, STOP, TABLE2,
                          TABLE2_PROPOSED, U1_START, U2_START)
@@ -58,7 +59,10 @@ def test_the_reference_simulation_starts_from_the_constants():
     assert (first["x1"], first["x2"], first["x3"]) == PLANT_X0
     assert (first["x1d"], first["x2d"], first["x3d"]) == REFERENCE_X0
     assert (first["u1"], first["u2"]) == (U1_START, U2_START)
-    assert first["s"] == ETA_START - PLANT_X0[2]                       # s = eta - x3, eq. 33
+    assert first["s"] == 0.0               # s = eta - x3 (eq. 33): the observer starts at x3
+    paper_eta = simulate(T3Controller(ControllerParams(observer_starts_at_measurement=False)),
+                         stop=10 * STEP)
+    assert paper_eta.columns["s"][0] == ETA_START - PLANT_X0[2]       # section 5's eta(0)
     np.testing.assert_allclose(r.time[1:] - r.time[:-1], STEP, rtol=1e-9)
 
 
@@ -97,7 +101,9 @@ def test_the_proposed_controller_fmu_starts_from_section_5():
     described = {v.name: v.description for v in fmu.vars.values()}
     assert described["u1_start"] == "u1(0) (section 5: 3)"
     assert described["u2_start"] == "u2(0) (section 5: -2)"
-    assert described["eta_start"] == "observer state eta(0) (section 5: 0.6)"
+    assert described["eta_start"] == ("observer state eta(0) (section 5: 0.6), with "
+                                      "observer_starts_at_measurement false")
+    assert fmu.observer_starts_at_measurement is True
 
 
 def test_the_plant_and_actuator_fmus_start_from_the_constants():
