@@ -83,7 +83,8 @@ OUTPUTS = {
     "e2": ("1", "tracking error x2 - x2d"),
     "e3": ("1", "tracking error x3 - x3d"),
     "s": ("1", "observer surface s = eta - x3 (eq. 33)"),
-    "psi1": ("1", "first sliding surface (eq. 41, repaired: x3e / g_d)"),
+    "psi1": ("1", "first sliding surface (eq. 41, repaired: n(g_d) x3e, which is x3e / g_d "
+                      "where |g_d| >= min_channel_gain)"),
     "psi2": ("1/s", "second sliding surface (eq. 41)"),
     "psi3": ("1/s2", "third sliding surface (eq. 41)"),
     "f_hat": ("1/s", "estimate of f: reference-model prior plus T3-FLS"),

@@ -18,11 +18,10 @@ to x2e at g = 0, so the law brings x2 to the reference while the x3 channel has 
 authority, and hands x3e back to x2e smoothly as |g_d| grows again.  Along the paper's
 reference |g_d| >= 9: with any threshold below that, the laws are those of 1/g_d.
 """
-import math
 
 # The default threshold g0 [1/s]: below the paper's |g_d| >= 9, so that the paper's case runs
-# on 1/g_d, and large enough that the virtual control 1.24 |r| / g0 stays within the x2
-# channel's reach (docs/paper-deviations.md, "the channel gain passes zero").
+# on 1/g_d, and large enough that the largest virtual control, 1.25 |r| / g0, stays within the
+# x2 channel's reach (docs/paper-deviations.md, "The channel gain passes zero").
 DEFAULT_THRESHOLD = 6.0
 
 

@@ -12,7 +12,9 @@ REFERENCE_X0
     reference starts where the x3 channel is controllable along the whole run, x1d > 1.155
     (docs/paper-deviations.md, defects 1 and 6).
 U1_START, U2_START, ETA_START
-    The controller's u1(0) = 3, u2(0) = -2 and the observer's eta(0) = 0.6 (section 5).
+    The controller's u1(0) = 3, u2(0) = -2 and the observer's eta(0) = 0.6 (section 5); the
+    observer starts at the first measured x3 unless told to take eta(0) as given
+    (docs/paper-deviations.md, "The observer starts at the measurement").
 STOP, STEP
     Horizon [s] and communication step [s].  The paper gives neither; chosen so that the
     errors have time to settle (the late errors are judged from 10 s on) and so that the
