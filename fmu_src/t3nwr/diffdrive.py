@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from .angles import wrap
 from .integrate import rk4_over
 
 
@@ -124,8 +125,7 @@ class DiffDrive:
     def pose(self):
         """(x, y, theta) with theta wrapped to (-pi, pi]."""
         x, y, theta = self.state[:3].tolist()
-        wrapped = math.remainder(theta, 2.0 * math.pi)
-        return x, y, (math.pi if wrapped == -math.pi else wrapped)
+        return x, y, wrap(theta)
 
     def twist(self):
         """(v_actual, omega_actual) of the body now."""

@@ -1,0 +1,90 @@
+"""Kanayama et al.'s kinematic tracking law for a wheeled robot (Kanayama, Kimura, Miyazaki,
+Noguchi, "A stable tracking control method for an autonomous mobile robot", ICRA 1990), and
+the tracking errors of a pose against its reference.
+
+With the reference pose's error seen from the robot,
+
+    [x_e, y_e] = R(theta)^T [x_r - x, y_r - y],   theta_e = wrap(theta_r - theta),
+
+the law is
+
+    v = v_r cos(theta_e) + K_x x_e,
+    omega = omega_r + v_r (K_y y_e + K_theta sin(theta_e)),
+
+asymptotically stable for v_r > 0 with positive gains (a Lyapunov function
+V = (x_e^2 + y_e^2) / 2 + (1 - cos theta_e) / K_y).  It needs the reference twist, not its
+derivatives.
+"""
+from dataclasses import dataclass
+import math
+
+from .angles import wrap
+
+
+def reference_frame_error(pose, reference):
+    """The tracking error in the reference robot's frame.
+
+    Parameters
+    ----------
+    pose, reference : tuple of float
+        (x, y, theta) of the robot and of the reference [m, m, rad].
+
+    Returns
+    -------
+    e_along, e_cross, e_theta : float
+        The robot's position relative to the reference, along and to the left of the
+        reference's heading [m], and the heading error theta - theta_r wrapped to (-pi, pi].
+    """
+    dx, dy = pose[0] - reference[0], pose[1] - reference[1]
+    c, s = math.cos(reference[2]), math.sin(reference[2])
+    return c * dx + s * dy, -s * dx + c * dy, wrap(pose[2] - reference[2])
+
+
+@dataclass(frozen=True)
+class KanayamaParams:
+    """The law's gains.
+
+    Parameters
+    ----------
+    x_gain : float
+        K_x [1/s] (default 10, Kanayama et al.'s).
+    y_gain : float
+        K_y [1/m2] (default 64).
+    theta_gain : float
+        K_theta [1/m] (default 16: 2 sqrt(K_y), critical damping of the linearised heading).
+    """
+    x_gain: float = 10.0
+    y_gain: float = 64.0
+    theta_gain: float = 16.0
+
+    def __post_init__(self):
+        for name in ("x_gain", "y_gain", "theta_gain"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"parameter {name} = {value!r} must be a positive finite "
+                                 "number")
+
+
+def kanayama_twist(pose, reference, v_ref, omega_ref, params=None):
+    """The twist command of Kanayama et al.'s law.
+
+    Parameters
+    ----------
+    pose, reference : tuple of float
+        (x, y, theta) of the robot and of the reference [m, m, rad].
+    v_ref, omega_ref : float
+        The reference twist [m/s, rad/s].
+    params : KanayamaParams, optional
+
+    Returns
+    -------
+    v, omega : float
+        [m/s, rad/s].
+    """
+    p = params or KanayamaParams()
+    dx, dy = reference[0] - pose[0], reference[1] - pose[1]
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    x_e, y_e = c * dx + s * dy, -s * dx + c * dy
+    theta_e = wrap(reference[2] - pose[2])
+    return (v_ref * math.cos(theta_e) + p.x_gain * x_e,
+            omega_ref + v_ref * (p.y_gain * y_e + p.theta_gain * math.sin(theta_e)))
