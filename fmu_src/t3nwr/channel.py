@@ -46,6 +46,23 @@ def inverse(g, g0):
     return r * (3.0 - 3.0 * r * r + r ** 4) / g0
 
 
+def divide(x, g, g0):
+    """x divided by g through the regularised inverse: x / g where |g| >= g0, x n(g) below.
+
+    Parameters
+    ----------
+    x : float
+        The dividend.
+    g, g0 : float
+        As for `inverse`.
+
+    Returns
+    -------
+    float
+    """
+    return x / g if abs(g) >= g0 else x * inverse(g, g0)
+
+
 def free_weight(g, g0):
     """The weight F(g) = 1 - g n(g) that a law gives to x2e's own tracking.
 

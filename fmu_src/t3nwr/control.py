@@ -26,7 +26,7 @@ estimator and the model:
 """
 from dataclasses import dataclass, fields
 
-from .channel import DEFAULT_THRESHOLD
+from .channel import DEFAULT_THRESHOLD, divide
 from .powers import sig_pow, sig_pow_value, DEFAULT_GUARD
 
 
@@ -66,7 +66,8 @@ class ControllerParams:
         by (`t3nwr.channel`): 1/g_d where |g_d| >= g0, going to 0 at g_d = 0
         (|g_d| >= 9 along the paper's reference).
     min_gain_ratio : float
-        Smallest g_u / g_d the law divides by (about 1 near the path).
+        The threshold of the regularised inverse of the gain ratio g_u / g_d that the law
+        divides by (about 1 near the path; `t3nwr.channel`).
     fuzzy_parameter_bound : float
         Bound of each T3-FLS weight, the projection of eq. 24 (nominally |theta| < 2.5).
     measurement_filter_rate : float
@@ -110,7 +111,7 @@ class ControllerParams:
     s_weight: float = 0.0
     # Threshold g0 of the regularised inverse of g_d (channel.py; |g_d| >= 9 on the paper's path)
     min_channel_gain: float = DEFAULT_THRESHOLD
-    # Smallest |g_u / g_d| the law divides by (the x3 channel's gain ratio, ~1 near the path)
+    # Threshold of the regularised inverse of the gain ratio g_u / g_d (~1 near the path)
     min_gain_ratio: float = 0.1
     # Bound of each T3-FLS weight (projection of eq. 24; nominal |theta| stays below 2.5)
     fuzzy_parameter_bound: float = 100.0
@@ -198,8 +199,9 @@ def x23_law(e3, d1, d2, gain_ratio, u2d_dot, s, p, free_e2=0.0, free_w2=0.0):
     d1, d2 : float
         Its model derivatives n(g_d) x3e' [1/s] and n(g_d) x3e'' [1/s2].
     gain_ratio : float
-        n(g_d) g_u + (1 - g_d n(g_d)), the coefficient of (v2 - u2d') in psi2'' (floored at
-        min_gain_ratio); g_u / g_d where |g_d| is at or above the threshold.
+        n(g_d) g_u + (1 - g_d n(g_d)), the coefficient of (v2 - u2d') in psi2''; g_u / g_d
+        where |g_d| is at or above the threshold.  The law divides by it through the
+        regularised inverse of threshold min_gain_ratio, which keeps its sign.
     u2d_dot : float
         u2d' [1/s2].
     s : float
@@ -226,8 +228,9 @@ def x23_law(e3, d1, d2, gain_ratio, u2d_dot, s, p, free_e2=0.0, free_w2=0.0):
     psi3 = psi2_dot + p.rho2 * q2 + p.s_weight * s
     q3 = sig_pow_value(psi3, p.a3 / p.b3, z0)
     known = p.rho1 * (ddq1 * d1 * d1 + dq1 * d2) + p.rho2 * dq2 * psi2_dot
-    ratio = max(gain_ratio, p.min_gain_ratio)
-    v2 = u2d_dot + (-p.delta * psi3 - p.zeta * q3 - known) / ratio
+    # divided through the regularised inverse (channel.py): the ratio's sign is kept where
+    # the actual gain g_u and g_d differ in sign, and 1/ratio stays bounded where it vanishes
+    v2 = u2d_dot + divide(-p.delta * psi3 - p.zeta * q3 - known, gain_ratio, p.min_gain_ratio)
     return v2, (psi1, psi2, psi3)
 
 

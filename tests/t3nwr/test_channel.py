@@ -3,7 +3,7 @@ divides by."""
 import numpy as np
 import pytest
 
-from t3nwr.channel import DEFAULT_THRESHOLD, free_weight, inverse, inverse_slope
+from t3nwr.channel import DEFAULT_THRESHOLD, divide, free_weight, inverse, inverse_slope
 
 G0 = 6.0
 INSIDE = np.linspace(-0.999 * G0, 0.999 * G0, 401)
@@ -51,3 +51,9 @@ def test_twice_continuously_differentiable_at_the_threshold(edge):
 def test_the_default_threshold_leaves_the_paper_reference_on_one_over_g():
     """Along the paper's reference |g_d| >= 9 (docs/paper-deviations.md)."""
     assert DEFAULT_THRESHOLD < 9.0
+
+
+def test_divide_is_the_quotient_at_and_above_the_threshold_and_regularised_below():
+    assert divide(3.0, 7.0, G0) == 3.0 / 7.0 and divide(3.0, -6.0, G0) == 3.0 / -6.0
+    assert divide(3.0, 2.0, G0) == 3.0 * inverse(2.0, G0)
+    assert divide(3.0, 0.0, G0) == 0.0

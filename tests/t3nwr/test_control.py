@@ -98,12 +98,19 @@ def test_laws_at_rest_leave_the_reference_inputs():
     assert v2 == -0.4 and psi == (0.0, 0.0, 0.0)
 
 
-def test_x23_law_floors_the_gain_ratio():
-    """A gain ratio below min_gain_ratio is taken at the floor: the law stays finite."""
+def test_x23_law_divides_by_the_gain_ratio_through_its_regularised_inverse():
+    """At and above min_gain_ratio the law divides by the ratio; below it the correction
+    shrinks to 0 with the ratio, and keeps the ratio's sign: where the actual gain g_u and
+    g_d differ in sign (a robot whose turn rate passes zero in a transient), the correction
+    turns round instead of pushing the wrong way."""
     p = ControllerParams()
-    floored = x23_law(0.1, 0.2, 0.3, 1e-9, 0.0, 0.0, p)[0]
-    assert floored == x23_law(0.1, 0.2, 0.3, p.min_gain_ratio, 0.0, 0.0, p)[0]
-    assert math.isfinite(floored)
+    args = (0.1, 0.2, 0.3)
+    plain = x23_law(*args, 1.0, 0.0, 0.0, p)[0]
+    assert x23_law(*args, 2.0, 0.0, 0.0, p)[0] == plain / 2.0
+    assert x23_law(*args, -2.0, 0.0, 0.0, p)[0] == -plain / 2.0
+    tiny = x23_law(*args, 1e-9, 0.0, 0.0, p)[0]
+    assert math.isfinite(tiny) and abs(tiny) < 1e-6 * abs(plain)
+    assert x23_law(*args, -0.05, 0.0, 0.0, p)[0] * plain < 0
 
 
 def test_x23_law_at_zero_channel_gain_is_x2_tracking():
