@@ -53,7 +53,8 @@ PARAMETERS = {   # name: (unit, description); defaults are ControllerParams'
     "s_weight": ("1", "weight of the paper's + s in psi3 (eq. 41); 0 removes it"),
     "min_channel_gain": ("1/s", "channel gain g0 below which the x3 surfaces' 1/g_d is "
                          "regularised, going to 0 at g_d = 0"),
-    "min_gain_ratio": ("1", "smallest gain ratio (g_u/g_d near the path) the x3 law divides by"),
+    "min_gain_ratio": ("1", "threshold of the regularised inverse of the gain ratio "
+                       "(g_u/g_d near the path) the x3 law divides by"),
     "measurement_filter_rate": ("1/s", "rate of the kinematic filter of measured x1, x2 (0: none)"),
     "fuzzy_parameter_bound": ("1/s", "bound of each T3-FLS weight (projection of eq. 24)"),
 }
