@@ -21,6 +21,7 @@ import math
 import numpy as np
 
 from .angles import wrap
+from .baselines import gain, validate
 from .integrate import rk4_over
 
 
@@ -45,25 +46,20 @@ class DiffDriveParams:
     skid_frequency : float
         w_skid [rad/s] (default 1).
     """
-    wheel_radius: float = 0.05
-    track_width: float = 0.3
-    max_wheel_speed: float = 40.0
-    motor_time_constant: float = 0.0
-    slip: float = 0.0
-    skid_amplitude: float = 0.0
-    skid_frequency: float = 1.0
+    wheel_radius: float = gain(0.05, "m", "wheel radius r")
+    track_width: float = gain(0.3, "m", "track width b, the distance between the wheels")
+    max_wheel_speed: float = gain(40.0, "rad/s", "limit of each wheel's speed")
+    motor_time_constant: float = gain(0.0, "s", "first-order wheel lag T (0: none)",
+                                      "nonnegative")
+    slip: float = gain(0.0, "1", "longitudinal slip ratio s, in [0, 1)", "nonnegative")
+    skid_amplitude: float = gain(0.0, "m/s", "amplitude of the lateral skid velocity",
+                                 "nonnegative")
+    skid_frequency: float = gain(1.0, "rad/s", "frequency of the lateral skid velocity",
+                                 "nonnegative")
 
     def __post_init__(self):
-        for name in ("wheel_radius", "track_width", "max_wheel_speed"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"parameter {name} = {value!r} must be a positive finite "
-                                 "number")
-        for name in ("motor_time_constant", "skid_amplitude", "skid_frequency"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"parameter {name} = {value!r} must be a finite number >= 0")
-        if not (math.isfinite(self.slip) and 0 <= self.slip < 1):
+        validate(self)
+        if self.slip >= 1:
             raise ValueError(f"parameter slip = {self.slip!r} must be in [0, 1)")
 
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import math
 
 from .angles import wrap
+from .baselines import gain, validate
 
 
 def reference_frame_error(pose, reference):
@@ -53,16 +54,13 @@ class KanayamaParams:
     theta_gain : float
         K_theta [1/m] (default 16: 2 sqrt(K_y), critical damping of the linearised heading).
     """
-    x_gain: float = 10.0
-    y_gain: float = 64.0
-    theta_gain: float = 16.0
+    x_gain: float = gain(10.0, "1/s", "K_x: v = v_r cos(theta_e) + K_x x_e")
+    y_gain: float = gain(64.0, "1/m2",
+                         "K_y: omega = omega_r + v_r (K_y y_e + K_theta sin(theta_e))")
+    theta_gain: float = gain(16.0, "1/m", "K_theta of the turn-rate law")
 
     def __post_init__(self):
-        for name in ("x_gain", "y_gain", "theta_gain"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"parameter {name} = {value!r} must be a positive finite "
-                                 "number")
+        validate(self)
 
 
 def kanayama_twist(pose, reference, v_ref, omega_ref, params=None):
