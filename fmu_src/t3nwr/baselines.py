@@ -122,9 +122,8 @@ class Channel:
         n(g_d) [s], the regularised inverse of g_d (`t3nwr.channel`).
     inverse_rate : float
         n(g_d)' = n'(g_d) g_d' [1].
-    free : float
-        F(g_d) = 1 - g_d n(g_d), the weight of x2e's own tracking (0 where |g_d| is at least
-        the threshold).
+    threshold : float
+        The threshold g0 of n [1/s].
     """
     u1d: float
     du1d: float
@@ -136,7 +135,13 @@ class Channel:
     dg: float           # g_d'
     inverse: float      # n(g_d)
     inverse_rate: float     # n(g_d)'
-    free: float         # 1 - g_d n(g_d)
+    threshold: float    # g0
+
+    @property
+    def free(self):
+        """F(g_d) = 1 - g_d n(g_d), the weight of x2e's own tracking (0 where |g_d| is at
+        least the threshold)."""
+        return gain_inverse.free_weight(self.g, self.threshold)
 
 
 def channel(ref, t, xd, threshold):
@@ -162,8 +167,7 @@ def channel(ref, t, xd, threshold):
     g = u1d + fx2
     dg = du1d + ref.model.grad_x2_rate(xd[0], u1d)
     return Channel(u1d, du1d, u2d, du2d, fx1, fx2, g, dg, gain_inverse.inverse(g, threshold),
-                   gain_inverse.inverse_slope(g, threshold) * dg,
-                   gain_inverse.free_weight(g, threshold))
+                   gain_inverse.inverse_slope(g, threshold) * dg, threshold)
 
 
 def e3_rate_model(e, xd, u1, c):
@@ -210,6 +214,46 @@ def reference_rates(ref, t, xd):
     return u1d, u2d, ref.model.f(xd[0], xd[1]) + xd[1] * u1d                # eq. 54
 
 
+class ReferenceAndIntegral:
+    """The state z = [x1d, x2d, x3d, I] of a law with integral action on x3e (the SMC, the
+    MPC): the reference of eq. 54 and I' = x3e.  A subclass sets ``self.ref``."""
+
+    def initial_state(self, xd0):
+        """The law's state at the start, z(0) = [xd(0), 0].
+
+        Parameters
+        ----------
+        xd0 : sequence of float
+            The reference state xd(0).
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        return np.array([*xd0, 0.0])
+
+    def derivatives(self, t, z, e, u):
+        """The law's state rates with the sampled error and the inputs held.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        z : numpy.ndarray
+            The law's state.
+        e : sequence of float
+            The sampled tracking error.
+        u : tuple of float
+            The inputs applied (not used).
+
+        Returns
+        -------
+        numpy.ndarray
+            (xd' of eq. 54, I' = x3e).
+        """
+        return np.array([*reference_rates(self.ref, t, z[:3]), e[2]])
+
+
 # --- SMC ------------------------------------------------------------------------------------
 @dataclass
 class SMCParams:
@@ -242,7 +286,7 @@ class SMCParams:
         "regularised, going to 0 at g_d = 0")
 
 
-class SMCController:
+class SMCController(ReferenceAndIntegral):
     """Conventional sliding-mode tracking control of the chained form (no estimator, no
     observer): linear surfaces, linear plus boundary-layer switching reaching laws.
 
@@ -278,20 +322,6 @@ class SMCController:
         self.p = validate(params or SMCParams())
         self.ref = reference or Reference()
 
-    def initial_state(self, xd0):
-        """The law's state at the start, z(0) = [xd(0), 0].
-
-        Parameters
-        ----------
-        xd0 : sequence of float
-            The reference state xd(0).
-
-        Returns
-        -------
-        numpy.ndarray
-        """
-        return np.array([*xd0, 0.0])
-
     def control(self, t, z, e):
         """The inputs for a sampled error.
 
@@ -322,27 +352,6 @@ class SMCController:
         u2 = (c.u2d - c.inverse * (lam * e3_dot + lam_i * e[2]) - c.inverse_rate * surface
               - p.reaching_gain * s2 - p.switching_gain * sat(s2 / p.boundary_layer))
         return u1, u2, {"s1": s1, "s2": s2}
-
-    def derivatives(self, t, z, e, u):
-        """The law's state rates with the sampled error and the inputs held.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        z : numpy.ndarray
-            The law's state.
-        e : sequence of float
-            The sampled tracking error.
-        u : tuple of float
-            The inputs applied (not used).
-
-        Returns
-        -------
-        numpy.ndarray
-            (xd' of eq. 54, I' = x3e).
-        """
-        return np.array([*reference_rates(self.ref, t, z[:3]), e[2]])
 
 
 # --- T3-FLC ---------------------------------------------------------------------------------

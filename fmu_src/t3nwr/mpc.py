@@ -26,7 +26,7 @@ import numpy as np
 import osqp
 from scipy import sparse
 
-from .baselines import gain, reference_rates, validate
+from .baselines import ReferenceAndIntegral, gain, validate
 from .model import Reference
 
 NX, NU = 4, 2
@@ -75,7 +75,7 @@ class MPCParams:
     solver_max_iterations: int = gain(400, "1", "OSQP iteration limit per solve")
 
 
-class MPCController:
+class MPCController(ReferenceAndIntegral):
     """Linear time-varying MPC of the chained form with integral action (see the module
     docstring); z = [x1d, x2d, x3d, I].
 
@@ -103,20 +103,6 @@ class MPCController:
         self.ref = reference or Reference()
         self.N = int(self.p.horizon)
         self._setup_solver()
-
-    def initial_state(self, xd0):
-        """The law's state at the start, z(0) = [xd(0), 0].
-
-        Parameters
-        ----------
-        xd0 : sequence of float
-            The reference state xd(0).
-
-        Returns
-        -------
-        numpy.ndarray
-        """
-        return np.array([*xd0, 0.0])
 
     # --- the QP's fixed structure ------------------------------------------------------------
     def _x(self, j):
@@ -220,24 +206,3 @@ class MPCController:
         u1 = float(np.clip(ud[0] + w[0], -p.u1_limit, p.u1_limit))
         u2 = float(np.clip(ud[1] + w[1], -p.u2_limit, p.u2_limit))
         return u1, u2, {"qp_iterations": float(result.info.iter), "qp_status": status}
-
-    def derivatives(self, t, z, e, u):
-        """The law's state rates with the sampled error and the inputs held.
-
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        z : numpy.ndarray
-            The law's state.
-        e : sequence of float
-            The sampled tracking error.
-        u : tuple of float
-            The inputs applied (not used).
-
-        Returns
-        -------
-        numpy.ndarray
-            (xd' of eq. 54, I' = x3e).
-        """
-        return np.array([*reference_rates(self.ref, t, z[:3]), e[2]])

@@ -85,8 +85,17 @@ def _positive(**values):
             raise ValueError(f"{name} = {value!r} must be a positive finite number")
 
 
+class Curve:
+    """A trajectory: a subclass gives ``derivatives(t)``, p(t) and its first four time
+    derivatives; `state` is the reference robot on it."""
+
+    def state(self, t):
+        """The reference robot at t [s] (`ReferenceState`)."""
+        return state_from_derivatives(*self.derivatives(t))
+
+
 @dataclass(frozen=True)
-class Circle:
+class Circle(Curve):
     """A circle centred at the origin, driven anticlockwise at constant speed from
     (radius, 0), heading pi/2.
 
@@ -110,13 +119,9 @@ class Circle:
         return ((c, s), (-w * s, w * c), (-w * w * c, -w * w * s), (w ** 3 * s, -w ** 3 * c),
                 (w ** 4 * c, w ** 4 * s))
 
-    def state(self, t):
-        """The reference robot at t [s] (`ReferenceState`)."""
-        return state_from_derivatives(*self.derivatives(t))
-
 
 @dataclass(frozen=True)
-class FigureEight:
+class FigureEight(Curve):
     """A Gerono lemniscate, x = a sin(w t), y = a sin(w t) cos(w t), one loop per period,
     from the origin heading pi/4.
 
@@ -143,13 +148,9 @@ class FigureEight:
                 (-a * w ** 3 * c1, -4.0 * a * w ** 3 * c2),
                 (a * w ** 4 * s1, 8.0 * a * w ** 4 * s2))
 
-    def state(self, t):
-        """The reference robot at t [s] (`ReferenceState`)."""
-        return state_from_derivatives(*self.derivatives(t))
-
 
 @dataclass(frozen=True)
-class Lane:
+class Lane(Curve):
     """A lane change repeated: y = A sin(2 pi x / L), driven at a constant speed along x from
     the origin.
 
@@ -176,7 +177,3 @@ class Lane:
         sn, cs = math.sin(w * t), math.cos(w * t)
         return ((s * t, a * sn), (s, a * w * cs), (0.0, -a * w ** 2 * sn),
                 (0.0, -a * w ** 3 * cs), (0.0, a * w ** 4 * sn))
-
-    def state(self, t):
-        """The reference robot at t [s] (`ReferenceState`)."""
-        return state_from_derivatives(*self.derivatives(t))
