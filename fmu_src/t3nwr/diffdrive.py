@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .angles import wrap
+from .frames import wrap
 from .baselines import gain, validate
 from .integrate import rk4_over
 

@@ -1,6 +1,5 @@
 """Kanayama et al.'s kinematic tracking law for a wheeled robot (Kanayama, Kimura, Miyazaki,
-Noguchi, "A stable tracking control method for an autonomous mobile robot", ICRA 1990), and
-the tracking errors of a pose against its reference.
+Noguchi, "A stable tracking control method for an autonomous mobile robot", ICRA 1990).
 
 With the reference pose's error seen from the robot,
 
@@ -18,27 +17,8 @@ derivatives.
 from dataclasses import dataclass
 import math
 
-from .angles import wrap
+from .frames import wrap
 from .baselines import gain, validate
-
-
-def reference_frame_error(pose, reference):
-    """The tracking error in the reference robot's frame.
-
-    Parameters
-    ----------
-    pose, reference : tuple of float
-        (x, y, theta) of the robot and of the reference [m, m, rad].
-
-    Returns
-    -------
-    e_along, e_cross, e_theta : float
-        The robot's position relative to the reference, along and to the left of the
-        reference's heading [m], and the heading error theta - theta_r wrapped to (-pi, pi].
-    """
-    dx, dy = pose[0] - reference[0], pose[1] - reference[1]
-    c, s = math.cos(reference[2]), math.sin(reference[2])
-    return c * dx + s * dy, -s * dx + c * dy, wrap(pose[2] - reference[2])
 
 
 @dataclass(frozen=True)

@@ -177,3 +177,60 @@ class Lane(Curve):
         sn, cs = math.sin(w * t), math.cos(w * t)
         return ((s * t, a * sn), (s, a * w * cs), (0.0, -a * w ** 2 * sn),
                 (0.0, -a * w ** 3 * cs), (0.0, a * w ** 4 * sn))
+
+
+@dataclass(frozen=True)
+class Stopping(Curve):
+    """A trajectory that stops: the curve's pose up to a time, standing still from then on
+    (v = omega = 0 and their derivatives 0).
+
+    Parameters
+    ----------
+    curve : Curve
+        The trajectory before the stop.
+    at : float
+        When it stops [s].
+    """
+    curve: Curve
+    at: float
+
+    def state(self, t):
+        """The reference robot at t [s]: the curve's before `at`, at rest from then on."""
+        if t < self.at:
+            return self.curve.state(t)
+        s = self.curve.state(self.at)
+        return ReferenceState(s.x, s.y, s.theta, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def curve(shape, size=None, speed=None, period=None):
+    """One of the three shapes by number, as Trajectory.fmu's `shape` takes it.
+
+    Parameters
+    ----------
+    shape : int
+        0: `Circle`, 1: `FigureEight`, 2: `Lane`.
+    size : float, optional
+        The circle's radius, the eight's a, the lane's amplitude [m] (default: the shape's).
+    speed : float, optional
+        The circle's and the lane's speed [m/s] (default: the shape's; the eight has none).
+    period : float, optional
+        The eight's loop period [s] (default: the shape's; the others have none).
+
+    Returns
+    -------
+    Curve
+
+    Raises
+    ------
+    ValueError
+        For a shape that is none of the three, or a size, speed or period that is not
+        positive.
+    """
+    names = {0: (Circle, "radius", "speed", None), 1: (FigureEight, "size", None, "period"),
+             2: (Lane, "amplitude", "speed", None)}
+    if shape not in names:
+        raise ValueError(f"parameter shape = {shape!r} must be 0 (circle), 1 (figure-eight) "
+                         "or 2 (lane)")
+    kind, *keys = names[shape]
+    given = zip(keys, (size, speed, period))
+    return kind(**{key: value for key, value in given if key is not None and value is not None})

@@ -4,9 +4,10 @@ import math
 
 import pytest
 
-from t3nwr.angles import wrap
+from t3nwr.frames import wrap
 from t3nwr.diffdrive import DiffDrive
-from t3nwr.kanayama import KanayamaParams, kanayama_twist, reference_frame_error
+from t3nwr.frames import reference_frame_error
+from t3nwr.kanayama import KanayamaParams, kanayama_twist
 from t3nwr.trajectory import Circle, FigureEight, Lane
 
 
