@@ -37,12 +37,21 @@ DIST = ROOT / "dist"
 FMUS = {"t3_controller_fmu.py": "T3Controller", "nwr_plant_fmu.py": "NWRPlant",
         "sensor_fmu.py": "Sensor", "actuator_fmu.py": "Actuator",
         "smc_controller_fmu.py": "SMCController", "mpc_controller_fmu.py": "MPCController",
-        "t3flc_controller_fmu.py": "T3FLCController"}
-SHARED = ("t3nwr", "nwr_fmu_base.py", "sampled_controller_base.py", "value_cache.py")
+        "t3flc_controller_fmu.py": "T3FLCController",
+        "t3_unicycle_controller_fmu.py": "T3UnicycleController",
+        "kanayama_controller_fmu.py": "KanayamaController",
+        "diffdrive_plant_fmu.py": "DiffDrivePlant", "trajectory_fmu.py": "Trajectory"}
+# the FMUs of the robot's loop (pose and twist), apart from the chained-form loop's
+ROBOT_MODELS = ("T3UnicycleController", "KanayamaController", "DiffDrivePlant", "Trajectory")
+SHARED = ("t3nwr", "nwr_fmu_base.py", "sampled_controller_base.py", "value_cache.py",
+          "t3_parameters.py", "robot_fmu_base.py")
 HASH_ENTRY = "resources/source_hash.txt"
 # the SI base-unit exponents of the units our FMUs use
 UNITS = {"1": {}, "s": {"s": "1"}, "1/s": {"s": "-1"}, "1/s2": {"s": "-2"}, "s2": {"s": "2"},
-         "rad": {"rad": "1"}, "rad/s": {"rad": "1", "s": "-1"}}
+         "rad": {"rad": "1"}, "rad/s": {"rad": "1", "s": "-1"},
+         "rad/s2": {"rad": "1", "s": "-2"}, "rad/s3": {"rad": "1", "s": "-3"},
+         "m": {"m": "1"}, "m/s": {"m": "1", "s": "-1"}, "m/s2": {"m": "1", "s": "-2"},
+         "1/m": {"m": "-1"}, "1/m2": {"m": "-2"}}
 
 
 def source_hash():

@@ -30,7 +30,9 @@ from harness.core.process import run_and_exit
 from harness.core.recorder import ResultWriter, rmse_table
 from harness.engines import ENGINES, FMU_ENGINES, make_engine
 from harness.studies.catalog import controllers, prepared
-from harness.studies.figures import plot_all
+from harness.studies.figures import plot_all, read_results
+from harness.studies.robot_figures import animate_robot, late_robot_metrics, plot_robot, \
+    robot_columns
 
 DEFAULT_STOP, DEFAULT_STEP = 20.0, 1e-3
 
@@ -81,10 +83,13 @@ def catch_ctrl_c():
 
 
 def experiment_defaults(args):
-    """--stop and --step when not given: the .ssp's DefaultExperiment, else 20 s at 1e-3 s."""
+    """--stop and --step when not given: the .ssp's DefaultExperiment or the TOML's
+    [experiment], else 20 s at 1e-3 s."""
     stop = step = None
     if Path(args.config).suffix.lower() == ".ssp":
         stop, step = ssp.default_experiment(args.config)
+    else:
+        stop, step = load_config(args.config).experiment or (None, None)
     if args.stop is None:
         args.stop = stop if stop is not None else DEFAULT_STOP
     if args.step is None:
@@ -104,8 +109,9 @@ def export(args, settings):
 
 
 def run(args, settings, info):
-    """Run the system on the chosen engine into a ResultWriter; returns (writer, how the run
-    ended, the engine's figures for metrics.json).  Raises CosimError before any row."""
+    """Run the system on the chosen engine into a ResultWriter; returns (the system, writer,
+    how the run ended, the engine's figures for metrics.json).  Raises CosimError before any
+    row."""
     if args.engine == "reference":          # its FMUs are not run: none to build
         system = load_config(args.config)
     else:
@@ -134,7 +140,8 @@ def run(args, settings, info):
             ended = f"error: {exc}"
     finally:
         engine.free()
-    return writer, ended, {"master": engine.algorithm, "wall_s": engine.wall_s, **engine.info}
+    return system, writer, ended, {"master": engine.algorithm, "wall_s": engine.wall_s,
+                                   **engine.info}
 
 
 def interrupted_at(writer):
@@ -168,6 +175,8 @@ def parser():
     ap.add_argument("--set", action="append", default=[], metavar="FMU.VAR=VALUE",
                     help="set a parameter or start value, e.g. plant.disturbance_scale=2")
     ap.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    ap.add_argument("--animate", action="store_true",
+                    help="a robot's system: also write DIR/robot.gif, the run animated")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     ap.add_argument("--export-ssp", metavar="FILE.ssp",
                     help="write the system that would run as an SSP 1.0 package and exit "
@@ -199,14 +208,20 @@ def main(argv=None):
     try:
         if args.export_ssp:
             return export(args, settings)
-        writer, ended, figures = run(args, settings, info)
+        system, writer, ended, figures = run(args, settings, info)
     except CosimError as exc:
         raise SystemExit(f"error: {exc}") from None
+    robot = robot_columns(system, settings) if system.robot else None
+    if robot is not None:
+        writer.flush()
+        columns = read_results(writer.dir / "results.csv")
+        figures["robot"] = (late_robot_metrics(columns["time"], columns, robot)
+                            if writer.rows else None)
     metrics = writer.close({**figures, "ended": ended, "steps": max(writer.rows - 1, 0)})
-    print(rmse_table(metrics["rmse"], {f"paper: {k}": v for k, v in TABLE2.items()}))
-    if (args.stop, args.step) != (DEFAULT_STOP, DEFAULT_STEP):
-        print(f"(the paper's rows are for 20 s at 1e-3 s; this run is {args.stop:g} s at "
-              f"{args.step:g} s, so its RMSE is not comparable with them)")
+    if robot is not None:
+        print(robot_table(metrics["robot"]))
+    else:
+        print_paper_table(metrics, args)
     print(f"engine {args.engine}, master {figures['master']}: {metrics['steps']} steps of "
           f"{args.step} s, wall {metrics['wall_s'] or float('nan'):.2f} s, {ended}")
     if ended != "completed":
@@ -214,10 +229,42 @@ def main(argv=None):
                 else f"rows up to t = {writer.last_time:.6g} s")
         print(f"run ended early: {ended}; results kept: {kept}", file=sys.stderr)
     if not args.no_plots and writer.rows > 1:
-        for path in plot_all(Path(args.out) / "results.csv", args.out, writer.tracking.tracking):
-            print(f"wrote {path}")
+        write_figures(writer, robot, args.out)
+    if args.animate and robot is not None and writer.rows > 1:
+        print(f"wrote {animate_robot(writer.dir / 'results.csv', Path(args.out) / 'robot.gif', robot)}")
     print(f"wrote {Path(args.out) / 'results.csv'} and {Path(args.out) / 'metrics.json'}")
     return 0 if ended == "completed" else 1
+
+
+def robot_table(figures):
+    """The robot's late errors and peak commands as a few lines."""
+    if not figures:
+        return "no rows: no robot metrics"
+    late = figures["late_max_position_error"]
+    if late is None:
+        return f"the run ends before t = {figures['t_late']:g} s: no late errors"
+    return (f"after t = {figures['t_late']:g} s: max position error "
+            f"{late:.4g} m, max heading error {figures['late_max_heading_error']:.4g} rad\n"
+            f"peak |v| {figures['peak_v']:.4g} m/s, peak |omega| {figures['peak_omega']:.4g} "
+            "rad/s")
+
+
+def write_figures(writer, robot, out):
+    """The PNG figures: a robot's (path, errors, commands), else the tracked pairs'."""
+    if robot is not None:
+        paths = plot_robot(writer.dir / "results.csv", out, robot)
+    else:
+        paths = plot_all(writer.dir / "results.csv", out, writer.tracking.tracking)
+    for path in paths:
+        print(f"wrote {path}")
+
+
+def print_paper_table(metrics, args):
+    """The run's RMSE beside the paper's Table 2."""
+    print(rmse_table(metrics["rmse"], {f"paper: {k}": v for k, v in TABLE2.items()}))
+    if (args.stop, args.step) != (DEFAULT_STOP, DEFAULT_STEP):
+        print(f"(the paper's rows are for 20 s at 1e-3 s; this run is {args.stop:g} s at "
+              f"{args.step:g} s, so its RMSE is not comparable with them)")
 
 
 if __name__ == "__main__":

@@ -15,6 +15,15 @@ harness/core/ssp.py instead.
     actual = "plant.x1"
     reference = "controller.x1d"
     measured = "controller.e1"          # optional: the controller's own measured error
+    [experiment]                        # optional: what cosim.py runs without --stop/--step
+    stop = 40.0
+    step = 0.01
+    [robot]                             # optional: a wheeled robot's columns (metrics, figures)
+    pose = ["plant.x", "plant.y", "plant.theta"]
+    reference = ["trajectory.x_ref", "trajectory.y_ref", "trajectory.theta_ref"]
+    command = ["controller.v", "controller.omega"]
+    wheel_speeds = ["plant.wheel_speed_right", "plant.wheel_speed_left"]    # optional
+    wheel_limit = "plant.max_wheel_speed"                                   # optional
 
 Reading a file builds and checks no FMU: the command line builds the project's own FMUs
 (harness/studies/catalog.py) and an engine reports a file that is missing or not an FMU.
@@ -24,7 +33,7 @@ import tomllib
 
 from harness.core import ssp
 from harness.core.errors import CosimError
-from harness.core.system import System, check_tracking, split_name
+from harness.core.system import RobotView, System, check_robot, check_tracking, split_name
 from harness.core.tracking import Tracked
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -81,7 +90,43 @@ def load_config(path=PAPER_CONFIG, dist=DIST):
     tracking = [tracked(item, f"config {path}, tracking {i + 1}")
                 for i, item in enumerate(data.get("tracking", []))]
     check_tracking(tracking, fmus, f"config {path}")
-    return System(fmus, connections, order, parameters, tracking)
+    robot = robot_view(data.get("robot"), f"config {path}")
+    check_robot(robot, fmus, f"config {path}")
+    return System(fmus, connections, order, parameters, tracking, robot,
+                  experiment(data.get("experiment"), f"config {path}"))
+
+
+def robot_view(table, role):
+    """A [robot] table as a RobotView (None without one)."""
+    if table is None:
+        return None
+    keys = {"pose", "reference", "command", "wheel_speeds", "wheel_limit"}
+    if not isinstance(table, dict) or not {"pose", "reference", "command"} <= set(table) \
+            or not set(table) <= keys:
+        raise CosimError(f"{role}: [robot] needs pose, reference and command (and optionally "
+                         "wheel_speeds, wheel_limit), nothing else")
+    lists = {}
+    for key in ("pose", "reference", "command", "wheel_speeds"):
+        if key in table:
+            if not isinstance(table[key], list) or not all(isinstance(n, str) for n in table[key]):
+                raise CosimError(f"{role}: robot {key} must be a list of fmu.variable names")
+            lists[key] = tuple(table[key])
+    limit = table.get("wheel_limit")
+    if limit is not None and not isinstance(limit, str):
+        raise CosimError(f"{role}: robot wheel_limit must be an fmu.parameter name")
+    return RobotView(**lists, wheel_limit=limit)
+
+
+def experiment(table, role):
+    """An [experiment] table as (stop, step) (None without one)."""
+    if table is None:
+        return None
+    if not isinstance(table, dict) or set(table) != {"stop", "step"}:
+        raise CosimError(f"{role}: [experiment] needs exactly stop and step")
+    stop, step = (number(table[k], f"{role}: experiment {k}") for k in ("stop", "step"))
+    if not (stop > 0 and step > 0):
+        raise CosimError(f"{role}: experiment stop and step must be > 0")
+    return stop, step
 
 
 def number(value, role):

@@ -38,7 +38,7 @@ import zipfile
 
 from harness.core.errors import CosimError
 from harness.core.fmu import read_description
-from harness.core.system import System, check_tracking
+from harness.core.system import RobotView, System, check_robot, check_tracking
 from harness.core.tracking import Tracked
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -50,6 +50,7 @@ SSD_NAME = "SystemStructure.ssd"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 OSP_ANNOTATION = "com.opensimulationplatform"
 TRACKING_ANNOTATION = "org.t3nwr.tracking"      # the system's tracked variables
+ROBOT_ANNOTATION = "org.t3nwr.robot"            # a wheeled robot's pose, reference, command
 PARAMETER_SET = "default"
 CONNECTOR_KINDS = ("input", "output", "parameter")
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
@@ -121,6 +122,8 @@ def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
                 "endElement": df, "endConnector": dv})
     if system.tracking:
         add_tracking(ssd_system, system.tracking)
+    if system.robot:
+        add_robot(ssd_system, system.robot)
     if units:
         ssd_units = ET.SubElement(root, q("ssd:Units"))
         for unit, exponents in units.items():
@@ -151,6 +154,33 @@ def add_tracking(ssd_system, tracking):
         if t.measured:
             attributes["measured"] = t.measured
         ET.SubElement(listing, q("t3:Tracked"), attributes)
+
+
+def add_robot(ssd_system, robot):
+    """The robot's columns as an annotation of the system (lists as space-separated names)."""
+    annotations = ssd_system.find(q("ssd:Annotations"))
+    if annotations is None:
+        annotations = ET.SubElement(ssd_system, q("ssd:Annotations"))
+    annotation = ET.SubElement(annotations, q("ssc:Annotation"), {"type": ROBOT_ANNOTATION})
+    attributes = {key: " ".join(getattr(robot, key)) for key in
+                  ("pose", "reference", "command", "wheel_speeds") if getattr(robot, key)}
+    if robot.wheel_limit:
+        attributes["wheel_limit"] = robot.wheel_limit
+    ET.SubElement(annotation, q("t3:Robot"), attributes)
+
+
+def read_robot(system_node, where):
+    """The RobotView of the system's robot annotation (None without one)."""
+    for annotation in system_node.iterfind("ssd:Annotations/ssc:Annotation", NS):
+        if annotation.get("type") != ROBOT_ANNOTATION:
+            continue
+        node = annotation.find("t3:Robot", NS)
+        if node is None or not all(node.get(k) for k in ("pose", "reference", "command")):
+            raise CosimError(f"{where}: the robot annotation needs pose, reference and command")
+        lists = {k: tuple(node.get(k).split()) for k in ("pose", "reference", "command",
+                                                          "wheel_speeds") if node.get(k)}
+        return RobotView(**lists, wheel_limit=node.get("wheel_limit"))
+    return None
 
 
 def read_tracking(system_node, where):
@@ -332,7 +362,9 @@ def load_ssp(path, cache=None):
                        for c in system_node.iterfind("ssd:Connections/ssd:Connection", NS)]
         tracking = read_tracking(system_node, where)
         check_tracking(tracking, fmus, where)
-    return System(fmus, connections, list(fmus), parameters, tracking)
+        robot = read_robot(system_node, where)
+        check_robot(robot, fmus, where)
+    return System(fmus, connections, list(fmus), parameters, tracking, robot)
 
 
 def local_name(tag):

@@ -15,9 +15,11 @@ from harness.core.errors import CosimError
 SENSOR_ACTUATOR_CONFIG = CONFIGS / "sensor_actuator.toml"
 
 
-def controllers():
-    """The model names of the project's controller FMUs (names ending in Controller)."""
-    return [model for model in build_fmu.FMUS.values() if model.endswith("Controller")]
+def controllers(robot=False):
+    """The model names of the project's controller FMUs (names ending in Controller): those
+    of the chained-form loop, or with `robot` those of the robot's loop (pose in, twist out)."""
+    return [model for model in build_fmu.FMUS.values() if model.endswith("Controller")
+            and (model in build_fmu.ROBOT_MODELS) == robot]
 
 
 def fmu_path(model, dist=DIST):
@@ -50,7 +52,7 @@ def ensure_built(dist=DIST):
 def controller_instance(system):
     """The name of the system's one FMU instance that is a project controller; CosimError
     when there is none or more than one."""
-    names = set(controllers())
+    names = set(controllers()) | set(controllers(robot=True))
     found = [name for name, path in system.fmus.items() if Path(path).stem in names]
     if len(found) != 1:
         raise CosimError(f"--controller: the system needs exactly one controller FMU of the "
@@ -61,9 +63,12 @@ def controller_instance(system):
 
 def with_controller(system, model, dist=DIST):
     """The system with its controller FMU replaced by the project's controller `model`."""
-    if model not in controllers():
-        raise CosimError(f"--controller {model!r}: not one of {', '.join(controllers())}")
-    system.fmus[controller_instance(system)] = fmu_path(model, dist)
+    instance = controller_instance(system)
+    robot = Path(system.fmus[instance]).stem in build_fmu.ROBOT_MODELS
+    if model not in controllers(robot):
+        raise CosimError(f"--controller {model!r}: this system's controller can be swapped for "
+                         f"one of {', '.join(controllers(robot))}")
+    system.fmus[instance] = fmu_path(model, dist)
     return system
 
 

@@ -1,0 +1,54 @@
+"""KanayamaController.fmu: Kanayama et al.'s kinematic tracking law (t3nwr.kanayama), the
+robot baseline, as an FMI 2.0 co-simulation slave with T3UnicycleController's variables.
+
+The law has no state: its command is the law at the inputs set now (pose and reference at
+the communication point t), held by the robot over the step.  It uses the reference's twist,
+not its derivatives.
+"""
+from dataclasses import fields
+import math
+
+from pythonfmu import Fmi2Causality
+
+from robot_fmu_base import RobotController
+from t3nwr.kanayama import KanayamaParams, kanayama_twist
+
+P = Fmi2Causality.parameter
+
+
+class KanayamaController(RobotController):
+    """Kanayama et al.'s tracking law: pose and reference in, twist out."""
+
+    COMMAND_DEPENDS = ("x", "y", "theta", "x_ref", "y_ref", "theta_ref", "v_ref", "omega_ref")
+    description = ("Kanayama et al.'s (1990) kinematic tracking controller for a wheeled "
+                   "robot (pose and reference in, twist out)")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for f in fields(KanayamaParams):
+            setattr(self, f.name, f.default)
+            self.add_real(f.name, P, f.metadata["unit"], f.metadata["doc"])
+        self.add_robot_variables()
+        self.params = None
+
+    def configure(self):
+        try:
+            self.params = KanayamaParams(**{f.name: getattr(self, f.name)
+                                            for f in fields(KanayamaParams)})
+        except ValueError as exc:
+            return f"bad parameter: {exc}"
+        return ""
+
+    def command(self):
+        if self.params is None and (self.initialised or self.configure()):
+            return (math.nan, math.nan)
+        r = self.reference_state()
+        return kanayama_twist(self.pose(), (r.x, r.y, r.theta), r.v, r.omega, self.params)
+
+    def advance(self, t, h):
+        return ""
+
+    def state_restored(self):
+        self.params = None if self.fault or not self.initialised else self.params
+        if self.initialised and not self.fault:
+            self.configure()

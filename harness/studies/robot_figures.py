@@ -1,0 +1,442 @@
+"""PNG plots and an animated GIF of a wheeled robot's run, from a results.csv.
+
+The robot's tracking error is taken in the reference's frame: with dx = x - x_r,
+dy = y - y_r, c = cos(theta_r) and s = sin(theta_r),
+
+    e_along = c dx + s dy,   e_cross = -s dx + c dy,   e_theta = wrap(theta - theta_r),
+
+so e_along is the robot's lead along the reference's heading, e_cross its offset to the
+reference's left, and e_theta the heading error wrapped to (-pi, pi] (headings may be given
+wrapped or unwrapped, the error does not depend on it).
+"""
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.animation import FuncAnimation, PillowWriter
+from matplotlib.patches import Polygon
+from PIL import Image
+
+from .figures import read_results
+
+# no screen: pyplot resolves its backend at the first figure, so choosing it here, after the
+# imports, holds
+matplotlib.use("Agg")
+
+TWO_PI = 2.0 * np.pi
+# the longest run an animation plays in real time [s]; longer runs are played faster
+MAX_ANIMATION_SECONDS = 40.0
+# the floor of the log-scale position-error panel [m]
+POSITION_ERROR_FLOOR = 1e-6
+# the resolution of the animation's frames: 5 x 5 inches at 60 dpi, 300 x 300 pixels
+GIF_DPI = 60
+
+
+@dataclass(frozen=True)
+class RobotColumns:
+    """The columns of a results.csv that hold a wheeled robot's pose, reference and commands.
+
+    Parameters
+    ----------
+    pose : tuple of str
+        The robot's x [m], y [m] and heading theta [rad], e.g.
+        ``("plant.x", "plant.y", "plant.theta")``.
+    reference : tuple of str
+        The reference's x_ref [m], y_ref [m] and theta_ref [rad], e.g.
+        ``("trajectory.x_ref", "trajectory.y_ref", "trajectory.theta_ref")``.
+    command : tuple of str
+        The commanded speed v [m/s] and turn rate omega [rad/s], e.g.
+        ``("controller.v", "controller.omega")``.
+    wheel_speeds : tuple of str, optional
+        The right and left wheel speeds [rad/s], e.g.
+        ``("plant.wheel_speed_right", "plant.wheel_speed_left")``; None if the run has none.
+    max_wheel_speed : float, optional
+        The wheels' speed limit [rad/s], drawn as +-limit lines on the wheel-speed panel.
+    """
+
+    pose: tuple[str, str, str]
+    reference: tuple[str, str, str]
+    command: tuple[str, str]
+    wheel_speeds: tuple[str, str] | None = None
+    max_wheel_speed: float | None = None
+
+
+def robot_columns(system, settings=None):
+    """The RobotColumns of a system's robot view, the wheel limit resolved to its value.
+
+    Parameters
+    ----------
+    system : harness.core.system.System
+        A system with a `robot` view.
+    settings : dict, optional
+        ``{(fmu, variable): value}`` set on top of the system's parameters (--set).
+
+    Returns
+    -------
+    RobotColumns
+        With max_wheel_speed the limit's value as set, else its start value in the FMU's
+        model description (None when the view names no limit).
+    """
+    view = system.robot
+    limit = None
+    if view.wheel_limit:
+        fmu, var = view.wheel_limit.split(".", 1)
+        values = {**system.parameters, **(settings or {})}
+        limit = values.get((fmu, var))
+        if limit is None:
+            from fmpy import read_model_description
+
+            md = read_model_description(str(system.fmus[fmu]))
+            start = {v.name: v.start for v in md.modelVariables}.get(var)
+            limit = None if start is None else float(start)
+    return RobotColumns(tuple(view.pose), tuple(view.reference), tuple(view.command),
+                        tuple(view.wheel_speeds) if view.wheel_speeds else None, limit)
+
+
+def _wrap(angle):
+    """Angles wrapped to (-pi, pi] [rad], elementwise (-pi itself maps to +pi)."""
+    r = np.remainder(np.asarray(angle, float), TWO_PI)  # in [0, 2 pi]
+    return np.where(r > np.pi, r - TWO_PI, r)  # r - 2 pi is exact there (Sterbenz)
+
+
+def _column(columns, name):
+    try:
+        return np.asarray(columns[name], float)
+    except KeyError:
+        raise KeyError(f"no column {name!r} in the results; they are {sorted(columns)}") from None
+
+
+def robot_errors(columns, robot):
+    """The robot's tracking error in the reference's frame, at every row.
+
+    Parameters
+    ----------
+    columns : mapping of str to numpy.ndarray
+        The results' columns by name, as `read_results` gives them.
+    robot : RobotColumns
+        Which columns hold the pose and the reference.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``e_along`` and ``e_cross`` [m], the robot's position relative to the reference
+        along and to the left of the reference's heading; ``e_theta`` [rad], the heading
+        error theta - theta_r wrapped to (-pi, pi]; ``position`` [m], hypot(e_along,
+        e_cross).
+    """
+    x, y, theta = (_column(columns, n) for n in robot.pose)
+    x_r, y_r, theta_r = (_column(columns, n) for n in robot.reference)
+    dx, dy = x - x_r, y - y_r
+    c, s = np.cos(theta_r), np.sin(theta_r)
+    e_along = c * dx + s * dy
+    e_cross = -s * dx + c * dy
+    return {"e_along": e_along, "e_cross": e_cross, "e_theta": _wrap(theta - theta_r),
+            "position": np.hypot(e_along, e_cross)}
+
+
+def _max_abs(a):
+    return float(np.max(np.abs(a))) if a.size else None
+
+
+def _rms(a):
+    return float(np.sqrt(np.mean(np.square(a)))) if a.size else None
+
+
+def late_robot_metrics(time, columns, robot, t_late=10.0):
+    """The robot's late tracking error, its RMS error and its peak commands.
+
+    Parameters
+    ----------
+    time : numpy.ndarray
+        The time of each row [s].
+    columns : mapping of str to numpy.ndarray
+        The results' columns by name, as `read_results` gives them.
+    robot : RobotColumns
+        Which columns hold the pose, the reference and the commands.
+    t_late : float, optional
+        The time from which the run counts as late [s]: the rows with time >= t_late.
+
+    Returns
+    -------
+    dict
+        Plain floats: ``late_max_position_error`` [m] and ``late_max_heading_error`` [rad]
+        (the largest position error and |e_theta| of the late rows; None if no row is
+        late), ``rmse_position`` [m] and ``rmse_heading`` [rad] over the whole run,
+        ``peak_v`` [m/s] and ``peak_omega`` [rad/s] (the largest |v| and |omega|; None, as
+        are the RMS errors, for a run without rows) and ``t_late`` [s].
+    """
+    time = np.asarray(time, float)
+    err = robot_errors(columns, robot)
+    late = time >= t_late
+    v, omega = (_column(columns, n) for n in robot.command)
+    return {
+        "late_max_position_error": _max_abs(err["position"][late]),
+        "late_max_heading_error": _max_abs(err["e_theta"][late]),
+        "rmse_position": _rms(err["position"]),
+        "rmse_heading": _rms(err["e_theta"]),
+        "peak_v": _max_abs(v),
+        "peak_omega": _max_abs(omega),
+        "t_late": float(t_late),
+    }
+
+
+def _read(results_csv):
+    d = read_results(results_csv)
+    if d["time"].size == 0:
+        raise ValueError(f"{results_csv} has no rows")
+    return d["time"], d
+
+
+def _pose_rows(t, every):
+    """The indices of the rows nearest to t[0], t[0] + every, ... up to t[-1]."""
+    if every is None or every <= 0:
+        return np.array([0])
+    marks = np.arange(t[0], t[-1] + 1e-9 * max(1.0, abs(t[-1])), every)
+    idx = np.clip(np.searchsorted(t, marks), 0, len(t) - 1)
+    prev = np.clip(idx - 1, 0, len(t) - 1)
+    idx = np.where(np.abs(t[prev] - marks) <= np.abs(t[idx] - marks), prev, idx)
+    return np.unique(idx)
+
+
+def _extent(*xs):
+    """(low, high) of each of x and y over all the given (x, y) pairs, and their span."""
+    xs_all = np.concatenate([p[0] for p in xs])
+    ys_all = np.concatenate([p[1] for p in xs])
+    span = max(np.ptp(xs_all), np.ptp(ys_all), 1e-3)
+    return (xs_all.min(), xs_all.max()), (ys_all.min(), ys_all.max()), span
+
+
+def _stacked(t, panels, title, path):
+    """Panels of lines against time, one above the other; saved to path.
+
+    Each panel is (lines, ylabel, log, hlines): lines as (label, y, style), hlines as
+    (y, style, label-or-None).
+    """
+    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.4 * len(panels)), sharex=True)
+    axes = np.atleast_1d(axes)
+    for ax, (lines, ylabel, log, hlines) in zip(axes, panels):
+        for label, y, style in lines:
+            ax.plot(t, y, style, label=label, linewidth=1.2)
+        for y, style, label in hlines:
+            ax.axhline(y, linestyle=style, color="0.4", linewidth=1.0, label=label)
+        if log:
+            ax.set_yscale("log")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_robot(results_csv, out_dir, robot, every=5.0):
+    """Write path.png, robot_errors.png and commands.png of a robot's run; returns the paths.
+
+    Parameters
+    ----------
+    results_csv : str or pathlib.Path
+        The results, first column ``time``.
+    out_dir : str or pathlib.Path
+        The folder the PNG files are written to (made if missing).
+    robot : RobotColumns
+        Which columns hold the pose, the reference, the commands and the wheel speeds.
+    every : float, optional
+        The time between the poses drawn on the path [s].
+
+    Returns
+    -------
+    list of pathlib.Path
+        path.png (the x-y paths of the robot, solid, and of the reference, dashed, with
+        their poses every `every` seconds as arrows and the start marked),
+        robot_errors.png (e_along and e_cross, e_theta, and the position error on a log
+        axis, against time) and commands.png (v, omega and, if the run has them, the wheel
+        speeds with the +-limit lines).
+    """
+    t, d = _read(results_csv)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    x, y, theta = (_column(d, n) for n in robot.pose)
+    x_r, y_r, theta_r = (_column(d, n) for n in robot.reference)
+    written = []
+
+    # path.png
+    fig, ax = plt.subplots(figsize=(7, 7))
+    # the reference over the robot, so that both show where they coincide
+    ax.plot(x, y, "-", color="tab:blue", linewidth=1.2, label="robot")
+    ax.plot(x_r, y_r, "--", color="tab:orange", linewidth=1.2, label="reference")
+    k = _pose_rows(t, every)
+    arrow = 0.06 * _extent((x, y), (x_r, y_r))[2]
+    for px, py, pth, colour, width in ((x, y, theta, "tab:blue", 0.007),
+                                       (x_r, y_r, theta_r, "tab:orange", 0.004)):
+        ax.quiver(px[k], py[k], arrow * np.cos(pth[k]), arrow * np.sin(pth[k]), color=colour,
+                  angles="xy", scale_units="xy", scale=1.0, width=width, zorder=3)
+    ax.plot(x[0], y[0], "o", color="tab:blue", markersize=7, label="robot start")
+    ax.plot(x_r[0], y_r[0], "x", color="tab:orange", markersize=8, label="reference start")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(f"Path of the robot and of the reference (poses every {every:g} s)")
+    fig.tight_layout()
+    path = out / "path.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    written.append(path)
+
+    # robot_errors.png
+    err = robot_errors(d, robot)
+    path = out / "robot_errors.png"
+    _stacked(t, [
+        ([("e_along", err["e_along"], "-"), ("e_cross", err["e_cross"], "-")],
+         "position error [m]", False, []),
+        ([("e_theta", err["e_theta"], "-")], "e_theta [rad]", False, []),
+        ([("|position error|", np.maximum(err["position"], POSITION_ERROR_FLOOR), "-")],
+         "|position error| [m]", True, []),
+    ], "Tracking errors in the reference's frame", path)
+    written.append(path)
+
+    # commands.png
+    v, omega = (_column(d, n) for n in robot.command)
+    panels = [([(robot.command[0], v, "-")], "v [m/s]", False, []),
+              ([(robot.command[1], omega, "-")], "omega [rad/s]", False, [])]
+    if robot.wheel_speeds is not None:
+        limit = robot.max_wheel_speed
+        hlines = [] if limit is None else [(limit, "--", f"+-{limit:g} rad/s"),
+                                           (-limit, "--", None)]
+        panels.append(([(n, _column(d, n), "-") for n in robot.wheel_speeds],
+                       "wheel speed [rad/s]", False, hlines))
+    path = out / "commands.png"
+    _stacked(t, panels, "Commands" + (" and wheel speeds" if robot.wheel_speeds else ""), path)
+    written.append(path)
+    return written
+
+
+class _PalettedGifWriter(PillowWriter):
+    """A PillowWriter whose frames share one palette, those of the first frame's colours.
+
+    Each frame is reduced to the palette as it is grabbed (a quarter of an RGB frame's
+    memory), and the GIF is saved with Pillow's optimisation, so that each frame after the
+    first stores the pixels that changed only: a few kilobytes a frame.
+    """
+
+    colours = 63  # and one palette entry left free for the transparency of unchanged pixels
+
+    def setup(self, fig, outfile, dpi=None):
+        super().setup(fig, outfile, dpi=dpi)
+        self._palette = None
+
+    def grab_frame(self, **savefig_kwargs):
+        # the figure is made at the writer's dpi, so its canvas is the frame: drawn once a
+        # frame (FuncAnimation has drawn it already unless it is stale), where savefig would
+        # draw it twice more
+        canvas = self.fig.canvas
+        if self.fig.dpi != self.dpi:
+            super().grab_frame(**savefig_kwargs)
+            frame = self._frames.pop().convert("RGB")
+        else:
+            if self.fig.stale:
+                canvas.draw()
+            frame = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(),
+                                     "raw", "RGBA", 0, 1).convert("RGB")
+        if self._palette is None:
+            self._palette = frame.quantize(self.colours, method=Image.Quantize.MEDIANCUT,
+                                           dither=Image.Dither.NONE)
+        self._frames.append(frame.quantize(palette=self._palette, dither=Image.Dither.NONE))
+
+    def finish(self):
+        self._frames[0].save(
+            self.outfile, save_all=True, append_images=self._frames[1:],
+            duration=int(1000 / self.fps), loop=0, optimize=True,
+            palette=bytes(self._palette.getpalette()))
+
+
+def _triangle(x, y, theta, size):
+    """The corners of an isosceles triangle at (x, y) pointing along theta [m]."""
+    c, s = np.cos(theta), np.sin(theta)
+    body = np.array([[1.0, 0.0], [-0.6, 0.5], [-0.6, -0.5]]) * size
+    return np.column_stack([x + c * body[:, 0] - s * body[:, 1],
+                            y + s * body[:, 0] + c * body[:, 1]])
+
+
+def _frame_rows(t, fps, duration):
+    """The rows an animation shows: at most fps * min(duration or the run's length, 40 s)."""
+    span = (t[-1] - t[0]) if duration is None else float(duration)
+    n = int(np.floor(fps * min(span, MAX_ANIMATION_SECONDS) + 1e-9))
+    n = max(1, min(n, len(t)))
+    return np.unique(np.round(np.linspace(0, len(t) - 1, n)).astype(int))
+
+
+def animate_robot(results_csv, out_path, robot, fps=20, duration=None):
+    """Write an animated GIF of a robot's run; returns its path.
+
+    The reference path is drawn whole, the robot's trail grows, and the current poses of
+    the robot and of the reference are drawn as triangles under a time label.
+
+    Parameters
+    ----------
+    results_csv : str or pathlib.Path
+        The results, first column ``time``.
+    out_path : str or pathlib.Path
+        The GIF file to write (its folder is made if missing).
+    robot : RobotColumns
+        Which columns hold the pose and the reference.
+    fps : int, optional
+        The GIF's frames per second.
+    duration : float, optional
+        How long the GIF plays [s]; by default the run's length, so that it plays in real
+        time. Either is capped at 40 s: the GIF has at most fps * min(duration, 40) frames,
+        rows evenly subsampled, the first and the last among them.
+
+    Returns
+    -------
+    pathlib.Path
+        `out_path`.
+    """
+    t, d = _read(results_csv)
+    out = Path(out_path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    x, y, theta = (_column(d, n) for n in robot.pose)
+    x_r, y_r, theta_r = (_column(d, n) for n in robot.reference)
+    rows = _frame_rows(t, fps, duration)
+
+    (x_lo, x_hi), (y_lo, y_hi), span = _extent((x, y), (x_r, y_r))
+    size = 0.05 * span
+    half = 0.5 * span + 2.0 * size
+    cx, cy = 0.5 * (x_lo + x_hi), 0.5 * (y_lo + y_hi)
+
+    fig, ax = plt.subplots(figsize=(5, 5), dpi=GIF_DPI)
+    ax.plot(x_r, y_r, "--", color="tab:orange", linewidth=1.0, label="reference")
+    (trail,) = ax.plot([], [], "-", color="tab:blue", linewidth=1.2, label="robot")
+    ref_pose = Polygon(_triangle(x_r[0], y_r[0], theta_r[0], size), closed=True,
+                       color="tab:orange", zorder=3)
+    robot_pose = Polygon(_triangle(x[0], y[0], theta[0], size), closed=True,
+                         color="tab:blue", zorder=4)
+    ax.add_patch(ref_pose)
+    ax.add_patch(robot_pose)
+    label = ax.text(0.03, 0.96, "", transform=ax.transAxes, va="top", fontsize=10)
+    ax.set_xlim(cx - half, cx + half)
+    ax.set_ylim(cy - half, cy + half)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+
+    def draw(k):
+        trail.set_data(x[:k + 1], y[:k + 1])
+        ref_pose.set_xy(_triangle(x_r[k], y_r[k], theta_r[k], size))
+        robot_pose.set_xy(_triangle(x[k], y[k], theta[k], size))
+        label.set_text(f"t = {t[k]:6.2f} s")
+        return trail, ref_pose, robot_pose, label
+
+    anim = FuncAnimation(fig, draw, frames=[int(k) for k in rows], init_func=lambda: draw(0),
+                         blit=False, repeat=False, cache_frame_data=False)
+    anim.save(out, writer=_PalettedGifWriter(fps=fps), dpi=GIF_DPI)
+    plt.close(fig)
+    return out
