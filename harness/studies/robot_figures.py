@@ -216,7 +216,7 @@ def _stacked(t, panels, title, path):
     """
     fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.4 * len(panels)), sharex=True)
     axes = np.atleast_1d(axes)
-    for ax, (lines, ylabel, log, hlines) in zip(axes, panels):
+    for ax, (lines, ylabel, log, hlines) in zip(axes, panels, strict=True):
         for label, y, style in lines:
             ax.plot(t, y, style, label=label, linewidth=1.2)
         for y, style, label in hlines:

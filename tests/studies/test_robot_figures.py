@@ -154,12 +154,12 @@ def test_plot_robot_writes_the_three_figures_with_and_without_wheel_speeds(tmp_p
 
 def test_animate_robot_writes_a_gif_of_at_most_fps_times_duration_frames(tmp_path):
     csv_path = write_run(tmp_path / "results.csv", times(4.0, 0.05), decaying)
-    gif = animate_robot(csv_path, tmp_path / "anim" / "robot.gif", ROBOT, fps=10, duration=2.0)
+    gif = animate_robot(csv_path, tmp_path / "anim" / "robot.gif", ROBOT, fps=5, duration=2.0)
     assert gif == tmp_path / "anim" / "robot.gif" and gif.stat().st_size > 1_000
     with Image.open(gif) as im:
         assert im.format == "GIF" and im.size == (300, 300)
-        assert 10 <= im.n_frames <= 10 * 2.0
-        assert im.info["duration"] == 100  # ms a frame at 10 fps
+        assert 5 <= im.n_frames <= 5 * 2.0
+        assert im.info["duration"] == 200  # ms a frame at 5 fps
 
 
 def test_animate_robot_plays_a_run_in_real_time_up_to_40_s(tmp_path):
