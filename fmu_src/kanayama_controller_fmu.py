@@ -3,7 +3,9 @@ robot baseline, as an FMI 2.0 co-simulation slave with T3UnicycleController's va
 
 The law has no state: its command is the law at the inputs set now (pose and reference at
 the communication point t), held by the robot over the step.  It uses the reference's twist,
-not its derivatives.
+not its derivatives.  While an input it uses is not finite, the command is the last one of
+finite inputs (doStep names the input and returns discard), so that the robot is never sent
+NaN.
 """
 from dataclasses import fields
 import math
@@ -23,8 +25,11 @@ class KanayamaController(RobotController):
     description = ("Kanayama et al.'s (1990) kinematic tracking controller for a wheeled "
                    "robot (pose and reference in, twist out)")
 
+    STATE_ATTRS = ("held",)
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self.held = (0.0, 0.0)          # the command of the last finite inputs
         for f in fields(KanayamaParams):
             setattr(self, f.name, f.default)
             self.add_real(f.name, P, f.metadata["unit"], f.metadata["doc"])
@@ -43,7 +48,10 @@ class KanayamaController(RobotController):
         if self.params is None and (self.initialised or self.configure()):
             return (math.nan, math.nan)
         r = self.reference_state()
-        return kanayama_twist(self.pose(), (r.x, r.y, r.theta), r.v, r.omega, self.params)
+        twist = kanayama_twist(self.pose(), (r.x, r.y, r.theta), r.v, r.omega, self.params)
+        if math.isfinite(twist[0] + twist[1]):
+            self.held = twist
+        return self.held
 
     def advance(self, t, h):
         return ""

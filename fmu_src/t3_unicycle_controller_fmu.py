@@ -33,7 +33,6 @@ class T3UnicycleController(RobotController):
 
     description = ("Observer-based type-3 fuzzy terminal sliding-mode controller for a "
                    "wheeled robot (pose and reference in, twist out)")
-    STATE_ATTRS = ("tracker",)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -94,14 +93,25 @@ class T3UnicycleController(RobotController):
 
     def advance(self, t, h):
         tracker = self.tracker
-        z_before = None if tracker.z is None else tracker.z.copy()
-        state = (tracker.frame, tracker.turned, tracker.command, tracker.weights)
+        before = tracker.snapshot()
         v, omega = tracker.step(t, h, self.pose(), self.reference_state(),
                                 self.max_internal_step)
         if math.isfinite(v + omega) and (tracker.z is None or
                                          all(map(math.isfinite, tracker.z.tolist()))):
             return ""
-        # a step that goes non-finite is not taken: the controller stays as it was
-        tracker.z = z_before
-        tracker.frame, tracker.turned, tracker.command, tracker.weights = state
+        tracker.restore(before)     # a step that goes non-finite is not taken
         return "the controller state became non-finite"
+
+    # --- FMU state: the controller's own, apart from its buffers ---------------------------
+    def _get_fmu_state(self):
+        state = super()._get_fmu_state()
+        state["tracker"] = None if self.tracker is None else self.tracker.snapshot()
+        return state
+
+    def _set_fmu_state(self, state):
+        state = dict(state)
+        snapshot = state.pop("tracker", None)
+        super()._set_fmu_state(state)
+        self.tracker = None
+        if snapshot is not None and not self.configure():
+            self.tracker.restore(snapshot)

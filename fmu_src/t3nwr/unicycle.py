@@ -200,6 +200,20 @@ class UnicycleT3:
         self.command = (self.limits.v_start, self.limits.omega_start)
         self._next = np.empty(self.law.n_state)
 
+    def snapshot(self):
+        """The controller's state as plain copies (what an FMU state saves; the law's step
+        buffers are not part of it)."""
+        return {"z": None if self.z is None else self.z.tolist(), "frame": self.frame,
+                "weights": None if self.weights is None else self.weights.tolist(),
+                "turned": self.turned, "command": self.command}
+
+    def restore(self, snapshot):
+        """Take back a state that `snapshot` gave."""
+        self.z = None if snapshot["z"] is None else np.array(snapshot["z"], float)
+        self.weights = None if snapshot["weights"] is None else np.array(snapshot["weights"])
+        self.frame, self.turned = snapshot["frame"], snapshot["turned"]
+        self.command = tuple(snapshot["command"])
+
     def twist(self, t, pose, reference):
         """The command from t on: the one the last step computed (`command`)."""
         return self.command

@@ -267,6 +267,106 @@ def case_loop(dist, ordering, stop, *plant_settings):
     return {"rmse": [math.sqrt(s / rows) for s in sq], "late_max": late, "peak_u": peak_u}
 
 
+ROBOT_REFERENCE = ("x_ref", "y_ref", "theta_ref", "v_ref", "omega_ref", "dv_ref",
+                   "domega_ref", "ddomega_ref")
+
+
+def case_robot_loop(dist, controller, stop, h, *settings):
+    """A robot's loop by a master written here: Trajectory, a robot controller (model name)
+    and DiffDrivePlant, controller-first Gauss-Seidel with the reference stepped last.
+    settings: t.name=value (trajectory), c.name=value (controller), p.name=value (plant),
+    nan_at=T (the controller's x input is NaN for the step at t = T, which the master retries
+    with the measurement when the controller refuses it), unlinked=1 (the
+    reference's derivatives are not connected).  Returns the largest position error
+    hypot(dx, dy) and |heading error| (wrapped here) from 10 s on, computed from the plant's
+    pose and the trajectory's outputs, the peaks of |v| and |omega|, whether every command
+    was finite, and the statuses of the steps that were not ok with their times."""
+    stop, h = float(stop), float(h)
+    pairs = dict(item.split("=", 1) for item in settings)
+    nan_at = float(pairs.pop("nan_at", "nan"))
+    unlinked = pairs.pop("unlinked", "0") == "1"
+    by = {prefix: {k[2:]: float(v) for k, v in pairs.items() if k.startswith(prefix + ".")}
+          for prefix in "tcp"}
+    logs = []
+    tr = Fmu(dist / "Trajectory.fmu", "t", logs)
+    c = Fmu(dist / f"{controller}.fmu", "c", logs)
+    p = Fmu(dist / "DiffDrivePlant.fmu", "p", logs)
+    for f, prefix in ((tr, "t"), (c, "c"), (p, "p")):
+        f.init(**by[prefix])
+    linked = ROBOT_REFERENCE[:5] if unlinked else ROBOT_REFERENCE
+    pose = ("x", "y", "theta")
+    late_pos = late_head = peak_v = peak_w = 0.0
+    finite, refused = True, []
+    n = int(round(stop / h))
+    for k in range(n + 1):
+        t = k * h
+        x, y, th = p.get(*pose)
+        xr, yr, thr = tr.get("x_ref", "y_ref", "theta_ref")
+        if t >= 10.0:
+            dth = math.atan2(math.sin(th - thr), math.cos(th - thr))
+            late_pos = max(late_pos, math.hypot(x - xr, y - yr))
+            late_head = max(late_head, abs(dth))
+        if k == n:
+            break
+        bad = abs(t - nan_at) < 0.5 * h
+        c.s.setReal([c.vr[v] for v in pose], [math.nan if bad else x, y, th])
+        c.s.setReal([c.vr[v] for v in linked], tr.get(*linked))
+        status = c.step(t, h)
+        if status:      # refused: the master retries the step with the measurement it has
+            refused.append([t, status])
+            c.s.setReal([c.vr[v] for v in pose], [x, y, th])
+            status = c.step(t, h)
+            if status:
+                return {"failed_at": t, "fmu": c.name, "logs": logs[-3:]}
+        v, w = c.get("v", "omega")
+        finite = finite and math.isfinite(v) and math.isfinite(w)
+        peak_v, peak_w = max(peak_v, abs(v)), max(peak_w, abs(w))
+        p.s.setReal([p.vr["v"], p.vr["omega"]], [v, w])
+        for f in (p, tr):
+            status = f.step(t, h)
+            if status:
+                return {"failed_at": t, "fmu": f.name, "logs": logs[-3:]}
+    for f in (c, p, tr):
+        f.free()
+    return {"late_position": late_pos, "late_heading": late_head, "peak_v": peak_v,
+            "peak_omega": peak_w, "finite": finite, "refused": refused,
+            "errors": [m["message"] for m in logs if m["status"] >= 3]}
+
+
+def case_robot_rollback(dist, controller):
+    """A robot controller and the plant: a state saved after 1 s, 50 steps, the state restored,
+    the same 50 steps again; the commands must be the same to the bit."""
+    logs = []
+    c, p = Fmu(dist / f"{controller}.fmu", "c", logs), Fmu(dist / "DiffDrivePlant.fmu", "p", logs)
+    c.init()
+    p.init(x_start=0.2, y_start=-0.1, theta_start=0.3)
+    h = 0.01
+
+    def run(k0, steps):
+        out = []
+        for k in range(k0, k0 + steps):
+            t = k * h
+            c.s.setReal([c.vr[n] for n in ("x", "y", "theta", "v_ref", "omega_ref")],
+                        [*p.get("x", "y", "theta"), 0.5, 0.25])
+            c.s.setReal([c.vr[n] for n in ("x_ref", "y_ref", "theta_ref")],
+                        [2.0 * math.sin(0.25 * t), 2.0 - 2.0 * math.cos(0.25 * t), 0.25 * t])
+            c.step(t, h)
+            out.append(c.get("v", "omega"))
+            p.s.setReal([p.vr["v"], p.vr["omega"]], out[-1])
+            p.step(t, h)
+        return out
+
+    run(0, 100)
+    states = c.s.getFMUstate(), p.s.getFMUstate()
+    first = run(100, 50)
+    c.s.setFMUstate(states[0])
+    p.s.setFMUstate(states[1])
+    again = run(100, 50)
+    c.free()
+    p.free()
+    return {"same": first == again, "changed": first[0] != first[-1]}
+
+
 def run_ops(f, ops, outputs=(), seen=None):
     """Apply ops to an instance; return each op's status (0 ok, else the fmpy status), and
     how many OK steps left a non-finite output among `outputs`.  The values of each "get"
@@ -538,7 +638,8 @@ def case_bad_resources(dist, model):
 
 CASES = {"beside_stock": case_beside_stock, "sensor_actuator": case_sensor_actuator, "instances": case_instances, "sequences": case_sequences, "rollback": case_rollback, "reset": case_reset, "two_instances": case_two_instances,
          "bad_inputs": case_bad_inputs, "initial_outputs": case_initial_outputs,
-         "loop": case_loop, "libcosim_ssp": case_libcosim_ssp, "values": case_values,
+         "loop": case_loop, "robot_loop": case_robot_loop,
+         "robot_rollback": case_robot_rollback, "libcosim_ssp": case_libcosim_ssp, "values": case_values,
          "python_calls": case_python_calls, "bad_resources": case_bad_resources}
 
 if __name__ == "__main__":
