@@ -92,15 +92,9 @@ class T3UnicycleController(RobotController):
         return self.tracker.command
 
     def advance(self, t, h):
-        tracker = self.tracker
-        before = tracker.snapshot()
-        v, omega = tracker.step(t, h, self.pose(), self.reference_state(),
-                                self.max_internal_step)
-        if math.isfinite(v + omega) and (tracker.z is None or
-                                         all(map(math.isfinite, tracker.z.tolist()))):
-            return ""
-        tracker.restore(before)     # a step that goes non-finite is not taken
-        return "the controller state became non-finite"
+        command = self.tracker.step(t, h, self.pose(), self.reference_state(),
+                                    self.max_internal_step)
+        return "" if command is not None else "the controller state became non-finite"
 
     # --- FMU state: the controller's own, apart from its buffers ---------------------------
     def _get_fmu_state(self):

@@ -28,16 +28,20 @@ class KanayamaParams:
     Parameters
     ----------
     x_gain : float
-        K_x [1/s] (default 10, Kanayama et al.'s).
+        K_x [1/s] (default 25).
     y_gain : float
-        K_y [1/m2] (default 64).
+        K_y [1/m2] (default 25.6).
     theta_gain : float
-        K_theta [1/m] (default 16: 2 sqrt(K_y), critical damping of the linearised heading).
+        K_theta [1/m] (default 2 sqrt(K_y) = 10.12, critical damping of the linearised
+        heading).
+
+    The defaults are the winners of the robot study's tuning procedure (harness/robot.py
+    --tune, docs/baselines.md), from Kanayama et al.'s K_x = 10, K_y = 64 as the first cut.
     """
-    x_gain: float = gain(10.0, "1/s", "K_x: v = v_r cos(theta_e) + K_x x_e")
-    y_gain: float = gain(64.0, "1/m2",
+    x_gain: float = gain(25.0, "1/s", "K_x: v = v_r cos(theta_e) + K_x x_e")
+    y_gain: float = gain(25.6, "1/m2",
                          "K_y: omega = omega_r + v_r (K_y y_e + K_theta sin(theta_e))")
-    theta_gain: float = gain(16.0, "1/m", "K_theta of the turn-rate law")
+    theta_gain: float = gain(2.0 * math.sqrt(25.6), "1/m", "K_theta of the turn-rate law")
 
     def __post_init__(self):
         validate(self)

@@ -84,8 +84,15 @@ def simulate_robot(controller, robot, trajectory, stop=40.0, step=0.01, max_step
     Returns
     -------
     RobotRun
+
+    Raises
+    ------
+    ValueError
+        If stop is not a whole number of steps.
     """
     n = int(round(stop / step))
+    if n < 1 or not math.isclose(n * step, stop, rel_tol=1e-9, abs_tol=1e-12):
+        raise ValueError(f"stop {stop} is not a whole number of steps {step}")
     data = np.empty((n + 1, len(COLUMNS)))
     start = time.perf_counter()
     for k in range(n + 1):

@@ -18,11 +18,11 @@ zero").
 """
 from dataclasses import dataclass
 import math
+from typing import NamedTuple
 
 
-@dataclass(frozen=True)
-class ReferenceState:
-    """The reference robot at one time.
+class ReferenceState(NamedTuple):
+    """The reference robot at one time (a named tuple: made every step, it must be cheap).
 
     Parameters
     ----------

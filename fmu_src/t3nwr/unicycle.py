@@ -62,7 +62,9 @@ ROBOT_FUZZY_RANGES = ((-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0))
 
 def robot_params(**changes):
     """The controller's parameters for a robot: Table 1's gains, with the channel threshold
-    on the speed and no measurement filter (f = 0: no model gradient amplifies noise).
+    on the speed, no measurement filter (f = 0: no model gradient amplifies noise), and the
+    learning rate and observer filter that the robot study's tuning picks (harness/robot.py
+    --tune, docs/baselines.md).
 
     Parameters
     ----------
@@ -74,7 +76,8 @@ def robot_params(**changes):
     ControllerParams
     """
     return replace(ControllerParams(min_channel_gain=ROBOT_CHANNEL_THRESHOLD,
-                                    measurement_filter_rate=0.0), **changes)
+                                    measurement_filter_rate=0.0, learning_rate=5.0,
+                                    phi_filter_time=0.008), **changes)
 
 
 def robot_fuzzy(sets_per_input=3):
@@ -99,7 +102,8 @@ class TwistLimits:
     max_turn_rate : float
         The largest |omega|, at a standstill [rad/s].
     v_start, omega_start : float
-        The command before the first sample [m/s, rad/s] (default: at rest).
+        The command before the first sample [m/s, rad/s] (default: at rest), brought into
+        the limits.
     """
     max_speed: float = gain(2.0, "m/s", "largest commanded speed |v| (at omega = 0)")
     max_turn_rate: float = gain(40.0 / 3.0, "rad/s",
@@ -149,14 +153,22 @@ class FrameReference:
     def __init__(self):
         self.model = ChainedModel(0.0, 0.0)
         self.t0, self.twist = 0.0, (0.0, 0.0, 0.0, 0.0, 0.0)
+        self._inputs_at = (None, None)
 
     def set_sample(self, t, v, omega, dv=0.0, domega=0.0, ddomega=0.0):
         """Take the reference's twist and its derivatives at the sample time t [s]."""
         self.t0, self.twist = float(t), (v, omega, dv, domega, ddomega)
+        self._inputs_at = (None, None)
 
     def inputs(self, t):
         """((u1d, u1d', nan), (u2d, u2d', nan)) at t in the sample's frame (the law uses
         no second derivatives)."""
+        if t == self._inputs_at[0]:     # RK4 asks more than once at a stage's time
+            return self._inputs_at[1]
+        self._inputs_at = (t, self._inputs(t))
+        return self._inputs_at[1]
+
+    def _inputs(self, t):
         v, w, dv, dw, ddw = self.twist
         d = t - self.t0
         v_r, w_r, dw_r = v + dv * d, w + (dw + 0.5 * ddw * d) * d, dw + ddw * d
@@ -197,8 +209,9 @@ class UnicycleT3:
         self.z, self.frame = None, None     # the law's state (None: not running), its frame
         self.weights = None                 # the T3-FLS's, kept while the robot turns
         self.turned = None                  # the heading error while turning in place
-        self.command = (self.limits.v_start, self.limits.omega_start)
-        self._next = np.empty(self.law.n_state)
+        self.command = self.limits.clip(self.limits.v_start, self.limits.omega_start)
+        self._next = np.empty(self.law.n_state)           # the step's result
+        self._start_buffer = np.empty(self.law.n_state)   # the state moved into the frame
 
     def snapshot(self):
         """The controller's state as plain copies (what an FMU state saves; the law's step
@@ -221,6 +234,9 @@ class UnicycleT3:
     def step(self, t, h, pose, reference, max_step=1e-3):
         """Sample the pose and the reference at t, and step the law to t + h.
 
+        A step whose result is not finite is not taken: the controller stays as it was, and
+        the command it returns is None.
+
         Parameters
         ----------
         t, h : float
@@ -234,20 +250,30 @@ class UnicycleT3:
 
         Returns
         -------
-        tuple of float
+        tuple of float or None
             The command (v, omega) [m/s, rad/s] from t + h on (also `command`).
         """
         frame = (reference.x, reference.y, reference.theta)
         seen, psi = chained_coordinates(pose, frame)
+        turned = self.turned
         if self._turns(psi):
             return self._turn_in_place(reference.omega)
-        z = self._start(seen, psi) if self.z is None else self._into_frame(pose, seen, psi)
+        if self.z is None:
+            z = self._start(seen, psi)
+        else:
+            z = self._into_frame(pose, seen, psi)
         self.reference.set_sample(t, reference.v, reference.omega, reference.dv,
                                   reference.domega, reference.ddomega)
         out = self._step.step(t, z, seen, h, max_step, 0, self._next)
-        self.command = self._limited(out, seen)
-        self._next, self.z, self.frame = z, out, frame
-        return self.command
+        command = self._limited(out, seen)
+        if not math.isfinite(out.sum() + command[0] + command[1]):
+            self.turned = turned
+            return None
+        # the buffers go round: the step's result is the state, the old state the next result
+        spare = self.z if self.z is not None else np.empty_like(out)
+        self.z, self._next, self._start_buffer = out, spare, z
+        self.frame, self.command = frame, command
+        return command
 
     def _turns(self, psi):
         """Whether the robot turns in place at this heading error (with the hysteresis).
@@ -285,8 +311,9 @@ class UnicycleT3:
 
     def _into_frame(self, pose, seen, psi):
         """The law's state moved from the last sample's frame to this one's (module
-        docstring); `seen` is the pose in the new frame."""
-        z, (was, _) = self.z, chained_coordinates(pose, self.frame)
+        docstring), in a buffer; `seen` is the pose in the new frame."""
+        z, (was, _) = self._start_buffer, chained_coordinates(pose, self.frame)
+        z[:] = self.z
         v, omega = self.command
         c = math.cos(psi)
         z[0], z[1] = v * c, omega / (c * c)

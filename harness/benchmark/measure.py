@@ -4,7 +4,8 @@
 1. The floor: fmi2DoStep, fmi2GetReal and fmi2SetReal of three Reals on a do-nothing pythonfmu
    FMU (harness/benchmark/noop_fmu.py), called the way our master calls them.
 2. The controller's step: T3Controller.fmu's fmi2DoStep against that floor, and the same step
-   of the algorithm package (t3nwr) called directly in Python, on the same inputs.
+   of the algorithm package (t3nwr) called directly in Python, on the same inputs; and
+   T3UnicycleController.fmu's fmi2DoStep beside T3Controller.fmu's, timed in turns.
 3. The paper's 20 s case at 1 ms: our Gauss-Seidel and Jacobi masters (and Gauss-Seidel with
    its loop in Python throughout), the direct-call baseline (the very step functions the FMUs
    call, in a plain Python loop: the floor for our FMUs), the in-process reference simulation
@@ -45,7 +46,7 @@ FMU_SOURCES = ROOT / "fmu_src"
 PLANT_MAX_STEP = 2.5e-4        # NWRPlant.fmu's default max_internal_step
 CONTROLLER_MAX_STEP = 1e-3     # T3Controller.fmu's default max_internal_step
 TARGETS = {"cosim / direct": 1.25, "master overhead": 0.10, "controller step [us]": 50.0,
-           "20 s loop [s]": 2.0}
+           "20 s loop [s]": 2.0, "robot / paper step": 1.2}
 
 
 def machine():
@@ -255,6 +256,57 @@ def controller_replay(states, step):
             "direct_step_us": 1e6 * direct_s / len(states)}
 
 
+def robot_controller_replay(stop, step):
+    """Microseconds per fmi2DoStep of T3UnicycleController.fmu and of T3Controller.fmu at
+    the same communication step and internal step (one RK4 substep each), on inputs
+    recorded beforehand: the robot's on the circle from the configs' start (the package's
+    loop, t3nwr.robot), the paper's plant's; timed in turns, so that a machine whose speed
+    drifts slows both alike."""
+    from t3nwr.diffdrive import DiffDrive
+    from t3nwr.robot import offset_pose, simulate_robot
+    from t3nwr.trajectory import Circle
+    from t3nwr.unicycle import UnicycleT3
+
+    circle = Circle()
+    run = simulate_robot(UnicycleT3(), DiffDrive(pose=offset_pose(circle.state(0.0))), circle,
+                         stop, step, max_step=step)
+    poses = np.stack([run.columns[n] for n in ("x", "y", "theta")], axis=1)[:-1]
+    refs = [circle.state(t) for t in run.time[:-1]]
+    robot = initialised("controller", DIST / "T3UnicycleController.fmu")
+    names = ("x", "y", "theta", "x_ref", "y_ref", "theta_ref", "v_ref", "omega_ref", "dv_ref",
+             "domega_ref", "ddomega_ref")
+    robot_vrs = value_refs([robot.vars[n].valueReference for n in names])
+    robot_values = (c_double * len(names))()
+    paper = initialised("controller", DIST / "T3Controller.fmu")
+    paper_vrs, paper_values = value_refs([paper.vars[f"x{i}"].valueReference
+                                          for i in (1, 2, 3)]), (c_double * 3)()
+    rows = [np.empty(len(fmu.outputs)) for fmu in (robot, paper)]     # where outputs are read
+    robot.record_into(rows[0], 0)
+    paper.record_into(rows[1], 0)
+    sim = simulate(stop=stop, step=step)
+    states = np.stack([sim.columns[f"x{i}"] for i in (1, 2, 3)], axis=1)
+    spent = {"robot": 0.0, "paper": 0.0}
+    for k, (pose, ref) in enumerate(zip(poses, refs)):
+        robot_values[:] = (*pose, ref.x, ref.y, ref.theta, ref.v, ref.omega, ref.dv,
+                           ref.domega, ref.ddomega)
+        robot.set_reals(robot_vrs, robot_values)
+        robot.read_outputs()
+        start = time.perf_counter()
+        robot.do_step(k * step, step)
+        spent["robot"] += time.perf_counter() - start
+        paper_values[:] = states[k]
+        paper.set_reals(paper_vrs, paper_values)
+        paper.read_outputs()
+        start = time.perf_counter()
+        paper.do_step(k * step, step)
+        spent["paper"] += time.perf_counter() - start
+    robot.free()
+    paper.free()
+    n = len(refs)
+    return {"robot_step_us": 1e6 * spent["robot"] / n, "paper_step_us": 1e6 * spent["paper"] / n,
+            "ratio": spent["robot"] / spent["paper"]}
+
+
 def libcosim_wall(stop, step):
     """Wall time of the libcosim engine's loop (its steps and the reading of every output
     from its observer, as our master reads them) on the same FMUs."""
@@ -339,6 +391,7 @@ def measure(repeats=3, quick=False):
     out["slaves_equal_cosim"] = float(np.max(np.abs(runs["slaves"][0][1] - rows)))
     states = rows[:-1, [columns.index(f"plant.x{i}") for i in (1, 2, 3)]]
     out["controller"] = median_of(repeats, lambda: controller_replay(states, step))
+    out["robot_controller"] = median_of(repeats, lambda: robot_controller_replay(stop, step))
     figures = {name: medians([r[0] for r in rs]) for name, rs in runs.items()}
     gs, jacobi = figures["gauss-seidel"], figures["jacobi"]
     engines = {name: f["wall_s"] for name, f in figures.items()}
@@ -377,6 +430,12 @@ def table(b):
              f"{'  t3nwr SampledStep.step called directly, same inputs':52s} "
              f"{b['controller']['direct_step_us']:9.1f} "
              f"{b['controller']['direct_step_us'] / floor_us:9.1f}",
+             f"{'  T3UnicycleController fmi2DoStep, robot on the circle':52s} "
+             f"{b['robot_controller']['robot_step_us']:9.1f} "
+             f"{b['robot_controller']['robot_step_us'] / floor_us:9.1f}",
+             f"{'  T3Controller fmi2DoStep, timed in turns with it':52s} "
+             f"{b['robot_controller']['paper_step_us']:9.1f} "
+             f"{b['robot_controller']['paper_step_us'] / floor_us:9.1f}",
              "",
              f"{'the ' + format(b['stop'], 'g') + ' s case at 1 ms':52s} {'wall [s]':>9s} "
              f"{'x ours':>9s}"]
@@ -420,7 +479,10 @@ def verdicts(b):
                b["controller_step_us"], b["controller_step_us"] <= target["controller step [us]"]),
               (f"20 s loop < {target['20 s loop [s]']:g} s", gs,
                gs < target["20 s loop [s]"] or b["stop"] != 20.0),
-              ("faster than libcosim", engines["libcosim"] / gs, gs < engines["libcosim"])]
+              ("faster than libcosim", engines["libcosim"] / gs, gs < engines["libcosim"]),
+              (f"T3UnicycleController step <= {target['robot / paper step']:g} x "
+               "T3Controller's (27 rules, same h)", b["robot_controller"]["ratio"],
+               b["robot_controller"]["ratio"] <= target["robot / paper step"])]
     # where every FMU does one internal RK4 step per communication step, a step costs the
     # same: so the wall must grow with the count alone
     per_step = [r["wall_s"] / int(n) for n, r in b["steps"].items()

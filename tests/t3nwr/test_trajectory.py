@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from t3nwr.trajectory import Circle, FigureEight, Lane, state_from_derivatives
+from t3nwr.trajectory import Circle, FigureEight, Lane, Stopping, curve, state_from_derivatives
 
 SHAPES = [Circle(), FigureEight(), Lane(), Circle(radius=0.7, speed=1.3),
           FigureEight(size=5.0, period=17.0), Lane(amplitude=1.2, wavelength=2.5, speed=2.0)]
@@ -96,3 +96,48 @@ def test_a_bad_size_or_speed_is_refused_by_name(make, bad):
 def test_a_curve_that_stops_has_no_heading():
     with pytest.raises(ValueError, match="v = 0"):
         state_from_derivatives((1.0, 2.0), (0.0, 0.0), (1.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+
+
+# --- Stopping and curve --------------------------------------------------------------------
+@pytest.mark.parametrize("shape, at", [(Circle(), 3.0), (FigureEight(), 11.7),
+                                       (Lane(amplitude=1.2), 0.0)], ids=repr)
+def test_stopping_is_the_curve_until_at_and_at_rest_from_then_on(shape, at):
+    stopping = Stopping(shape, at)
+    for t in [at - 5.0, at - 1e-9, at - 1e-12]:
+        if t >= 0.0:
+            assert stopping.state(t) == shape.state(t)
+    there = shape.state(at)
+    for t in [at, at + 1e-12, at + 0.4, at + 1e3]:
+        s = stopping.state(t)
+        assert (s.x, s.y, s.theta) == (there.x, there.y, there.theta)
+        assert (s.v, s.omega, s.dv, s.domega, s.ddomega) == (0.0, 0.0, 0.0, 0.0, 0.0)
+    assert there.v > 0                      # it did stop a moving reference
+
+
+@pytest.mark.parametrize("args, expected", [
+    ((0,), Circle()), ((1,), FigureEight()), ((2,), Lane()),
+    ((0, 1.5, 0.7), Circle(radius=1.5, speed=0.7)),
+    ((0, None, 0.9, 99.0), Circle(speed=0.9)),                 # a circle has no period
+    ((1, 3.0, 9.0, 20.0), FigureEight(size=3.0, period=20.0)),  # an eight has no speed
+    ((1, None, None, 25.0), FigureEight(period=25.0)),
+    ((2, 0.8, 1.1, 7.0), Lane(amplitude=0.8, speed=1.1)),
+    ((2, None, None, None), Lane())],
+    ids=["circle", "eight", "lane", "circle-sized", "circle-speed", "eight-sized",
+         "eight-period", "lane-sized", "lane-nones"])
+def test_curve_gives_the_shape_with_its_size_speed_and_period(args, expected):
+    made = curve(*args)
+    assert type(made) is type(expected) and made == expected
+
+
+@pytest.mark.parametrize("shape", [3, -1, "0", None, 0.5])
+def test_curve_refuses_an_unknown_shape_by_name(shape):
+    with pytest.raises(ValueError, match="shape"):
+        curve(shape)
+
+
+@pytest.mark.parametrize("args, name", [((0, 0.0), "radius"), ((1, -2.0), "size"),
+                                        ((2, 0.0), "amplitude"), ((0, None, -1.0), "speed"),
+                                        ((1, None, None, 0.0), "period")])
+def test_curve_refuses_a_bad_size_speed_or_period_by_name(args, name):
+    with pytest.raises(ValueError, match=name):
+        curve(*args)

@@ -1,0 +1,94 @@
+"""The proposed controller against Kanayama's on a differential-drive robot: three
+trajectories, four conditions, two communication steps (harness/studies/robot.py).
+
+    python harness/robot.py [--out DIR] [--workers N] [--step H ...] [--tune]
+        writes DIR/robot.json and prints the tables
+
+--tune runs the tuning procedure instead (nine candidates per controller on the three
+trajectories under slip and skid) and exits 1 when a controller's defaults are not its
+winner.  The comparison exits 1 when the proposed controller misses a target of
+docs/results.md ("The robot").
+"""
+import argparse
+from dataclasses import fields
+
+from t3nwr.kanayama import KanayamaParams
+from t3nwr.unicycle import robot_params
+
+from harness.core.process import run_and_exit
+from harness.studies import robot as study
+from harness.studies.catalog import ensure_built
+
+# the issue's targets after 10 s: {shape: {condition: position [m]}}; heading on the circle
+TARGETS = {"circle": {"nominal": 0.02, "slip and skid": 0.05},
+           "figure8": {"nominal": 0.05, "slip and skid": 0.1},
+           "lane": {"nominal": 0.05, "slip and skid": 0.1}}
+HEADING_TARGET = ("circle", "nominal", 0.02)
+
+
+def defaults():
+    """The controllers' defaults of the tuned gains."""
+    kanayama = {f.name: f.default for f in fields(KanayamaParams)}
+    t3 = robot_params()
+    return {"T3UnicycleController": {k: getattr(t3, k) for k in study.FIRST_CUT[
+                "T3UnicycleController"]},
+            "KanayamaController": {k: kanayama[k] for k in (*study.FIRST_CUT[
+                "KanayamaController"], "theta_gain")}}
+
+
+def missed_targets(rows):
+    """The proposed controller's rows that miss a target, as text."""
+    missed = []
+    for r in rows:
+        if r["controller"] != "T3UnicycleController":
+            continue
+        target = TARGETS[r["shape"]].get(r["condition"])
+        if r["ended"] != "completed":
+            missed.append(f"{r['shape']}, {r['condition']}, {r['step']} s: {r['ended']}")
+        elif target is not None and r["late_max_position_error"] > target:
+            missed.append(f"{r['shape']}, {r['condition']}, {r['step']} s: position "
+                          f"{r['late_max_position_error']:.3g} > {target}")
+        elif (r["shape"], r["condition"]) == HEADING_TARGET[:2] and \
+                r["late_max_heading_error"] > HEADING_TARGET[2]:
+            missed.append(f"{r['shape']}, {r['condition']}, {r['step']} s: heading "
+                          f"{r['late_max_heading_error']:.3g} > {HEADING_TARGET[2]}")
+    return missed
+
+
+def main(argv=None):
+    """Run the comparison (or the tuning), print, write; returns the exit code."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out", help="output folder (default out/)")
+    ap.add_argument("--workers", type=int, default=2, help="runs at a time (default 2)")
+    ap.add_argument("--step", type=float, action="append",
+                    help="a communication step [s] (repeatable; default 0.01 and 0.001)")
+    ap.add_argument("--stop", type=float, default=study.STOP, help="stop time [s] (40)")
+    ap.add_argument("--tune", action="store_true", help="run the tuning procedure instead")
+    args = ap.parse_args(argv)
+    if args.workers < 1:
+        ap.error("--workers must be at least 1")
+    ensure_built()
+    if args.tune:
+        rows = study.tune(args.workers, args.stop)
+        best = study.winners(rows)
+        agree = study.defaults_are_winners(best, defaults())
+        for controller, ok in agree.items():
+            gains, score = best.get(controller, ({}, float("nan")))
+            print(f"{controller}: winner {gains} (objective {score:.4g}); defaults "
+                  f"{defaults()[controller]}: {'the winner' if ok else 'NOT the winner'}")
+        print(f"wrote {study.write({'tuning': rows}, args.out)}")
+        return 0 if all(agree.values()) else 1
+    steps = tuple(args.step or study.STEPS)
+    rows = study.compare(steps, args.stop, args.workers)
+    for step in steps:
+        print(f"\ncommunication step {step} s: late (after 10 s) max position error [m], "
+              "heading error [rad], peak |omega| [rad/s]\n" + study.table(rows, step))
+    missed = missed_targets(rows)
+    print("\nproposed controller: " + ("every target met" if not missed
+                                       else "missed: " + "; ".join(missed)))
+    print(f"wrote {study.write({'comparison': rows}, args.out)}")
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    run_and_exit(main)

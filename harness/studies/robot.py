@@ -1,0 +1,198 @@
+"""The robot study: the proposed controller against Kanayama's on a differential-drive robot,
+three trajectories under four conditions, co-simulated (docs/results.md, "The robot").
+
+Command: harness/robot.py (writes DIR/robot.json).
+
+Each case is one of the configs harness/configs/diffdrive_{circle,figure8,lane}.toml (the
+robot 0.3 m ahead, 0.2 m to the left and 0.2 rad off the reference's start; 40 s) with a
+controller and a condition of the plant, run by our master (controller-first Gauss-Seidel) at
+a communication step of 0.01 s and of 0.001 s.  The figures are the robot's true errors after
+10 s, from the plant's pose and the trajectory's outputs (harness/studies/robot_figures.py).
+
+The conditions:
+- nominal: the default robot (wheels up to 40 rad/s, no lag, no slip);
+- slip and skid: 5 % longitudinal slip and a lateral skid of 0.02 m/s at 1 rad/s;
+- wheel limit: the wheels saturate at 14 rad/s (0.7 m/s at the rim), which the paths need
+  up to 12.8 rad/s (the lane) and the start's transient more: it binds.  The proposed
+  controller runs twice: with its twist limits left at their defaults (those of a robot with
+  40 rad/s wheels) and told the robot's (max_speed 0.7 m/s, max_turn_rate 4.67 rad/s);
+  Kanayama's law has no limits to tell;
+- motor lag: a first-order wheel lag of 50 ms.
+
+Tuning (`tune`): the procedure of the chained-form baselines (docs/baselines.md) on the robot:
+each controller's two main gains at their first cut times 0.4, 1 and 2.5 (Kanayama's K_theta
+tied to K_y as in its default), nine candidates,
+each run on the three trajectories under slip and skid at 0.01 s; a candidate is admissible
+when every run completes with a late position error below 0.1 m, and the admissible one with
+the smallest sum over the trajectories of RMSE(position) [m] + RMSE(heading) [rad] wins.
+"""
+import itertools
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from harness.core.config import CONFIGS, load_config
+from harness.core.errors import CosimError
+from harness.engines.master import simulate_system
+from harness.studies.catalog import fmu_path
+from harness.studies.robot_figures import late_robot_metrics, robot_columns
+from harness.studies.runs import pool
+
+SHAPES = ("circle", "figure8", "lane")
+CONTROLLERS = ("T3UnicycleController", "KanayamaController")
+WHEEL_LIMIT = 14.0                      # rad/s: 0.7 m/s at the rim of the default wheel
+TOLD_LIMITS = {"max_speed": 0.05 * WHEEL_LIMIT, "max_turn_rate": 2 * 0.05 * WHEEL_LIMIT / 0.3}
+CONDITIONS = {
+    "nominal": {},
+    "slip and skid": {"plant.slip": 0.05, "plant.skid_amplitude": 0.02},
+    "wheel limit": {"plant.max_wheel_speed": WHEEL_LIMIT},
+    "wheel limit, told": {"plant.max_wheel_speed": WHEEL_LIMIT,
+                          **{f"controller.{k}": v for k, v in TOLD_LIMITS.items()}},
+    "motor lag": {"plant.motor_time_constant": 0.05},
+}
+STEPS = (0.01, 0.001)
+STOP = 40.0
+# controller -> {gain: first-cut value} for the tuning (the defaults are the winners)
+FIRST_CUT = {"T3UnicycleController": {"learning_rate": 12.5, "phi_filter_time": 0.02},
+             "KanayamaController": {"x_gain": 10.0, "y_gain": 64.0}}
+SPREAD = (0.4, 1.0, 2.5)
+ADMISSIBLE = 0.1        # m: the late position error of every tuning run stays below
+
+
+def cases(steps=STEPS, shapes=SHAPES, conditions=tuple(CONDITIONS)):
+    """The comparison's cases: (controller, shape, condition, step); Kanayama's law has no
+    'told' variant."""
+    for shape, condition, step, controller in itertools.product(shapes, conditions, steps,
+                                                                 CONTROLLERS):
+        if controller == "KanayamaController" and condition.endswith("told"):
+            continue
+        yield controller, shape, condition, step
+
+
+def run_case(job):
+    """(controller, shape, settings {"fmu.var": value}, step, stop) -> a row of robot
+    metrics; runs in a worker process."""
+    controller, shape, settings, step, stop = job
+    system = load_config(CONFIGS / f"diffdrive_{shape}.toml")
+    system.fmus["controller"] = fmu_path(controller)
+    values = {tuple(k.split(".", 1)): float(v) for k, v in settings.items()}
+    row = {"controller": controller, "shape": shape, "settings": settings, "step": step}
+    step_us = {}
+    try:
+        t, cols, wall = simulate_system(system, "gauss-seidel", stop, step, values, step_us)
+    except CosimError as exc:
+        return {**row, "ended": f"error: {exc}"}
+    robot = robot_columns(system, values)
+    metrics = late_robot_metrics(t, cols, robot)
+    wheels = np.abs(np.stack([cols[n] for n in robot.wheel_speeds]))
+    limit = robot.max_wheel_speed
+    row.update(ended="completed", wall_s=wall, controller_step_us=step_us["controller"],
+               wheels_at_limit=float(np.mean(np.any(wheels >= limit * (1 - 1e-9), axis=0))),
+               **metrics)
+    return row
+
+
+def run(jobs, workers=2):
+    """The rows of the jobs, on a process pool of `workers`."""
+    with pool(workers) as executor:
+        return list(executor.map(run_case, jobs))
+
+
+def comparison_jobs(steps=STEPS, stop=STOP):
+    """The comparison's jobs, each with its condition's name beside it."""
+    out = []
+    for controller, shape, condition, step in cases(steps):
+        out.append(((controller, shape, CONDITIONS[condition], step, stop), condition))
+    return out
+
+
+def compare(steps=STEPS, stop=STOP, workers=2):
+    """Every case of the comparison: its rows, each with its condition."""
+    jobs = comparison_jobs(steps, stop)
+    rows = run([job for job, _ in jobs], workers)
+    for row, (_, condition) in zip(rows, jobs, strict=True):
+        row["condition"] = condition
+    return rows
+
+
+def grid(controller):
+    """The nine candidate gains of a controller.  Kanayama's K_theta follows K_y as its
+    default does, K_theta = 2 sqrt(K_y): critical damping of the linearised heading."""
+    names, centres = zip(*FIRST_CUT[controller].items())
+    for factors in itertools.product(SPREAD, repeat=len(names)):
+        gains = {name: round(c * f, 12) for name, c, f in zip(names, centres, factors)}
+        if controller == "KanayamaController":
+            gains["theta_gain"] = round(2.0 * math.sqrt(gains["y_gain"]), 12)
+        yield gains
+
+
+def tune(workers=2, stop=STOP):
+    """The tuning's rows: per controller and candidate, the three trajectories' runs."""
+    jobs, keys = [], []
+    slip = CONDITIONS["slip and skid"]
+    for controller in CONTROLLERS:
+        for gains in grid(controller):
+            for shape in SHAPES:
+                settings = {**slip, **{f"controller.{k}": v for k, v in gains.items()}}
+                jobs.append((controller, shape, settings, 0.01, stop))
+                keys.append((controller, gains))
+    rows = run(jobs, workers)
+    for row, (controller, gains) in zip(rows, keys, strict=True):
+        row["gains"] = gains
+    return rows
+
+
+def winners(rows):
+    """{controller: (the winning gains, its objective)} of the tuning's rows (module
+    docstring); a controller with no admissible candidate is missing."""
+    scores = {}
+    for row in rows:
+        key = (row["controller"], tuple(sorted(row["gains"].items())))
+        ok = row["ended"] == "completed" and row["late_max_position_error"] < ADMISSIBLE
+        score = row["rmse_position"] + row["rmse_heading"] if ok else float("inf")
+        scores[key] = scores.get(key, 0.0) + score
+    best = {}
+    for (controller, gains), score in scores.items():
+        if score < float("inf") and (controller not in best or score < best[controller][1]):
+            best[controller] = (dict(gains), score)
+    return best
+
+
+def defaults_are_winners(best, defaults):
+    """{controller: whether its defaults (defaults[controller]: {gain: value}) are the
+    winner's gains}."""
+    return {c: c in best and all(np.isclose(best[c][0][k], v) for k, v in defaults[c].items())
+            for c in defaults}
+
+
+def table(rows, step):
+    """The comparison at one step as a markdown table: late position [m] / heading [rad]
+    errors after 10 s, and the peak turn rate [rad/s], per trajectory and condition."""
+    head = ("| trajectory | condition | T3 position | T3 heading | T3 peak omega | "
+            "Kanayama position | Kanayama heading | Kanayama peak omega |")
+    lines = [head, "| " + " | ".join("---" for _ in range(8)) + " |"]
+    by = {(r["controller"], r["shape"], r["condition"]): r for r in rows if r["step"] == step}
+    for shape, condition in itertools.product(SHAPES, CONDITIONS):
+        cells = [shape, condition]
+        for controller in CONTROLLERS:
+            r = by.get((controller, shape, condition))
+            if r is None:
+                cells += ["-", "-", "-"]
+            elif r["ended"] != "completed":
+                cells += ["failed", "", ""]
+            else:
+                cells += [f"{r['late_max_position_error']:.2g}",
+                          f"{r['late_max_heading_error']:.2g}", f"{r['peak_omega']:.3g}"]
+        if any(c != "-" for c in cells[2:]):
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write(result, out_dir):
+    """DIR/robot.json; returns its path."""
+    path = Path(out_dir) / "robot.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=1) + "\n")
+    return path
