@@ -257,11 +257,12 @@ def controller_replay(states, step):
 
 
 def robot_controller_replay(stop, step):
-    """Microseconds per fmi2DoStep of T3UnicycleController.fmu and of T3Controller.fmu at
-    the same communication step and internal step (one RK4 substep each), on inputs
+    """Microseconds per controller step of T3UnicycleController.fmu and of T3Controller.fmu
+    at the same communication step and internal step (one RK4 substep each), on inputs
     recorded beforehand: the robot's on the circle from the configs' start (the package's
-    loop, t3nwr.robot), the paper's plant's; timed in turns, so that a machine whose speed
-    drifts slows both alike."""
+    loop, t3nwr.robot), the paper's plant's.  A step is what a master calls per step: set
+    the inputs, get the outputs, fmi2DoStep (T3Controller's doStep reuses the evaluation its
+    outputs made).  Timed in turns, so that a machine whose speed drifts slows both alike."""
     from t3nwr.diffdrive import DiffDrive
     from t3nwr.robot import offset_pose, simulate_robot
     from t3nwr.trajectory import Circle
@@ -289,17 +290,14 @@ def robot_controller_replay(stop, step):
     for k, (pose, ref) in enumerate(zip(poses, refs)):
         robot_values[:] = (*pose, ref.x, ref.y, ref.theta, ref.v, ref.omega, ref.dv,
                            ref.domega, ref.ddomega)
-        robot.set_reals(robot_vrs, robot_values)
-        robot.read_outputs()
-        start = time.perf_counter()
-        robot.do_step(k * step, step)
-        spent["robot"] += time.perf_counter() - start
         paper_values[:] = states[k]
-        paper.set_reals(paper_vrs, paper_values)
-        paper.read_outputs()
-        start = time.perf_counter()
-        paper.do_step(k * step, step)
-        spent["paper"] += time.perf_counter() - start
+        for name, fmu, vrs, values in (("robot", robot, robot_vrs, robot_values),
+                                       ("paper", paper, paper_vrs, paper_values)):
+            start = time.perf_counter()
+            fmu.set_reals(vrs, values)
+            fmu.read_outputs()
+            fmu.do_step(k * step, step)
+            spent[name] += time.perf_counter() - start
     robot.free()
     paper.free()
     n = len(refs)
@@ -430,10 +428,10 @@ def table(b):
              f"{'  t3nwr SampledStep.step called directly, same inputs':52s} "
              f"{b['controller']['direct_step_us']:9.1f} "
              f"{b['controller']['direct_step_us'] / floor_us:9.1f}",
-             f"{'  T3UnicycleController fmi2DoStep, robot on the circle':52s} "
+             f"{'  T3UnicycleController set, get, doStep (the circle)':52s} "
              f"{b['robot_controller']['robot_step_us']:9.1f} "
              f"{b['robot_controller']['robot_step_us'] / floor_us:9.1f}",
-             f"{'  T3Controller fmi2DoStep, timed in turns with it':52s} "
+             f"{'  T3Controller set, get, doStep, in turns with it':52s} "
              f"{b['robot_controller']['paper_step_us']:9.1f} "
              f"{b['robot_controller']['paper_step_us'] / floor_us:9.1f}",
              "",

@@ -2,6 +2,8 @@
 it writes, not how fast (timing targets are the benchmark's to report, not a test's to assert
 on a noisy machine); and the pieces that make its figures: medians, the table, the verdicts."""
 import json
+
+import pytest
 import math
 import subprocess
 import sys
@@ -33,7 +35,9 @@ def test_quick_bench_writes_every_figure(tmp_path):
     assert all(r["controller_step_us"] > 0 for r in b["sets"].values())
     assert len(b["steps"]["10000"]["rss_mib"]) >= 10
     assert b["controller"]["direct_step_us"] > 0 and b["floor"]["get_real_us"] > 0
-    for line in ("FMI call floor", "direct-call baseline", "targets"):
+    robot = b["robot_controller"]
+    assert robot["ratio"] == pytest.approx(robot["robot_step_us"] / robot["paper_step_us"])
+    for line in ("FMI call floor", "direct-call baseline", "targets", "T3UnicycleController"):
         assert line in r.stdout
 
 
