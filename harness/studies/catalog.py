@@ -66,8 +66,8 @@ def with_controller(system, model, dist=DIST):
     instance = controller_instance(system)
     robot = Path(system.fmus[instance]).stem in build_fmu.ROBOT_MODELS
     if model not in controllers(robot):
-        raise CosimError(f"--controller {model!r}: this system's controller can be swapped for "
-                         f"one of {', '.join(controllers(robot))}")
+        raise CosimError(f"--controller {model!r}: not one of {', '.join(controllers(robot))}"
+                         + (" (the robot's controllers)" if robot else ""))
     system.fmus[instance] = fmu_path(model, dist)
     return system
 

@@ -2,11 +2,11 @@
 it writes, not how fast (timing targets are the benchmark's to report, not a test's to assert
 on a noisy machine); and the pieces that make its figures: medians, the table, the verdicts."""
 import json
-
-import pytest
 import math
 import subprocess
 import sys
+
+import pytest
 
 from conftest import ROOT
 from harness.benchmark import measure

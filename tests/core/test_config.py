@@ -54,6 +54,18 @@ def test_a_system_file_gives_the_system(tmp_path):
                                Tracked("x2e", "plant.x2", "controller.x2d", None)]
 
 
+def test_the_robot_configs_say_their_experiment_and_robot_columns(tmp_path):
+    system = load_config(CONFIGS / "diffdrive_lane.toml", tmp_path)
+    assert system.experiment == (40.0, 0.01)
+    assert system.robot.pose == ("plant.x", "plant.y", "plant.theta")
+    assert system.robot.reference == ("trajectory.x_ref", "trajectory.y_ref",
+                                      "trajectory.theta_ref")
+    assert system.robot.command == ("controller.v", "controller.omega")
+    assert system.robot.wheel_limit == "plant.max_wheel_speed"
+    assert load_config(PAPER_CONFIG, tmp_path).robot is None
+    assert load_config(PAPER_CONFIG, tmp_path).experiment is None
+
+
 def test_without_order_connections_parameters_or_tracking(tmp_path):
     system = load_config(write(tmp_path, '[fmus]\nb = "B.fmu"\na = "A.fmu"\n'), tmp_path)
     assert system.order == ["b", "a"] and system.connections == []
@@ -115,6 +127,21 @@ BAD = {
         "tracked x1e: no FMU 'sensor' in 'sensor.e1'; the system has plant, controller"),
     "tracking an error twice": (replaced('error = "x2e"', 'error = "x1e"'),
                                 "tracked error 'x1e' is named twice"),
+    "experiment without step": (GOOD + "[experiment]\nstop = 40\n",
+                                "[experiment] needs exactly stop and step"),
+    "experiment step not positive": (GOOD + "[experiment]\nstop = 40\nstep = 0\n",
+                                     "experiment stop and step must be > 0"),
+    "robot without command": (GOOD + '[robot]\npose = ["plant.x1", "plant.x2", "plant.x3"]\n'
+                              'reference = ["controller.x1d", "controller.x2d", '
+                              '"controller.x3d"]\n', "[robot] needs pose, reference and command"),
+    "robot pose of two": (GOOD + '[robot]\npose = ["plant.x1", "plant.x2"]\n'
+                          'reference = ["plant.x1", "plant.x2", "plant.x3"]\n'
+                          'command = ["controller.u1", "controller.u2"]\n',
+                          "robot pose needs 3 fmu.variable names, not 2"),
+    "robot naming another FMU": (GOOD + '[robot]\npose = ["plant.x1", "plant.x2", "plant.x3"]\n'
+                                 'reference = ["plant.x1", "plant.x2", "plant.x3"]\n'
+                                 'command = ["robot.v", "controller.u2"]\n',
+                                 "robot column 'robot.v' names no FMU of the system"),
 }
 
 

@@ -16,7 +16,7 @@ from conftest import (ROOT, SSP_SETTINGS, fake_fmu, read_metrics, read_results, 
                       run_cosim)
 from harness.core import ssp
 from harness.core.errors import CosimError
-from harness.core.system import System
+from harness.core.system import RobotView, System
 from harness.core.tracking import Tracked
 
 H = 1e-3
@@ -173,6 +173,19 @@ def test_round_trip_keeps_the_system_and_its_tracked_variables(small, tmp_path):
         assert loaded.fmus[name].read_bytes() == small.fmus[name].read_bytes()
     assert ssp.default_experiment(path) == (2.0, 0.5)
     assert not (tmp_path / "small.ssp.tmp").exists()
+
+
+def test_round_trip_keeps_a_robot_s_columns(small, tmp_path):
+    small.robot = RobotView(("a.y", "b.w", "a.y"), ("b.w", "a.y", "b.w"), ("a.y", "b.w"),
+                            ("b.w", "a.y"), "a.k")
+    loaded = ssp.load_ssp(ssp.export_ssp(small, {}, tmp_path / "robot.ssp"),
+                          cache=tmp_path / "cache")
+    assert loaded.robot == small.robot
+    assert loaded.tracking == small.tracking        # beside the tracking annotation
+    small.robot = RobotView(("a.y", "b.w", "a.y"), ("b.w", "a.y", "b.w"), ("a.y", "b.w"))
+    plain = ssp.load_ssp(ssp.export_ssp(small, {}, tmp_path / "plain_robot.ssp"),
+                         cache=tmp_path / "cache")
+    assert plain.robot == small.robot and plain.robot.wheel_speeds is None
 
 
 def test_a_package_without_tracking_loads_with_none(small, tmp_path):

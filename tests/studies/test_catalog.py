@@ -16,6 +16,16 @@ def test_controllers_are_the_models_named_controller():
     assert catalog.controllers() == ["T3Controller", "SMCController", "MPCController",
                                      "T3FLCController"]
     assert set(catalog.controllers()) < set(build_fmu.FMUS.values())
+    assert catalog.controllers(robot=True) == ["T3UnicycleController", "KanayamaController"]
+
+
+def test_a_robot_system_swaps_only_for_a_robot_controller(tmp_path):
+    system = load_config(catalog.CONFIGS / "diffdrive_circle.toml", tmp_path)
+    assert catalog.controller_instance(system) == "controller"
+    catalog.with_controller(system, "KanayamaController", tmp_path)
+    assert system.fmus["controller"] == tmp_path / "KanayamaController.fmu"
+    with pytest.raises(CosimError, match="not one of T3UnicycleController, KanayamaController"):
+        catalog.with_controller(system, "SMCController", tmp_path)
 
 
 def test_fmu_path_is_in_dist(tmp_path):
