@@ -12,9 +12,14 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 from conftest import run_child
 from t3nwr.baselines import SMCParams, T3FLCParams
+from t3nwr.kanayama import KanayamaParams
 from t3nwr.mpc import MPCParams
 
 NAN, INF = math.nan, math.inf
+# a robot controller's inputs: a pose near the circle's reference, and the reference
+ROBOT_INPUTS = {"x": 2.3, "y": 0.2, "theta": 1.77, "x_ref": 2.0, "y_ref": 0.0,
+                "theta_ref": math.pi / 2, "v_ref": 0.5, "omega_ref": 0.25, "dv_ref": 0.0,
+                "domega_ref": 0.0, "ddomega_ref": 0.0}
 
 
 @dataclass
@@ -58,6 +63,23 @@ SPECS = {
     "Actuator": Spec({"u1_command": 3.0, "u2_command": -2.0},
                      [("u1_limit", 2.0), ("u2_time_constant", 0.01)],
                      [("u1_time_constant", -1.0), ("u2_limit", NAN)], ["u1", "u2"]),
+    "T3UnicycleController": Spec(
+        ROBOT_INPUTS, [("k", 12.0), ("max_speed", 1.0)],
+        [("turn_in_place_until", 2.0), ("max_turn_rate", -1.0), ("rho1", NAN)],
+        ["v", "omega", "e_along", "e_theta"],
+        {"k": 10.0, "max_speed": 2.0, "turn_in_place_until": 0.6, "max_turn_rate": 40 / 3,
+         "rho1": 3.0}),
+    "KanayamaController": Spec(
+        ROBOT_INPUTS, [("x_gain", 5.0)], [("y_gain", 0.0), ("theta_gain", -1.0)],
+        ["v", "omega", "e_cross"], {f.name: f.default for f in fields(KanayamaParams)}),
+    "DiffDrivePlant": Spec(
+        {"v": 0.5, "omega": 0.25}, [("slip", 0.05), ("x_start", 1.0)],
+        [("slip", 1.5), ("wheel_radius", 0.0), ("max_internal_step", 0.0)],
+        ["x", "y", "theta", "v_actual"],
+        {"slip": 0.0, "x_start": 0.0, "wheel_radius": 0.05, "max_internal_step": 1e-3}),
+    "Trajectory": Spec({}, [("period", 20.0), ("stop_time", 5.0)],
+                       [("shape", 3), ("speed", -1.0)], ["x_ref", "omega_ref", "ddomega_ref"],
+                       {"period": 0.0, "stop_time": 1e12, "shape": 0, "speed": 0.0}),
 }
 
 
@@ -125,8 +147,10 @@ def default_of(spec, name):
 
 def op_strategy(spec):
     value = st.one_of(st.floats(-0.5, 0.5), st.sampled_from([NAN, INF, -INF, 1e300]))
+    sets = [st.tuples(st.just("set"), st.sampled_from(sorted(spec.inputs)), value)] \
+        if spec.inputs else []     # Trajectory has no inputs
     return st.one_of(
-        st.tuples(st.just("set"), st.sampled_from(sorted(spec.inputs)), value),
+        *sets,
         st.sampled_from(spec.good + spec.bad).map(lambda p: ("set", *p)),
         st.tuples(st.just("step"), st.sampled_from(["ok", "ok", "ok", "zero", "negative",
                                                     "nan", "back", "skip"])),
