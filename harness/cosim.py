@@ -235,7 +235,8 @@ def main(argv=None):
     if not args.no_plots and writer.rows > 1:
         write_figures(writer, robot, args.out)
     if args.animate and robot is not None and writer.rows > 1:
-        print(f"wrote {animate_robot(writer.dir / 'results.csv', Path(args.out) / 'robot.gif', robot)}")
+        gif = animate_robot(writer.dir / "results.csv", Path(args.out) / "robot.gif", robot)
+        print(f"wrote {gif}")
     print(f"wrote {Path(args.out) / 'results.csv'} and {Path(args.out) / 'metrics.json'}")
     return 0 if ended == "completed" else 1
 

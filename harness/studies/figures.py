@@ -21,12 +21,22 @@ def read_results(path):
     return {name: body[:, i] for i, name in enumerate(header)}
 
 
-def _panels(t, series, ylabels, title, path):
-    fig, axes = plt.subplots(len(series), 1, figsize=(8, 2.4 * len(series)), sharex=True)
+def stacked_panels(t, panels, title, path):
+    """Panels of lines against time, one above the other, saved to path.
+
+    Each panel is (lines, ylabel, log, hlines): lines as (label, y, style), log whether its
+    y axis is logarithmic, hlines as (y, style, label or None), horizontal lines such as
+    limits.
+    """
+    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.4 * len(panels)), sharex=True)
     axes = np.atleast_1d(axes)
-    for ax, lines, ylabel in zip(axes, series, ylabels):
+    for ax, (lines, ylabel, log, hlines) in zip(axes, panels, strict=True):
         for label, y, style in lines:
             ax.plot(t, y, style, label=label, linewidth=1.2)
+        for y, style, label in hlines:
+            ax.axhline(y, linestyle=style, color="0.4", linewidth=1.0, label=label)
+        if log:
+            ax.set_yscale("log")
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
@@ -56,7 +66,8 @@ def plot_all(results_csv, out_dir, tracking):
 
     def save(name, series, ylabels, title):
         path = out / name
-        _panels(t, series, ylabels, title, path)
+        stacked_panels(t, [(lines, ylabel, False, ()) for lines, ylabel in
+                           zip(series, ylabels, strict=True)], title, path)
         written.append(path)
 
     if not tracking:

@@ -19,7 +19,7 @@ from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.patches import Polygon
 from PIL import Image
 
-from .figures import read_results
+from .figures import read_results, stacked_panels
 
 # no screen: pyplot resolves its backend at the first figure, so choosing it here, after the
 # imports, holds
@@ -208,31 +208,6 @@ def _extent(*xs):
     return (xs_all.min(), xs_all.max()), (ys_all.min(), ys_all.max()), span
 
 
-def _stacked(t, panels, title, path):
-    """Panels of lines against time, one above the other; saved to path.
-
-    Each panel is (lines, ylabel, log, hlines): lines as (label, y, style), hlines as
-    (y, style, label-or-None).
-    """
-    fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.4 * len(panels)), sharex=True)
-    axes = np.atleast_1d(axes)
-    for ax, (lines, ylabel, log, hlines) in zip(axes, panels, strict=True):
-        for label, y, style in lines:
-            ax.plot(t, y, style, label=label, linewidth=1.2)
-        for y, style, label in hlines:
-            ax.axhline(y, linestyle=style, color="0.4", linewidth=1.0, label=label)
-        if log:
-            ax.set_yscale("log")
-        ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
-    axes[-1].set_xlabel("time [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
 def plot_robot(results_csv, out_dir, robot, every=5.0):
     """Write path.png, robot_errors.png and commands.png of a robot's run; returns the paths.
 
@@ -291,7 +266,7 @@ def plot_robot(results_csv, out_dir, robot, every=5.0):
     # robot_errors.png
     err = robot_errors(d, robot)
     path = out / "robot_errors.png"
-    _stacked(t, [
+    stacked_panels(t, [
         ([("e_along", err["e_along"], "-"), ("e_cross", err["e_cross"], "-")],
          "position error [m]", False, []),
         ([("e_theta", err["e_theta"], "-")], "e_theta [rad]", False, []),
@@ -311,7 +286,7 @@ def plot_robot(results_csv, out_dir, robot, every=5.0):
         panels.append(([(n, _column(d, n), "-") for n in robot.wheel_speeds],
                        "wheel speed [rad/s]", False, hlines))
     path = out / "commands.png"
-    _stacked(t, panels, "Commands" + (" and wheel speeds" if robot.wheel_speeds else ""), path)
+    stacked_panels(t, panels, "Commands" + (" and wheel speeds" if robot.wheel_speeds else ""), path)
     written.append(path)
     return written
 

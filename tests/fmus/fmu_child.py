@@ -636,11 +636,14 @@ def case_bad_resources(dist, model):
     return out
 
 
-CASES = {"beside_stock": case_beside_stock, "sensor_actuator": case_sensor_actuator, "instances": case_instances, "sequences": case_sequences, "rollback": case_rollback, "reset": case_reset, "two_instances": case_two_instances,
+CASES = {"beside_stock": case_beside_stock, "sensor_actuator": case_sensor_actuator,
+         "instances": case_instances, "sequences": case_sequences, "rollback": case_rollback,
+         "reset": case_reset, "two_instances": case_two_instances,
          "bad_inputs": case_bad_inputs, "initial_outputs": case_initial_outputs,
          "loop": case_loop, "robot_loop": case_robot_loop,
-         "robot_rollback": case_robot_rollback, "libcosim_ssp": case_libcosim_ssp, "values": case_values,
-         "python_calls": case_python_calls, "bad_resources": case_bad_resources}
+         "robot_rollback": case_robot_rollback, "libcosim_ssp": case_libcosim_ssp,
+         "values": case_values, "python_calls": case_python_calls,
+         "bad_resources": case_bad_resources}
 
 if __name__ == "__main__":
     case, dist, *rest = sys.argv[1:]

@@ -232,15 +232,17 @@ TRANSFORMS = [(2.0, (50.0, -30.0), 3, -2), (-0.7, (-1e3, 1e3), -5, 4)]
                          ids=["circle-law", "eight-law-and-turn"])
 def test_the_commands_are_the_same_in_a_moved_world(curve, offset, twist, turns_in_place):
     """Robot poses and reference states rotated, shifted and their headings turned by whole
-    turns give the same commands at each of 200 steps (to rounding, 1e-9).  The second path
-    runs into a heading error above `above` (turn in place)."""
+    turns give the same commands at each of 200 steps, to rounding: a shift of 1e3 m leaves
+    the pose relative to the reference exact to about 1e-13 m, which the terminal laws'
+    fractional powers amplify to a few 1e-10 of the command.  The second path runs into a
+    heading error above `above` (turn in place)."""
     pose = robot_path(start_pose(curve, *offset), *twist)
     base, turning = commands_along(curve, pose)
     for angle, shift, turns, robot_turns in TRANSFORMS:
         world = Moved(curve, angle, shift, turns)
         seen, seen_turning = commands_along(
             world, lambda t, a=angle, s=shift, n=robot_turns: moved(pose(t), a, s, n))
-        np.testing.assert_allclose(seen, base, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(seen, base, rtol=1e-8, atol=1e-9)
         assert seen_turning == turning
     assert np.ptp(base[:, 0]) > 0.1 and np.ptp(base[:, 1]) > 0.1      # the commands move
     assert any(turning) is turns_in_place and not all(turning)
