@@ -48,18 +48,21 @@ def test_medians_are_per_key_over_runs():
     assert measure.median_of(3, lambda: next(calls)) == {"wall_s": 2.0, "us": 20.0}
 
 
-def figures(gs=1.0, direct=0.9, libcosim=2.0, overhead=0.05, step_us=40.0, rss=(50.0, 51.0)):
+def figures(gs=1.0, direct=0.9, libcosim=2.0, overhead=0.05, step_us=40.0, rss=(50.0, 51.0),
+            robot_ratio=1.05):
     """A bench.json of the full benchmark, with the figures the verdicts look at."""
     steps = {str(n): {"wall_s": n * 1e-5, "rss_mib": list(rss)} for n in (1000, 10000, 100000,
                                                                          1000000)}
     return {"stop": 20.0, "cosim_wall_s": gs, "master_overhead_fraction": overhead,
             "controller_step_us": step_us, "steps": steps,
-            "engines_wall_s": {"gauss-seidel": gs, "direct": direct, "libcosim": libcosim}}
+            "engines_wall_s": {"gauss-seidel": gs, "direct": direct, "libcosim": libcosim},
+            "robot_controller": {"ratio": robot_ratio}}
 
 
 def test_verdicts_meet_and_miss_each_target():
     assert all(line.startswith("met   ") for line in measure.verdicts(figures()))
     missed = measure.verdicts(figures(gs=3.0, direct=1.0, libcosim=2.0, overhead=0.2,
-                                      step_us=80.0, rss=(50.0, 60.0)))
-    assert [line.split()[0] for line in missed] == ["MISSED"] * 5 + ["met", "MISSED"]
+                                      step_us=80.0, rss=(50.0, 60.0), robot_ratio=1.5))
+    assert [line.split()[0] for line in missed] == ["MISSED"] * 6 + ["met", "MISSED"]
+    assert "T3UnicycleController step <= 1.2 x T3Controller's" in missed[5]
     assert "co-simulation <= 1.25 x direct-call baseline: 3" in missed[0]
