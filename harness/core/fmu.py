@@ -102,7 +102,9 @@ class FmuInstance:
         self._do_step, self._get, self._set = dll.fmi2DoStep, dll.fmi2GetReal, dll.fmi2SetReal
         self._component, self._true = c_void_p(self.slave.component), c_int(1)
         self._outputs_refs = value_refs(self.output_vrs)
-        self.recorded = None        # its outputs in the master's row, as ctypes doubles
+        # its outputs in the master's row, as ctypes doubles (record_into); until a row is
+        # given, into an array of its own, so that a read never writes through NULL
+        self.recorded = (c_double * len(self.outputs))()
 
     # --- the stepping loop's calls: prepared arrays, status checked here -----------------
     def record_into(self, row, offset):

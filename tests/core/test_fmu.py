@@ -100,3 +100,14 @@ def test_a_failed_step_names_the_fmu_the_call_the_time_and_the_reason(instances)
         plant.do_step(1e-3, float("nan"))
     said = [r for r in log if r.instance == "plant" and r.status == "error"]
     assert said and str(exc.value).endswith(said[-1].message)
+
+
+def test_outputs_read_before_a_row_is_given_land_in_the_instance_s_own(dist):
+    """read_outputs() without record_into() reads into the instance's own array (it wrote
+    through a NULL pointer once: a segfault of the host)."""
+    fmu = FmuInstance("plant", dist / "NWRPlant.fmu", [], echo=None)
+    for call in ("setupExperiment", "enterInitializationMode", "exitInitializationMode"):
+        fmu.call(f"fmi2{call[0].upper()}{call[1:]}", getattr(fmu.slave, call))
+    fmu.read_outputs()
+    assert list(fmu.recorded) == [2.5, 0.5, 0.5]        # the plant's start state
+    fmu.free()
