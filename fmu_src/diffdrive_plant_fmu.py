@@ -61,11 +61,12 @@ class DiffDrivePlant(NWRSlave):
             params = self.params()
         except ValueError as exc:
             return f"bad parameter: {exc}"
-        for name in (*START, "max_internal_step"):
+        for name in START:
             if not math.isfinite(getattr(self, name)):
                 return f"bad parameter: {name} = {getattr(self, name)!r} is not finite"
-        if self.max_internal_step <= 0:
-            return f"bad parameter: max_internal_step = {self.max_internal_step} must be > 0"
+        problem = self.step_size_problem()
+        if problem:
+            return problem
         self.robot = DiffDrive(params, (self.x_start, self.y_start, self.theta_start))
         self.state = self.robot.state
         return ""

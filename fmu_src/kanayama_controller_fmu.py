@@ -4,8 +4,9 @@ robot baseline, as an FMI 2.0 co-simulation slave with T3UnicycleController's va
 The law has no state: its command is the law at the inputs set now (pose and reference at
 the communication point t), held by the robot over the step.  It uses the reference's twist,
 not its derivatives.  While an input it uses is not finite, the command is the last one of
-finite inputs (doStep names the input and returns discard), so that the robot is never sent
-NaN.
+finite inputs (doStep names the input and returns discard), so that with valid parameters
+the robot is never sent NaN (with a bad parameter the outputs are NaN and every doStep is
+discarded, naming it).
 """
 from dataclasses import fields
 import math
@@ -34,21 +35,21 @@ class KanayamaController(RobotController):
             setattr(self, f.name, f.default)
             self.add_real(f.name, P, f.metadata["unit"], f.metadata["doc"])
         self.add_robot_variables()
-        self.params = None
 
     def configure(self):
         try:
-            self.params = KanayamaParams(**{f.name: getattr(self, f.name)
-                                            for f in fields(KanayamaParams)})
+            self.model = KanayamaParams(**{f.name: getattr(self, f.name)
+                                           for f in fields(KanayamaParams)})
         except ValueError as exc:
+            self.model = None
             return f"bad parameter: {exc}"
         return ""
 
     def command(self):
-        if self.params is None and (self.initialised or self.configure()):
+        if not self.ready():
             return (math.nan, math.nan)
         r = self.reference_state()
-        twist = kanayama_twist(self.pose(), (r.x, r.y, r.theta), r.v, r.omega, self.params)
+        twist = kanayama_twist(self.pose(), (r.x, r.y, r.theta), r.v, r.omega, self.model)
         if math.isfinite(twist[0] + twist[1]):
             self.held = twist
         return self.held
@@ -57,6 +58,6 @@ class KanayamaController(RobotController):
         return ""
 
     def state_restored(self):
-        self.params = None if self.fault or not self.initialised else self.params
+        self.model, self._built_for = None, None
         if self.initialised and not self.fault:
             self.configure()

@@ -147,6 +147,19 @@ class NWRSlave(Fmi2Slave):
                                "instance to change it)")
         return setter
 
+    def settings(self):
+        """The values of every parameter and input now: what a model built before
+        initialisation is built from (outputs asked then follow them)."""
+        return tuple(getattr(self, v.name) for v in self.vars.values()
+                     if v.causality != Fmi2Causality.output)
+
+    def step_size_problem(self):
+        """'' or what is wrong with max_internal_step (every FMU that has one)."""
+        value = self.max_internal_step
+        if not (math.isfinite(value) and value > 0):
+            return f"bad parameter: max_internal_step = {value!r} must be finite and > 0"
+        return ""
+
     # --- FMI calls -------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         if self.initialised:

@@ -25,12 +25,38 @@ REFERENCE = {
     "domega_ref": ("rad/s2", "reference turn rate's rate omega_ref' (0: not known)"),
     "ddomega_ref": ("rad/s3", "omega_ref'' (0: not known)"),
 }
+# Trajectory.fmu's outputs: the controllers' reference inputs, by the same names
+TRAJECTORY_OUTPUTS = {
+    "x_ref": ("m", "reference position x"), "y_ref": ("m", "reference position y"),
+    "theta_ref": ("rad", "reference heading, wrapped to (-pi, pi]"),
+    "v_ref": ("m/s", "reference speed"), "omega_ref": ("rad/s", "reference turn rate"),
+    "dv_ref": ("m/s2", "v_ref', exact"), "domega_ref": ("rad/s2", "omega_ref', exact"),
+    "ddomega_ref": ("rad/s3", "omega_ref'', exact"),
+}
 ERRORS = {"e_along": ("m", "position error along the reference's heading"),
           "e_cross": ("m", "position error to the left of the reference's heading"),
           "e_theta": ("rad", "heading error theta - theta_ref, wrapped to (-pi, pi]")}
 
 
-class RobotController(NWRSlave):
+class BuiltBeforeInit(NWRSlave):
+    """An FMU whose outputs need a model built from its parameters (`configure` sets
+    `model`): before initialisation the model is built again whenever a parameter or input
+    changed since it was built, so that the outputs follow the start values; from
+    exitInitializationMode on it is the one built there."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.model, self._built_for = None, None
+
+    def ready(self):
+        """Whether the model exists (built now if initialisation has not ended)."""
+        if not self.initialised and self._built_for != self.settings():
+            self._built_for = self.settings()
+            self.configure()
+        return self.model is not None
+
+
+class RobotController(BuiltBeforeInit):
     """Base of the robot controller FMUs: pose and reference inputs, the command outputs
     v, omega (from `command()`, held over a step) and the error outputs."""
 

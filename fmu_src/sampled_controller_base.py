@@ -89,10 +89,6 @@ class SampledController(NWRSlave):
         self.law, self.z, self.held, self.sample = law, z, held, sample
         return ""
 
-    def settings(self):
-        return tuple(getattr(self, v.name) for v in self.vars.values()
-                     if v.causality != Fmi2Causality.output)
-
     # --- outputs ---------------------------------------------------------------------------
     def measured(self):
         return np.array([self.x1, self.x2, self.x3])

@@ -19,7 +19,7 @@ import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Integer
 
 from nwr_fmu_base import NWRSlave
-from t3_parameters import PARAMETERS, SWITCHES
+from t3_parameters import MAX_SETS, MIN_SETS, PARAMETERS, SWITCHES
 from t3nwr.control import ControllerParams
 from t3nwr.controller import InitialState, SampledStep, T3Controller as ControlLaw
 from t3nwr.fuzzy import T3FLS, T3FLSConfig
@@ -27,7 +27,6 @@ from t3nwr.paper import ETA_START, PLANT_X0, U1_START, U2_START
 
 P, OUT = Fmi2Causality.parameter, Fmi2Causality.output
 NO_CONTEXT = nullcontext()
-MIN_SETS, MAX_SETS = 2, 9          # 8 to 729 rules: beyond, a step costs milliseconds
 
 INITIAL = {   # name: (InitialState field or xd index, unit, description)
     "u1_start": ("u1", "1/s", f"u1(0) (section 5: {U1_START:g})"),
@@ -148,11 +147,6 @@ class T3Controller(NWRSlave):
             if not math.isfinite(value):
                 raise ValueError(f"parameter {name} = {value!r} is not a finite number")
         return InitialState(u1=values[0], u2=values[1], eta=values[2], xd=tuple(values[3:]))
-
-    def settings(self):
-        """The parameter and input values the law and its initial state are built from."""
-        return tuple(getattr(self, v.name) for v in self.vars.values()
-                     if v.causality != Fmi2Causality.output)
 
     # --- outputs ---------------------------------------------------------------------------
     def measured(self):

@@ -2,6 +2,7 @@
 T3UnicycleController): name -> (unit, description), the defaults being ControllerParams'.
 T3UnicycleController gives min_channel_gain the unit of its channel gain, m/s."""
 
+MIN_SETS, MAX_SETS = 2, 9      # fuzzy sets per input: 8 to 729 rules (beyond, milliseconds)
 PARAMETERS = {   # name: (unit, description); defaults are ControllerParams'
     "k": ("1", "observer gain k (eqs. 33-35, Table 1)"),
     "mu": ("1/s", "observer switching gain mu (eq. 34, Table 1)"),

@@ -13,18 +13,21 @@ import math
 from pythonfmu import Boolean, Fmi2Causality, Integer
 
 from robot_fmu_base import RobotController
-from t3_parameters import PARAMETERS, SWITCHES
+from t3_parameters import MAX_SETS, MIN_SETS, PARAMETERS, SWITCHES
 from t3nwr.control import ControllerParams
 from t3nwr.unicycle import TurnInPlace, TwistLimits, UnicycleT3, robot_fuzzy, robot_params
 
 P = Fmi2Causality.parameter
-MIN_SETS, MAX_SETS = 2, 9
-ROBOT_UNITS = {"min_channel_gain": "m/s"}       # the chained form's channel gain is v_r
+# In the robot's chained form z1, z3 and the observer's s are in metres and x3' in m/s: the
+# channel gain is the speed, k multiplies s in eta' (1/s), mu and the T3-FLS's weights (f_hat)
+# are rates of x3.  The gains of the fractional powers have no SI unit (as in T3Controller).
+ROBOT_UNITS = {"min_channel_gain": "m/s", "k": "1/s", "mu": "m/s",
+               "fuzzy_parameter_bound": "m/s"}
 TURN_NAMES = {"above": "turn_in_place_above", "until": "turn_in_place_until",
               "gain": "turn_in_place_gain"}
-# the T3Controller parameters that do not apply: its chained form has no measurement filter
-# worth having here (f = 0) and no observer start value of its own
-LEFT_OUT = {"measurement_filter_rate"}
+# T3Controller's parameters that do not apply here: the measurement filter (f = 0: no model
+# gradient amplifies noise) and the observer's start switch (it starts at the measurement)
+LEFT_OUT = {"measurement_filter_rate", "observer_starts_at_measurement"}
 
 
 class T3UnicycleController(RobotController):
@@ -43,8 +46,8 @@ class T3UnicycleController(RobotController):
             setattr(self, name, float(getattr(defaults, name)))
             self.add_real(name, P, ROBOT_UNITS.get(name, unit), doc)
         for name, doc in SWITCHES.items():
-            if name == "observer_starts_at_measurement":
-                continue        # the law always starts at the measurement here
+            if name in LEFT_OUT:
+                continue
             setattr(self, name, bool(getattr(defaults, name)))
             self.add_parameter(name, Boolean, doc)
         for dataclass, names in ((TwistLimits, None), (TurnInPlace, TURN_NAMES)):
@@ -59,7 +62,6 @@ class T3UnicycleController(RobotController):
         self.max_internal_step = 1e-3
         self.add_real("max_internal_step", P, "s", "largest RK4 substep inside a doStep")
         self.add_robot_variables()
-        self.tracker = None
 
     def build_tracker(self):
         """The controller of the parameters; raises ValueError naming a bad one."""
@@ -67,9 +69,6 @@ class T3UnicycleController(RobotController):
         if not MIN_SETS <= n <= MAX_SETS:
             raise ValueError(f"parameter fuzzy_sets_per_input = {n} must be in "
                              f"{MIN_SETS}..{MAX_SETS}")
-        if not (math.isfinite(self.max_internal_step) and self.max_internal_step > 0):
-            raise ValueError(f"parameter max_internal_step = {self.max_internal_step!r} "
-                             "must be finite and > 0")
         values = {f.name: getattr(self, f.name) for f in fields(ControllerParams)
                   if hasattr(self, f.name)}
         params = replace(robot_params(), **values)
@@ -78,34 +77,31 @@ class T3UnicycleController(RobotController):
         return UnicycleT3(params, robot_fuzzy(n), limits, turn)
 
     def configure(self):
+        problem = self.step_size_problem()
         try:
-            self.tracker = self.build_tracker()
+            self.model = None if problem else self.build_tracker()
         except ValueError as exc:
-            self.tracker = None
-            return f"bad parameter: {exc}"
-        return ""
+            self.model, problem = None, f"bad parameter: {exc}"
+        return problem
 
     def command(self):
-        if self.tracker is None:
-            if self.initialised or self.configure():
-                return (math.nan, math.nan)
-        return self.tracker.command
+        return self.model.command if self.ready() else (math.nan, math.nan)
 
     def advance(self, t, h):
-        command = self.tracker.step(t, h, self.pose(), self.reference_state(),
-                                    self.max_internal_step)
+        command = self.model.step(t, h, self.pose(), self.reference_state(),
+                                  self.max_internal_step)
         return "" if command is not None else "the controller state became non-finite"
 
     # --- FMU state: the controller's own, apart from its buffers ---------------------------
     def _get_fmu_state(self):
         state = super()._get_fmu_state()
-        state["tracker"] = None if self.tracker is None else self.tracker.snapshot()
+        state["tracker"] = None if self.model is None else self.model.snapshot()
         return state
 
     def _set_fmu_state(self, state):
         state = dict(state)
         snapshot = state.pop("tracker", None)
         super()._set_fmu_state(state)
-        self.tracker = None
+        self.model, self._built_for = None, None
         if snapshot is not None and not self.configure():
-            self.tracker.restore(snapshot)
+            self.model.restore(snapshot)

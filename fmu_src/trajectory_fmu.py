@@ -6,15 +6,14 @@ import math
 
 from pythonfmu import Fmi2Causality, Integer
 
-from nwr_fmu_base import NWRSlave
-from robot_fmu_base import REFERENCE, ROBOT_EXPERIMENT
+from robot_fmu_base import ROBOT_EXPERIMENT, TRAJECTORY_OUTPUTS, BuiltBeforeInit
 from t3nwr.trajectory import Stopping, curve
 
 P, OUT = Fmi2Causality.parameter, Fmi2Causality.output
 NEVER = 1e12        # stop_time's default: the reference never stops
 
 
-class Trajectory(NWRSlave):
+class Trajectory(BuiltBeforeInit):
     """Reference trajectories: a circle, a figure-eight, a lane."""
 
     description = ("Reference trajectory of a wheeled robot (circle, figure-eight, lane): "
@@ -36,10 +35,9 @@ class Trajectory(NWRSlave):
         self.stop_time = NEVER
         self.add_real("stop_time", P, "s", "the time from which the reference stands still "
                       "(default 1e12 s: never)")
-        for name, (unit, doc) in REFERENCE.items():
+        for name, (unit, doc) in TRAJECTORY_OUTPUTS.items():
             self.add_real(name, OUT, unit, doc, getter=lambda name=name: self.output(name))
-        self.trajectory = None
-        self._at = (None, None)
+        self._at = (None, None)         # (time, the reference then): asked once per name
 
     def build(self):
         """The trajectory of the parameters; raises ValueError naming a bad one."""
@@ -49,23 +47,24 @@ class Trajectory(NWRSlave):
         return Stopping(curve(self.shape, *given), self.stop_time)
 
     def configure(self):
+        self._at = (None, None)
         try:
-            self.trajectory = self.build()
+            self.model = self.build()
         except ValueError as exc:
-            self.trajectory = None
+            self.model = None
             return f"bad parameter: {exc}"
         return ""
 
     def output(self, name):
-        if self.trajectory is None and (self.initialised or self.configure()):
+        if not self.ready():
             return math.nan
         if self._at[0] != self.time:
-            self._at = (self.time, self.trajectory.state(self.time))
+            self._at = (self.time, self.model.state(self.time))
         return getattr(self._at[1], name.removesuffix("_ref"))
 
     def advance(self, t, h):
         return ""
 
     def state_restored(self):
-        self._at = (None, None)
-        self.trajectory = self.build() if self.initialised and not self.fault else None
+        self._at, self._built_for = (None, None), None
+        self.model = self.build() if self.initialised and not self.fault else None

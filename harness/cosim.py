@@ -32,7 +32,7 @@ from harness.engines import ENGINES, FMU_ENGINES, make_engine
 from harness.studies.catalog import controllers, prepared
 from harness.studies.figures import plot_all, read_results
 from harness.studies.robot_figures import animate_robot, late_robot_metrics, plot_robot, \
-    robot_columns
+    wheel_limit
 
 DEFAULT_STOP, DEFAULT_STEP = 20.0, 1e-3
 
@@ -215,7 +215,7 @@ def main(argv=None):
         system, writer, ended, figures = run(args, settings, info)
     except CosimError as exc:
         raise SystemExit(f"error: {exc}") from None
-    robot = robot_columns(system, settings) if system.robot else None
+    robot = system.robot
     if robot is not None:
         writer.flush()
         columns = read_results(writer.dir / "results.csv")
@@ -233,7 +233,8 @@ def main(argv=None):
                 else f"rows up to t = {writer.last_time:.6g} s")
         print(f"run ended early: {ended}; results kept: {kept}", file=sys.stderr)
     if not args.no_plots and writer.rows > 1:
-        write_figures(writer, robot, args.out)
+        write_figures(writer, robot, args.out,
+                      wheel_limit(system, settings) if robot is not None else None)
     if args.animate and robot is not None and writer.rows > 1:
         gif = animate_robot(writer.dir / "results.csv", Path(args.out) / "robot.gif", robot)
         print(f"wrote {gif}")
@@ -254,10 +255,11 @@ def robot_table(figures):
             "rad/s")
 
 
-def write_figures(writer, robot, out):
+def write_figures(writer, robot, out, max_wheel_speed=None):
     """The PNG figures: a robot's (path, errors, commands), else the tracked pairs'."""
     if robot is not None:
-        paths = plot_robot(writer.dir / "results.csv", out, robot)
+        paths = plot_robot(writer.dir / "results.csv", out, robot,
+                           max_wheel_speed=max_wheel_speed)
     else:
         paths = plot_all(writer.dir / "results.csv", out, writer.tracking.tracking)
     for path in paths:

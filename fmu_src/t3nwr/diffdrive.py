@@ -62,6 +62,13 @@ class DiffDriveParams:
         if self.slip >= 1:
             raise ValueError(f"parameter slip = {self.slip!r} must be in [0, 1)")
 
+    def twist_limits(self):
+        """(the largest speed at omega = 0 [m/s], the largest turn rate at v = 0 [rad/s])
+        the wheels realise, before slip: r w_max and 2 r w_max / b.  Every twist within
+        |v| / the first + |omega| / the second <= 1 is realised."""
+        rim = self.wheel_radius * self.max_wheel_speed
+        return rim, 2.0 * rim / self.track_width
+
 
 class DiffDrive:
     """The robot's state and its step under a held twist command.

@@ -20,6 +20,8 @@ be held off.)
 """
 import math
 
+import numpy as np
+
 
 def wrap(angle):
     """An angle wrapped to (-pi, pi] [rad]."""
@@ -44,6 +46,30 @@ def reference_frame_error(pose, reference):
     dx, dy = pose[0] - reference[0], pose[1] - reference[1]
     c, s = math.cos(reference[2]), math.sin(reference[2])
     return c * dx + s * dy, -s * dx + c * dy, wrap(pose[2] - reference[2])
+
+
+def wrap_angles(angles):
+    """`wrap`, elementwise over an array [rad] (-pi itself maps to +pi)."""
+    r = np.remainder(np.asarray(angles, float), 2.0 * math.pi)    # in [0, 2 pi]
+    return np.where(r > math.pi, r - 2.0 * math.pi, r)            # exact there (Sterbenz)
+
+
+def reference_frame_errors(pose, reference):
+    """`reference_frame_error` elementwise: poses and references as three arrays each.
+
+    Parameters
+    ----------
+    pose, reference : tuple of numpy.ndarray
+        (x, y, theta) of the robot and of the reference at each row [m, m, rad].
+
+    Returns
+    -------
+    e_along, e_cross, e_theta : numpy.ndarray
+    """
+    dx = np.asarray(pose[0], float) - reference[0]
+    dy = np.asarray(pose[1], float) - reference[1]
+    c, s = np.cos(reference[2]), np.sin(reference[2])
+    return c * dx + s * dy, -s * dx + c * dy, wrap_angles(np.asarray(pose[2]) - reference[2])
 
 
 def chained_coordinates(pose, frame):

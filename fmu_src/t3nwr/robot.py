@@ -2,10 +2,12 @@
 
 At each t_k = k h the controller samples the robot's pose and the reference, the command it
 gives is held over [t_k, t_k + h] (zero-order hold), and the robot (t3nwr.diffdrive) is
-integrated over the step by RK4.  The proposed controller's command from t_k on is the one
-its step to t_k computed (its outputs are states, as in `T3Controller`); Kanayama's law gives
-its command from the pose at t_k.  The same loop as the harness's masters run with the FMUs
-(controller first, Gauss-Seidel), for the tests and the studies.
+integrated over the step by RK4: the loop that our Gauss-Seidel master runs with the FMUs,
+controller first (harness/configs/diffdrive_*.toml), for the tests and the studies.  The
+proposed controller's command over [t_k, t_k + h] is the one its step from t_k computes (its
+outputs are states, as in `T3Controller`, read by the master after the controller's step);
+Kanayama's law gives its command from the pose at t_k.  A row records what the controller
+outputs at t_k before its step, as results.csv does.
 """
 from dataclasses import dataclass
 import math
@@ -37,7 +39,9 @@ class KanayamaTracker:
                               reference.omega, self.params)
 
     def step(self, t, h, pose, reference, max_step=1e-3):
-        """Nothing to integrate: the law has no state."""
+        """The command over [t, t + h]: the law at the pose and reference sampled at t (it
+        has no state to integrate)."""
+        return self.twist(t, pose, reference)
 
 
 @dataclass
@@ -70,8 +74,9 @@ def simulate_robot(controller, robot, trajectory, stop=40.0, step=0.01, max_step
     Parameters
     ----------
     controller : UnicycleT3 or KanayamaTracker
-        ``twist(t, pose, reference)`` gives the command from t on; ``step(t, h, pose,
-        reference, max_step)`` advances the controller over the step.
+        ``twist(t, pose, reference)`` gives what the controller outputs at t; ``step(t, h,
+        pose, reference, max_step)`` advances it over the step and gives the command the
+        robot holds over it (None: the step was not taken, the output at t is held).
     robot : DiffDrive
         The robot, at its start pose.
     trajectory : t3nwr.trajectory.Curve
@@ -102,8 +107,8 @@ def simulate_robot(controller, robot, trajectory, stop=40.0, step=0.01, max_step
         data[k] = (*pose, ref.x, ref.y, ref.theta, v, omega,
                    *reference_frame_error(pose, (ref.x, ref.y, ref.theta)))
         if k < n:
-            controller.step(t, step, pose, ref, max_step)
-            robot.step(t, step, v, omega, max_step)
+            applied = controller.step(t, step, pose, ref, max_step) or (v, omega)
+            robot.step(t, step, *applied, max_step)
     wall = time.perf_counter() - start
     return RobotRun(np.arange(n + 1) * step, dict(zip(COLUMNS, data.T)), wall)
 

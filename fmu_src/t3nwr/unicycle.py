@@ -22,8 +22,8 @@ omega_r'' d^2 / 2, and its heading in F, psi_r = integral of omega_r, so that
     u2d = omega_r / cos(psi_r)^2,   u2d' = (omega_r' + 2 omega_r^2 tan(psi_r)) / cos(psi_r)^2.
 
 Without the derivatives (0 when not connected) the reference's twist is held over the step
-and the laws have no feed-forward of its rate (u1d' = 0 at the sample, u2d' = 0): the
-terminal laws take what is missing as a disturbance.
+and the laws have no feed-forward of its rate (u1d' = u2d' = 0 at the sample): the terminal
+laws take what is missing as a disturbance.
 
 At the next sample the controller's states move to the new frame: the twist command is kept,
 and u1, u2 are recomputed from it at the new heading error; the observer's eta and the
@@ -49,13 +49,17 @@ import numpy as np
 from .baselines import gain, validate
 from .control import ControllerParams
 from .controller import N_FIXED, InitialState, SampledStep, T3Controller
+from .diffdrive import DiffDriveParams
 from .frames import chained_coordinates
 from .fuzzy import T3FLS, T3FLSConfig
 from .model import ChainedModel
+from .trajectory import ReferenceState
 
 # Threshold g0 of the cross-track channel's regularised inverse, on u1d = v_r [m/s]
 # (docs/paper-deviations.md, "The controller on a robot")
 ROBOT_CHANNEL_THRESHOLD = 0.05
+# The default command limits: the default DiffDrivePlant's (2 m/s, 13.3 rad/s)
+DEFAULT_ROBOT_LIMITS = DiffDriveParams().twist_limits()
 # The T3-FLS's inputs are z at the sample: along-track error [m], tan(e_theta), cross-track [m]
 ROBOT_FUZZY_RANGES = ((-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0))
 
@@ -105,8 +109,9 @@ class TwistLimits:
         The command before the first sample [m/s, rad/s] (default: at rest), brought into
         the limits.
     """
-    max_speed: float = gain(2.0, "m/s", "largest commanded speed |v| (at omega = 0)")
-    max_turn_rate: float = gain(40.0 / 3.0, "rad/s",
+    max_speed: float = gain(DEFAULT_ROBOT_LIMITS[0], "m/s",
+                            "largest commanded speed |v| (at omega = 0)")
+    max_turn_rate: float = gain(DEFAULT_ROBOT_LIMITS[1], "rad/s",
                                 "largest commanded turn rate |omega| (at v = 0)")
     v_start: float = gain(0.0, "m/s", "commanded speed before the first step", check=None)
     omega_start: float = gain(0.0, "rad/s", "commanded turn rate before the first step",
@@ -152,12 +157,13 @@ class FrameReference:
 
     def __init__(self):
         self.model = ChainedModel(0.0, 0.0)
-        self.t0, self.twist = 0.0, (0.0, 0.0, 0.0, 0.0, 0.0)
+        self.t0, self.sample = 0.0, ReferenceState(*[0.0] * 8)
         self._inputs_at = (None, None)
 
-    def set_sample(self, t, v, omega, dv=0.0, domega=0.0, ddomega=0.0):
-        """Take the reference's twist and its derivatives at the sample time t [s]."""
-        self.t0, self.twist = float(t), (v, omega, dv, domega, ddomega)
+    def set_sample(self, t, reference):
+        """Take the reference (a ReferenceState: its twist and the twist's derivatives are
+        used) at the sample time t [s]."""
+        self.t0, self.sample = float(t), reference
         self._inputs_at = (None, None)
 
     def inputs(self, t):
@@ -169,7 +175,8 @@ class FrameReference:
         return self._inputs_at[1]
 
     def _inputs(self, t):
-        v, w, dv, dw, ddw = self.twist
+        r = self.sample
+        v, w, dv, dw, ddw = r.v, r.omega, r.dv, r.domega, r.ddomega
         d = t - self.t0
         v_r, w_r, dw_r = v + dv * d, w + (dw + 0.5 * ddw * d) * d, dw + ddw * d
         psi_r = (w + (0.5 * dw + ddw * d / 6.0) * d) * d
@@ -255,48 +262,42 @@ class UnicycleT3:
         """
         frame = (reference.x, reference.y, reference.theta)
         seen, psi = chained_coordinates(pose, frame)
-        turned = self.turned
-        if self._turns(psi):
-            return self._turn_in_place(reference.omega)
+        turned = self._turned_after(psi)
+        if turned is not None:
+            return self._turn_in_place(turned, reference.omega)
         if self.z is None:
             z = self._start(seen, psi)
         else:
             z = self._into_frame(pose, seen, psi)
-        self.reference.set_sample(t, reference.v, reference.omega, reference.dv,
-                                  reference.domega, reference.ddomega)
+        self.reference.set_sample(t, reference)
         out = self._step.step(t, z, seen, h, max_step, 0, self._next)
         command = self._limited(out, seen)
         if not math.isfinite(out.sum() + command[0] + command[1]):
-            self.turned = turned
             return None
         # the buffers go round: the step's result is the state, the old state the next result
         spare = self.z if self.z is not None else np.empty_like(out)
         self.z, self._next, self._start_buffer = out, spare, z
-        self.frame, self.command = frame, command
+        self.frame, self.command, self.turned = frame, command, None
         return command
 
-    def _turns(self, psi):
-        """Whether the robot turns in place at this heading error (with the hysteresis).
+    def _turned_after(self, psi):
+        """The heading error the robot turns in place at, after this sample (with the
+        hysteresis), or None when it runs the law.
 
         While it turns, the heading error is followed continuously from where the turn
         began (`turned`), so that a robot near e_theta = +-pi keeps the turn it began with
         instead of reversing it at each wrap."""
         if self.turned is None:
-            if abs(psi) <= self.turn.above:
-                return False
-            self.turned = psi
-        else:
-            self.turned += math.remainder(psi - self.turned, 2.0 * math.pi)
-            if abs(self.turned) < self.turn.until:
-                self.turned = None
-                return False
-        return True
+            return psi if abs(psi) > self.turn.above else None
+        turned = self.turned + math.remainder(psi - self.turned, 2.0 * math.pi)
+        return turned if abs(turned) >= self.turn.until else None
 
-    def _turn_in_place(self, omega_ref):
+    def _turn_in_place(self, turned, omega_ref):
         """v = 0, omega = omega_r - gain e_theta (bounded); the law stops, its weights kept."""
         if self.z is not None:
             self.weights, self.z = self.z[N_FIXED:].copy(), None
-        self.command = self.limits.clip(0.0, omega_ref - self.turn.gain * self.turned)
+        self.turned = turned
+        self.command = self.limits.clip(0.0, omega_ref - self.turn.gain * turned)
         return self.command
 
     def _start(self, seen, psi):

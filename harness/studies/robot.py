@@ -26,24 +26,28 @@ each run on the three trajectories under slip and skid at 0.01 s; a candidate is
 when every run completes with a late position error below 0.1 m, and the admissible one with
 the smallest sum over the trajectories of RMSE(position) [m] + RMSE(heading) [rad] wins.
 """
+from dataclasses import dataclass
 import itertools
 import json
 import math
 from pathlib import Path
 
 import numpy as np
+from t3nwr.diffdrive import DiffDriveParams
 
 from harness.core.config import CONFIGS, load_config
 from harness.core.errors import CosimError
 from harness.engines.master import simulate_system
-from harness.studies.catalog import fmu_path
-from harness.studies.robot_figures import late_robot_metrics, robot_columns
+from harness.core.system import split_name
+from harness.studies.catalog import controller_instance, with_controller
+from harness.studies.robot_figures import late_robot_metrics, wheel_limit
 from harness.studies.runs import pool
 
 SHAPES = ("circle", "figure8", "lane")
 CONTROLLERS = ("T3UnicycleController", "KanayamaController")
 WHEEL_LIMIT = 14.0                      # rad/s: 0.7 m/s at the rim of the default wheel
-TOLD_LIMITS = {"max_speed": 0.05 * WHEEL_LIMIT, "max_turn_rate": 2 * 0.05 * WHEEL_LIMIT / 0.3}
+TOLD_LIMITS = dict(zip(("max_speed", "max_turn_rate"),
+                       DiffDriveParams(max_wheel_speed=WHEEL_LIMIT).twist_limits()))
 CONDITIONS = {
     "nominal": {},
     "slip and skid": {"plant.slip": 0.05, "plant.skid_amplitude": 0.02},
@@ -71,24 +75,47 @@ def cases(steps=STEPS, shapes=SHAPES, conditions=tuple(CONDITIONS)):
         yield controller, shape, condition, step
 
 
-def run_case(job):
-    """(controller, shape, settings {"fmu.var": value}, step, stop) -> a row of robot
-    metrics; runs in a worker process."""
-    controller, shape, settings, step, stop = job
-    system = load_config(CONFIGS / f"diffdrive_{shape}.toml")
-    system.fmus["controller"] = fmu_path(controller)
-    values = {tuple(k.split(".", 1)): float(v) for k, v in settings.items()}
-    row = {"controller": controller, "shape": shape, "settings": settings, "step": step}
+@dataclass(frozen=True)
+class Case:
+    """One co-simulation of the study.
+
+    Parameters
+    ----------
+    controller : str
+        The robot controller's model name.
+    shape : str
+        The trajectory: the config harness/configs/diffdrive_<shape>.toml.
+    settings : dict
+        {"fmu.variable": value} on top of the config's parameters.
+    step, stop : float
+        Communication step and stop time [s].
+    """
+    controller: str
+    shape: str
+    settings: dict
+    step: float
+    stop: float = STOP
+
+
+def run_case(case):
+    """A Case's row of robot metrics; runs in a worker process."""
+    system = with_controller(load_config(CONFIGS / f"diffdrive_{case.shape}.toml"),
+                             case.controller)
+    values = {split_name(k, "setting"): float(v) for k, v in case.settings.items()}
+    row = {"controller": case.controller, "shape": case.shape, "settings": case.settings,
+           "step": case.step}
     step_us = {}
     try:
-        t, cols, wall = simulate_system(system, "gauss-seidel", stop, step, values, step_us)
+        t, cols, wall = simulate_system(system, "gauss-seidel", case.stop, case.step, values,
+                                        step_us)
     except CosimError as exc:
         return {**row, "ended": f"error: {exc}"}
-    robot = robot_columns(system, values)
+    robot = system.robot
     metrics = late_robot_metrics(t, cols, robot)
     wheels = np.abs(np.stack([cols[n] for n in robot.wheel_speeds]))
-    limit = robot.max_wheel_speed
-    row.update(ended="completed", wall_s=wall, controller_step_us=step_us["controller"],
+    limit = wheel_limit(system, values)
+    row.update(ended="completed", wall_s=wall, controller_step_us=step_us[
+               controller_instance(system)],
                wheels_at_limit=float(np.mean(np.any(wheels >= limit * (1 - 1e-9), axis=0))),
                **metrics)
     return row
@@ -102,10 +129,8 @@ def run(jobs, workers=2):
 
 def comparison_jobs(steps=STEPS, stop=STOP):
     """The comparison's jobs, each with its condition's name beside it."""
-    out = []
-    for controller, shape, condition, step in cases(steps):
-        out.append(((controller, shape, CONDITIONS[condition], step, stop), condition))
-    return out
+    return [(Case(controller, shape, CONDITIONS[condition], step, stop), condition)
+            for controller, shape, condition, step in cases(steps)]
 
 
 def compare(steps=STEPS, stop=STOP, workers=2):
@@ -136,7 +161,7 @@ def tune(workers=2, stop=STOP):
         for gains in grid(controller):
             for shape in SHAPES:
                 settings = {**slip, **{f"controller.{k}": v for k, v in gains.items()}}
-                jobs.append((controller, shape, settings, 0.01, stop))
+                jobs.append(Case(controller, shape, settings, 0.01, stop))
                 keys.append((controller, gains))
     rows = run(jobs, workers)
     for row, (controller, gains) in zip(rows, keys, strict=True):

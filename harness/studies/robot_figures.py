@@ -9,7 +9,6 @@ so e_along is the robot's lead along the reference's heading, e_cross its offset
 reference's left, and e_theta the heading error wrapped to (-pi, pi] (headings may be given
 wrapped or unwrapped, the error does not depend on it).
 """
-from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -19,13 +18,16 @@ from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.patches import Polygon
 from PIL import Image
 
+from t3nwr.frames import reference_frame_errors
+
+from harness.core.system import split_name
+
 from .figures import read_results, stacked_panels
 
 # no screen: pyplot resolves its backend at the first figure, so choosing it here, after the
 # imports, holds
 matplotlib.use("Agg")
 
-TWO_PI = 2.0 * np.pi
 # the longest run an animation plays in real time [s]; longer runs are played faster
 MAX_ANIMATION_SECONDS = 40.0
 # the floor of the log-scale position-error panel [m]
@@ -34,37 +36,8 @@ POSITION_ERROR_FLOOR = 1e-6
 GIF_DPI = 60
 
 
-@dataclass(frozen=True)
-class RobotColumns:
-    """The columns of a results.csv that hold a wheeled robot's pose, reference and commands.
-
-    Parameters
-    ----------
-    pose : tuple of str
-        The robot's x [m], y [m] and heading theta [rad], e.g.
-        ``("plant.x", "plant.y", "plant.theta")``.
-    reference : tuple of str
-        The reference's x_ref [m], y_ref [m] and theta_ref [rad], e.g.
-        ``("trajectory.x_ref", "trajectory.y_ref", "trajectory.theta_ref")``.
-    command : tuple of str
-        The commanded speed v [m/s] and turn rate omega [rad/s], e.g.
-        ``("controller.v", "controller.omega")``.
-    wheel_speeds : tuple of str, optional
-        The right and left wheel speeds [rad/s], e.g.
-        ``("plant.wheel_speed_right", "plant.wheel_speed_left")``; None if the run has none.
-    max_wheel_speed : float, optional
-        The wheels' speed limit [rad/s], drawn as +-limit lines on the wheel-speed panel.
-    """
-
-    pose: tuple[str, str, str]
-    reference: tuple[str, str, str]
-    command: tuple[str, str]
-    wheel_speeds: tuple[str, str] | None = None
-    max_wheel_speed: float | None = None
-
-
-def robot_columns(system, settings=None):
-    """The RobotColumns of a system's robot view, the wheel limit resolved to its value.
+def wheel_limit(system, settings=None):
+    """The value of a robot system's wheel limit parameter (its view's `wheel_limit`).
 
     Parameters
     ----------
@@ -75,30 +48,22 @@ def robot_columns(system, settings=None):
 
     Returns
     -------
-    RobotColumns
-        With max_wheel_speed the limit's value as set, else its start value in the FMU's
-        model description (None when the view names no limit).
+    float or None
+        The value as set, else its start value in the FMU's model description (None when
+        the view names no limit).
     """
-    view = system.robot
-    limit = None
-    if view.wheel_limit:
-        fmu, var = view.wheel_limit.split(".", 1)
-        values = {**system.parameters, **(settings or {})}
-        limit = values.get((fmu, var))
-        if limit is None:
-            from fmpy import read_model_description
+    name = system.robot.wheel_limit
+    if not name:
+        return None
+    fmu, var = split_name(name, "robot wheel_limit")
+    limit = {**system.parameters, **(settings or {})}.get((fmu, var))
+    if limit is None:
+        from fmpy import read_model_description
 
-            md = read_model_description(str(system.fmus[fmu]))
-            start = {v.name: v.start for v in md.modelVariables}.get(var)
-            limit = None if start is None else float(start)
-    return RobotColumns(tuple(view.pose), tuple(view.reference), tuple(view.command),
-                        tuple(view.wheel_speeds) if view.wheel_speeds else None, limit)
-
-
-def _wrap(angle):
-    """Angles wrapped to (-pi, pi] [rad], elementwise (-pi itself maps to +pi)."""
-    r = np.remainder(np.asarray(angle, float), TWO_PI)  # in [0, 2 pi]
-    return np.where(r > np.pi, r - TWO_PI, r)  # r - 2 pi is exact there (Sterbenz)
+        md = read_model_description(str(system.fmus[fmu]))
+        start = {v.name: v.start for v in md.modelVariables}.get(var)
+        limit = None if start is None else float(start)
+    return limit
 
 
 def _column(columns, name):
@@ -115,7 +80,7 @@ def robot_errors(columns, robot):
     ----------
     columns : mapping of str to numpy.ndarray
         The results' columns by name, as `read_results` gives them.
-    robot : RobotColumns
+    robot : harness.core.system.RobotView
         Which columns hold the pose and the reference.
 
     Returns
@@ -126,13 +91,9 @@ def robot_errors(columns, robot):
         error theta - theta_r wrapped to (-pi, pi]; ``position`` [m], hypot(e_along,
         e_cross).
     """
-    x, y, theta = (_column(columns, n) for n in robot.pose)
-    x_r, y_r, theta_r = (_column(columns, n) for n in robot.reference)
-    dx, dy = x - x_r, y - y_r
-    c, s = np.cos(theta_r), np.sin(theta_r)
-    e_along = c * dx + s * dy
-    e_cross = -s * dx + c * dy
-    return {"e_along": e_along, "e_cross": e_cross, "e_theta": _wrap(theta - theta_r),
+    e_along, e_cross, e_theta = reference_frame_errors(
+        [_column(columns, n) for n in robot.pose], [_column(columns, n) for n in robot.reference])
+    return {"e_along": e_along, "e_cross": e_cross, "e_theta": e_theta,
             "position": np.hypot(e_along, e_cross)}
 
 
@@ -153,7 +114,7 @@ def late_robot_metrics(time, columns, robot, t_late=10.0):
         The time of each row [s].
     columns : mapping of str to numpy.ndarray
         The results' columns by name, as `read_results` gives them.
-    robot : RobotColumns
+    robot : harness.core.system.RobotView
         Which columns hold the pose, the reference and the commands.
     t_late : float, optional
         The time from which the run counts as late [s]: the rows with time >= t_late.
@@ -208,7 +169,7 @@ def _extent(*xs):
     return (xs_all.min(), xs_all.max()), (ys_all.min(), ys_all.max()), span
 
 
-def plot_robot(results_csv, out_dir, robot, every=5.0):
+def plot_robot(results_csv, out_dir, robot, every=5.0, max_wheel_speed=None):
     """Write path.png, robot_errors.png and commands.png of a robot's run; returns the paths.
 
     Parameters
@@ -217,10 +178,12 @@ def plot_robot(results_csv, out_dir, robot, every=5.0):
         The results, first column ``time``.
     out_dir : str or pathlib.Path
         The folder the PNG files are written to (made if missing).
-    robot : RobotColumns
+    robot : harness.core.system.RobotView
         Which columns hold the pose, the reference, the commands and the wheel speeds.
     every : float, optional
         The time between the poses drawn on the path [s].
+    max_wheel_speed : float, optional
+        The wheels' speed limit [rad/s], drawn as +-limit lines on the wheel-speed panel.
 
     Returns
     -------
@@ -280,7 +243,7 @@ def plot_robot(results_csv, out_dir, robot, every=5.0):
     panels = [([(robot.command[0], v, "-")], "v [m/s]", False, []),
               ([(robot.command[1], omega, "-")], "omega [rad/s]", False, [])]
     if robot.wheel_speeds is not None:
-        limit = robot.max_wheel_speed
+        limit = max_wheel_speed
         hlines = [] if limit is None else [(limit, "--", f"+-{limit:g} rad/s"),
                                            (-limit, "--", None)]
         panels.append(([(n, _column(d, n), "-") for n in robot.wheel_speeds],
@@ -358,7 +321,7 @@ def animate_robot(results_csv, out_path, robot, fps=20, duration=None):
         The results, first column ``time``.
     out_path : str or pathlib.Path
         The GIF file to write (its folder is made if missing).
-    robot : RobotColumns
+    robot : harness.core.system.RobotView
         Which columns hold the pose and the reference.
     fps : int, optional
         The GIF's frames per second.

@@ -15,20 +15,19 @@ import pytest
 from PIL import Image
 
 from harness.studies.figures import read_results
+from harness.core.system import RobotView
 from harness.studies.robot_figures import (
-    RobotColumns,
     animate_robot,
     late_robot_metrics,
     plot_robot,
     robot_errors,
 )
 
-ROBOT = RobotColumns(pose=("plant.x", "plant.y", "plant.theta"),
-                     reference=("trajectory.x_ref", "trajectory.y_ref", "trajectory.theta_ref"),
-                     command=("controller.v", "controller.omega"),
-                     wheel_speeds=("plant.wheel_speed_right", "plant.wheel_speed_left"),
-                     max_wheel_speed=6.0)
-BARE = RobotColumns(ROBOT.pose, ROBOT.reference, ROBOT.command)  # no wheel speeds
+ROBOT = RobotView(pose=("plant.x", "plant.y", "plant.theta"),
+                  reference=("trajectory.x_ref", "trajectory.y_ref", "trajectory.theta_ref"),
+                  command=("controller.v", "controller.omega"),
+                  wheel_speeds=("plant.wheel_speed_right", "plant.wheel_speed_left"))
+BARE = RobotView(ROBOT.pose, ROBOT.reference, ROBOT.command)  # no wheel speeds
 HEADER = (["time"] + list(ROBOT.pose) + list(ROBOT.reference) + list(ROBOT.command)
           + list(ROBOT.wheel_speeds))
 RADIUS = 2.0
@@ -139,7 +138,7 @@ def test_no_late_metrics_for_a_run_shorter_than_t_late(tmp_path):
 
 def test_plot_robot_writes_the_three_figures_with_and_without_wheel_speeds(tmp_path):
     csv_path = write_run(tmp_path / "results.csv", times(12.0, 0.1), decaying)
-    written = plot_robot(csv_path, tmp_path / "with", ROBOT, every=3.0)
+    written = plot_robot(csv_path, tmp_path / "with", ROBOT, every=3.0, max_wheel_speed=6.0)
     assert [p.name for p in written] == ["path.png", "robot_errors.png", "commands.png"]
     assert all(p.parent == tmp_path / "with" and p.stat().st_size > 10_000 for p in written)
     heights = {p.name: Image.open(p).size[1] for p in written}

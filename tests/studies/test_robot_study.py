@@ -27,8 +27,8 @@ def test_the_grid_ties_kanayama_s_heading_gain_to_its_cross_track_gain():
 
 
 def test_one_case_is_co_simulated_and_measured():
-    row = robot.run_case(("KanayamaController", "circle",
-                          {"plant.max_wheel_speed": 14.0}, 0.01, 11.0))
+    row = robot.run_case(robot.Case("KanayamaController", "circle",
+                                    {"plant.max_wheel_speed": 14.0}, 0.01, 11.0))
     assert row["ended"] == "completed", row
     assert row["late_max_position_error"] < 0.01
     assert 0.0 < row["wheels_at_limit"] < 0.5        # the limit binds in the transient only

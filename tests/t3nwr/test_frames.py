@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from t3nwr.frames import chained_coordinates, reference_frame_error, wrap
+from t3nwr.frames import (chained_coordinates, reference_frame_error, reference_frame_errors,
+                          wrap, wrap_angles)
 
 # (pose, frame): poses at heading errors of either sign up to 1.3 rad, frames anywhere
 CASES = [((0.4, -0.3, 0.2), (0.0, 0.0, 0.0)),
@@ -132,3 +133,14 @@ def test_whole_turns_of_either_heading_leave_z(pose, frame, pose_turns, frame_tu
                                  moved(frame, 0.0, (0.0, 0.0), frame_turns))
     assert turned[0] == pytest.approx(z, rel=1e-12, abs=1e-12)
     assert turned[1] == pytest.approx(psi, abs=1e-12)
+
+
+def test_the_elementwise_errors_are_the_scalar_ones_row_by_row():
+    rng = np.random.default_rng(7)
+    pose = [rng.uniform(-5, 5, 200), rng.uniform(-5, 5, 200), rng.uniform(-20, 20, 200)]
+    ref = [rng.uniform(-5, 5, 200), rng.uniform(-5, 5, 200), rng.uniform(-20, 20, 200)]
+    pose[2][:3] = ref[2][:3] + np.array([math.pi, -math.pi, 3 * math.pi])    # the wrap's edge
+    rows = np.array([reference_frame_error(p, r) for p, r in zip(zip(*pose), zip(*ref))])
+    np.testing.assert_allclose(np.stack(reference_frame_errors(pose, ref), axis=1), rows,
+                               rtol=0, atol=1e-12)
+    assert np.array_equal(wrap_angles([-math.pi, math.pi, 0.0]), [math.pi, math.pi, 0.0])

@@ -61,6 +61,12 @@ def start_pose(curve, along, left, heading):
 
 
 # --- FrameReference -----------------------------------------------------------------------
+def reference_with(v, omega, dv, domega, ddomega):
+    """A reference state with this twist and its derivatives (its pose does not matter to
+    FrameReference)."""
+    return ReferenceState(1.0, -2.0, 0.3, v, omega, dv, domega, ddomega)
+
+
 TWISTS = [(0.8, -1.3, 0.4, 0.7, -2.0), (0.5, 0.25, 0.0, 0.0, 0.0), (1.2, 3.0, -0.5, -4.0, 6.0)]
 TWIST_IDS = ["all-rates", "circle", "fast-turn"]
 
@@ -70,7 +76,7 @@ def test_at_the_sample_the_inputs_are_the_reference_twist_and_its_rates(twist):
     """u1d = v, u2d = omega, u1d' = dv, u2d' = domega at t0 (psi_r = 0 there)."""
     v, omega, dv, domega, _ = twist
     ref = FrameReference()
-    ref.set_sample(2.5, *twist)
+    ref.set_sample(2.5, reference_with(*twist))
     (u1d, du1d, nan1), (u2d, du2d, nan2) = ref.inputs(2.5)
     assert (u1d, du1d, u2d, du2d) == pytest.approx((v, dv, omega, domega), rel=1e-15)
     assert math.isnan(nan1) and math.isnan(nan2)
@@ -84,7 +90,7 @@ def test_inputs_are_the_reference_twist_seen_in_the_sample_frame(twist, d):
     quadratic in d)."""
     v, omega, dv, domega, ddomega = twist
     ref = FrameReference()
-    ref.set_sample(1.0, *twist)
+    ref.set_sample(1.0, reference_with(*twist))
 
     def omega_r(s):
         return omega + domega * s + 0.5 * ddomega * s * s
@@ -103,7 +109,7 @@ def test_the_input_rates_are_the_derivatives_of_the_inputs(twist, d):
     for these twists over 0.3 s; rounding eps |u| / e ~ 1e-10; so 1e-7 is a margin of ~10
     over the worst of them and far below the size of any term of the rates."""
     ref = FrameReference()
-    ref.set_sample(3.0, *twist)
+    ref.set_sample(3.0, reference_with(*twist))
     t, e = 3.0 + d, 1e-5
     (_, du1d, _), (_, du2d, _) = ref.inputs(t)
     (u1a, _, _), (u2a, _, _) = ref.inputs(t + e)
@@ -115,7 +121,7 @@ def test_the_input_rates_are_the_derivatives_of_the_inputs(twist, d):
 def test_the_reference_derivatives_are_the_chained_form_rates():
     """(u1d, u2d, x2d u1d): eq. 54 with f = 0."""
     ref = FrameReference()
-    ref.set_sample(0.0, 0.8, -1.3, 0.4, 0.7, -2.0)
+    ref.set_sample(0.0, reference_with(0.8, -1.3, 0.4, 0.7, -2.0))
     xd = np.array([0.1, -0.4, 0.02])
     (u1d, _, _), (u2d, _, _) = ref.inputs(0.2)
     np.testing.assert_allclose(ref.derivatives(0.2, xd), [u1d, u2d, -0.4 * u1d], rtol=1e-15)
