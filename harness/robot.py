@@ -6,14 +6,15 @@ trajectories, four conditions, two communication steps (harness/studies/robot.py
 
 --tune runs the tuning procedure instead (nine candidates per controller on the three
 trajectories under slip and skid) and exits 1 when a controller's defaults are not its
-winner.  The comparison exits 1 when the proposed controller misses a target of
-docs/results.md ("The robot").
+winner.  The comparison exits 1 when the proposed controller misses a target
+(`missed_targets`; docs/robot.md).
 """
 import argparse
 from dataclasses import fields
+import math
 
 from t3nwr.kanayama import KanayamaParams
-from t3nwr.unicycle import robot_params
+from t3nwr.unicycle import TwistLimits, robot_params
 
 from harness.core.process import run_and_exit
 from harness.studies import robot as study
@@ -37,14 +38,26 @@ def defaults():
 
 
 def missed_targets(rows):
-    """The proposed controller's rows that miss a target, as text."""
+    """The proposed controller's rows that miss a target, as text: a run that does not
+    complete, a command beyond its limits, a position (or on the circle, nominal, heading)
+    error above its target, a position error under slip and skid above Kanayama's."""
     missed = []
+    kanayama = {(r["shape"], r["condition"], r["step"]): r for r in rows
+                if r["controller"] == "KanayamaController" and r["ended"] == "completed"}
     for r in rows:
         if r["controller"] != "T3UnicycleController":
             continue
         target = TARGETS[r["shape"]].get(r["condition"])
+        where = f"{r['shape']}, {r['condition']}, {r['step']} s"
+        other = kanayama.get((r["shape"], r["condition"], r["step"]))
         if r["ended"] != "completed":
-            missed.append(f"{r['shape']}, {r['condition']}, {r['step']} s: {r['ended']}")
+            missed.append(f"{where}: {r['ended']}")
+        elif not commands_bounded(r):
+            missed.append(f"{where}: a command beyond its limits")
+        elif (r["condition"] == "slip and skid" and other is not None
+              and r["late_max_position_error"] > other["late_max_position_error"]):
+            missed.append(f"{where}: position {r['late_max_position_error']:.3g} > "
+                          f"Kanayama's {other['late_max_position_error']:.3g}")
         elif target is not None and r["late_max_position_error"] > target:
             missed.append(f"{r['shape']}, {r['condition']}, {r['step']} s: position "
                           f"{r['late_max_position_error']:.3g} > {target}")
@@ -53,6 +66,15 @@ def missed_targets(rows):
             missed.append(f"{r['shape']}, {r['condition']}, {r['step']} s: heading "
                           f"{r['late_max_heading_error']:.3g} > {HEADING_TARGET[2]}")
     return missed
+
+
+def commands_bounded(row):
+    """Whether a row's peak commands are finite and within the twist limits it ran with."""
+    limits = TwistLimits(**{k.split(".", 1)[1]: v for k, v in row.get("settings", {}).items()
+                            if k in ("controller.max_speed", "controller.max_turn_rate")})
+    return (math.isfinite(row["peak_v"]) and math.isfinite(row["peak_omega"])
+            and row["peak_v"] <= limits.max_speed * (1 + 1e-9)
+            and row["peak_omega"] <= limits.max_turn_rate * (1 + 1e-9))
 
 
 def main(argv=None):

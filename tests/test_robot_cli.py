@@ -105,10 +105,11 @@ def test_the_reference_engine_refuses_a_robot_by_saying_why(tmp_path):
 
 
 def row(shape, condition, position, heading=0.0, step=0.01, ended="completed",
-        controller="T3UnicycleController"):
+        controller="T3UnicycleController", peak_v=1.0, peak_omega=1.0, settings=None):
     return {"controller": controller, "shape": shape, "condition": condition, "step": step,
             "ended": ended, "late_max_position_error": position,
-            "late_max_heading_error": heading}
+            "late_max_heading_error": heading, "peak_v": peak_v, "peak_omega": peak_omega,
+            "settings": settings or {}}
 
 
 def test_the_robot_study_names_each_missed_target():
@@ -117,8 +118,16 @@ def test_the_robot_study_names_each_missed_target():
                                                    "Controller")]
     assert robot_command.missed_targets(rows) == []
     rows += [row("figure8", "nominal", 0.051, step=0.001), row("circle", "nominal", 0.0, 0.03),
-             row("lane", "motor lag", 0.0, ended="error: x")]
+             row("lane", "motor lag", 0.0, ended="error: x"),
+             row("figure8", "slip and skid", 0.02), row("figure8", "slip and skid", 0.01,
+                                                      controller="KanayamaController"),
+             row("circle", "wheel limit, told", 0.0, peak_omega=4.7,
+                 settings={"controller.max_turn_rate": 4.6}),
+             row("circle", "motor lag", 0.0, peak_v=float("nan"))]
     assert robot_command.missed_targets(rows) == [
         "figure8, nominal, 0.001 s: position 0.051 > 0.05",
         "circle, nominal, 0.01 s: heading 0.03 > 0.02",
-        "lane, motor lag, 0.01 s: error: x"]
+        "lane, motor lag, 0.01 s: error: x",
+        "figure8, slip and skid, 0.01 s: position 0.02 > Kanayama's 0.01",
+        "circle, wheel limit, told, 0.01 s: a command beyond its limits",
+        "circle, motor lag, 0.01 s: a command beyond its limits"]

@@ -25,15 +25,15 @@ def stacked_panels(t, panels, title, path):
     """Panels of lines against time, one above the other, saved to path.
 
     Each panel is (lines, ylabel, log, hlines): lines as (label, y, style), log whether its
-    y axis is logarithmic, hlines as (y, style, label or None), horizontal lines such as
-    limits.
+    y axis is logarithmic, hlines the horizontal lines (such as limits) as (label or None,
+    y, style).
     """
     fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.4 * len(panels)), sharex=True)
     axes = np.atleast_1d(axes)
     for ax, (lines, ylabel, log, hlines) in zip(axes, panels, strict=True):
         for label, y, style in lines:
             ax.plot(t, y, style, label=label, linewidth=1.2)
-        for y, style, label in hlines:
+        for label, y, style in hlines:
             ax.axhline(y, linestyle=style, color="0.4", linewidth=1.0, label=label)
         if log:
             ax.set_yscale("log")

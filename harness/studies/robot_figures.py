@@ -244,8 +244,8 @@ def plot_robot(results_csv, out_dir, robot, every=5.0, max_wheel_speed=None):
               ([(robot.command[1], omega, "-")], "omega [rad/s]", False, [])]
     if robot.wheel_speeds is not None:
         limit = max_wheel_speed
-        hlines = [] if limit is None else [(limit, "--", f"+-{limit:g} rad/s"),
-                                           (-limit, "--", None)]
+        hlines = [] if limit is None else [(f"+-{limit:g} rad/s", limit, "--"),
+                                           (None, -limit, "--")]
         panels.append(([(n, _column(d, n), "-") for n in robot.wheel_speeds],
                        "wheel speed [rad/s]", False, hlines))
     path = out / "commands.png"

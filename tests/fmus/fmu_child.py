@@ -333,14 +333,16 @@ def case_robot_loop(dist, controller, stop, h, *settings):
             "errors": [m["message"] for m in logs if m["status"] >= 3]}
 
 
-def case_robot_rollback(dist, controller):
-    """A robot controller and the plant: a state saved after 1 s, 50 steps, the state restored,
-    the same 50 steps again; the commands must be the same to the bit."""
+def case_robot_rollback(dist, controller, theta_start="0.3", saved_at="100"):
+    """A robot controller and the plant: a state saved after `saved_at` steps, 50 steps, the
+    state restored, the same 50 steps again; the commands must be the same to the bit.  With
+    theta_start = 3.4 the robot starts facing away, and the state is saved while it turns
+    in place (the law stopped, its weights kept) and restored before the law starts again."""
     logs = []
     c, p = Fmu(dist / f"{controller}.fmu", "c", logs), Fmu(dist / "DiffDrivePlant.fmu", "p", logs)
     c.init()
-    p.init(x_start=0.2, y_start=-0.1, theta_start=0.3)
-    h = 0.01
+    p.init(x_start=0.2, y_start=-0.1, theta_start=float(theta_start))
+    h, saved_at = 0.01, int(saved_at)
 
     def run(k0, steps):
         out = []
@@ -356,15 +358,16 @@ def case_robot_rollback(dist, controller):
             p.step(t, h)
         return out
 
-    run(0, 100)
+    run(0, saved_at)
     states = c.s.getFMUstate(), p.s.getFMUstate()
-    first = run(100, 50)
+    first = run(saved_at, 50)
     c.s.setFMUstate(states[0])
     p.s.setFMUstate(states[1])
-    again = run(100, 50)
+    again = run(saved_at, 50)
     c.free()
     p.free()
-    return {"same": first == again, "changed": first[0] != first[-1]}
+    return {"same": first == again, "changed": first[0] != first[-1],
+            "turning_then": first[0][0] == 0.0, "law_after": first[-1][0] != 0.0}
 
 
 def run_ops(f, ops, outputs=(), seen=None):

@@ -136,4 +136,16 @@ def test_a_nan_input_is_refused_by_name_and_the_run_goes_on(dist, model):
 @pytest.mark.parametrize("model", ["T3UnicycleController", "KanayamaController"])
 def test_a_saved_state_gives_the_same_commands_again(dist, model):
     r = run_child("robot_rollback", dist, model)
-    assert r == {"same": True, "changed": True}
+    assert r["same"] and r["changed"], r
+
+
+def test_a_state_saved_while_the_robot_turns_in_place_gives_the_same_run_again(dist):
+    """Facing away, saved at 0.3 s while it turns in place (v = 0), restored: the same
+    commands, through the turn's end and the law's start from the weights it kept."""
+    r = run_child("robot_rollback", dist, "T3UnicycleController", 3.4, 30)
+    assert r == {"same": True, "changed": True, "turning_then": True, "law_after": True}
+
+
+def test_at_a_millisecond_step_the_circle_meets_its_nominal_targets(dist):
+    r = loop(dist, "T3UnicycleController", "circle", stop=12.0, h=0.001)
+    assert r["finite"] and r["late_position"] <= 0.02 and r["late_heading"] <= 0.02, r

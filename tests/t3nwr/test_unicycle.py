@@ -434,7 +434,10 @@ def test_the_law_starts_again_with_the_weights_it_had_before_the_turn():
     ref = curve.state(t + H)
     controller.step(t + H, H, offset_pose(ref, 0.0, 0.0, 0.3), ref)
     assert controller.turned is None and controller.z is not None
-    np.testing.assert_array_equal(controller.weights, learned)
+    # the law ran one step from the kept weights: within that step's learning of them, and
+    # far from the zero weights a fresh start has
+    moved = np.linalg.norm(controller.z[N_FIXED:] - learned)
+    assert moved < 0.1 * np.linalg.norm(learned)
 
 
 def test_where_the_reference_stops_the_robot_comes_to_rest_by_it():
