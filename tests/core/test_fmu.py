@@ -103,8 +103,8 @@ def test_a_failed_step_names_the_fmu_the_call_the_time_and_the_reason(instances)
 
 
 def test_outputs_read_before_a_row_is_given_land_in_the_instance_s_own(dist):
-    """read_outputs() without record_into() reads into the instance's own array (it wrote
-    through a NULL pointer once: a segfault of the host)."""
+    """read_outputs() before record_into() reads into the instance's own array: the host
+    never writes through a row it was not given."""
     fmu = FmuInstance("plant", dist / "NWRPlant.fmu", [], echo=None)
     for call in ("setupExperiment", "enterInitializationMode", "exitInitializationMode"):
         fmu.call(f"fmi2{call[0].upper()}{call[1:]}", getattr(fmu.slave, call))
