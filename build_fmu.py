@@ -1,6 +1,11 @@
 """Build every FMU of the project into dist/ (or --out DIR) and validate each.
 
-    python build_fmu.py [--out DIR] [--force]
+    python build_fmu.py [--out DIR] [--force] [--standalone] [--model NAME ...]
+
+--standalone builds FMUs that carry their own Python runtime in resources/python/ (the
+build's libpython, its standard library and the packages the FMU imports:
+fmu_src/native/standalone.py), into dist/standalone/ by default; a host with no Python runs
+them.  --model builds only the FMUs named.
 
 Each FMU is built by pythonfmu from its script in fmu_src/ with the algorithm package t3nwr
 and the shared wrapper base bundled in its resources.  Then the model description gets what
@@ -23,15 +28,18 @@ ROOT = Path(__file__).resolve().parent
 SRC = ROOT / "fmu_src"
 
 
-def _load_native_loader():
-    """fmu_src/native/loader.py, by path (fmu_src is not a package on sys.path)."""
-    spec = importlib.util.spec_from_file_location("t3nwr_native_loader", SRC / "native" / "loader.py")
+def _load_native(name):
+    """fmu_src/native/<name>.py, by path (fmu_src is not a package on sys.path)."""
+    spec = importlib.util.spec_from_file_location(f"t3nwr_native_{name}",
+                                                  SRC / "native" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
 
 
-native_loader = _load_native_loader()
+native_loader = _load_native("loader")
+standalone_runtime = _load_native("standalone")
+STANDALONE_DIST = ROOT / "dist" / "standalone"
 DIST = ROOT / "dist"
 # script in fmu_src -> model name (the class pythonfmu finds in it)
 FMUS = {"t3_controller_fmu.py": "T3Controller", "nwr_plant_fmu.py": "NWRPlant",
@@ -88,10 +96,13 @@ def slave_info(script):
         sys.path.remove(str(SRC))
 
 
-def complete_model_description(xml_bytes, units, depends):
+def complete_model_description(xml_bytes, units, depends, standalone=False):
     """Add UnitDefinitions, a unit on each Real, the direct dependencies of each output
-    (ModelStructure/Outputs) and ModelStructure/InitialUnknowns."""
+    (ModelStructure/Outputs) and ModelStructure/InitialUnknowns; a standalone FMU needs no
+    execution tool (it carries its Python)."""
     root = ET.fromstring(xml_bytes)
+    if standalone:
+        root.find("CoSimulation").set("needsExecutionTool", "false")
     unit_defs = ET.Element("UnitDefinitions")
     for name in sorted(set(units.values())):
         unit = ET.SubElement(unit_defs, "Unit", name=name)
@@ -119,7 +130,7 @@ def complete_model_description(xml_bytes, units, depends):
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def build_one(script, out_dir, digest):
+def build_one(script, out_dir, digest, standalone=False):
     from pythonfmu import FmuBuilder
 
     with tempfile.TemporaryDirectory(prefix="t3nwr_build_") as tmp:
@@ -137,9 +148,11 @@ def build_one(script, out_dir, digest):
         with zipfile.ZipFile(raw) as src:
             files = {item.filename: src.read(item.filename) for item in src.infolist()}
         files["modelDescription.xml"] = complete_model_description(
-            files["modelDescription.xml"], units, depends)
+            files["modelDescription.xml"], units, depends, standalone)
         # the Linux binary becomes a loader that finds the Python runtime itself
-        files = native_loader.replace_linux_binary(files, FMUS[script])
+        files = native_loader.replace_linux_binary(files, FMUS[script], standalone=standalone)
+        if standalone:
+            files.update(standalone_runtime.runtime_files(SRC / script, SRC))
         files[HASH_ENTRY] = digest.encode()
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
             for name, data in files.items():
@@ -156,16 +169,23 @@ def validate(fmu_path):
         raise RuntimeError(f"{fmu_path.name} fails validation:\n  " + "\n  ".join(problems))
 
 
-def build_all(out_dir=DIST, force=False, report_current=True):
-    """Build (when missing, stale or forced) and validate every FMU; return their paths.
-    Prints what it built and, with report_current, what was up to date."""
+def build_all(out_dir=DIST, force=False, report_current=True, standalone=False, models=None):
+    """Build (when missing, stale or forced) and validate every FMU (or those of `models`);
+    return their paths.  Prints what it built and, with report_current, what was up to date.
+    standalone: FMUs that carry their Python runtime."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    digest, paths = source_hash(), []
+    unknown = set(models or ()) - set(FMUS.values())
+    if unknown:
+        raise ValueError(f"--model {', '.join(sorted(unknown))}: not one of "
+                         f"{', '.join(FMUS.values())}")
+    digest, paths = source_hash() + ("-standalone" if standalone else ""), []
     for script, model in FMUS.items():
+        if models and model not in models:
+            continue
         path = out_dir / f"{model}.fmu"
         if force or not is_current(path, digest):
-            path = build_one(script, out_dir, digest)
+            path = build_one(script, out_dir, digest, standalone)
             validate(path)
             print(f"built {path} ({path.stat().st_size // 1024} KiB), fmpy validate: no problems")
         elif report_current:
@@ -176,11 +196,16 @@ def build_all(out_dir=DIST, force=False, report_current=True):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(DIST), help="output folder (default dist/)")
+    ap.add_argument("--out", help="output folder (default dist/, or dist/standalone/)")
     ap.add_argument("--force", action="store_true", help="rebuild even when up to date")
+    ap.add_argument("--standalone", action="store_true",
+                    help="FMUs that carry their Python runtime (default out: dist/standalone/)")
+    ap.add_argument("--model", action="append", metavar="NAME",
+                    help="build only this FMU (repeatable)")
     args = ap.parse_args(argv)
+    out = args.out or (STANDALONE_DIST if args.standalone else DIST)
     try:
-        build_all(args.out, force=args.force)
+        build_all(out, force=args.force, standalone=args.standalone, models=args.model)
     except (RuntimeError, ValueError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

@@ -44,8 +44,14 @@
  * Python finds this loader's instance through t3nwr_instance_being_made() while its constructor
  * runs, inside fmi2Instantiate or fmi2Reset.
  *
+ * A standalone FMU (build_fmu.py --standalone) carries a Python runtime of its own in
+ * resources/python/ (BUNDLED_RUNTIME, relative to this loader's folder): its libpython, the
+ * standard library and the packages the FMU's code imports.  In a host with no Python the
+ * loader takes that runtime instead of the build machine's (step 1), and starts it with its
+ * home there, isolated from the host's environment (PYTHONPATH, PYTHONHOME, the user's site).
+ *
  * Build facts come from loader.py (called by build_fmu.py) as macros: REAL_LIBRARY, LIBPYTHON, LIBPYTHON_SONAME,
- * PYTHON_EXECUTABLE, PYTHON_VERSION, PYSTATE_OFFSET.
+ * PYTHON_EXECUTABLE, PYTHON_VERSION, PYSTATE_OFFSET, BUNDLED_RUNTIME.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -61,6 +67,9 @@
 
 #ifndef PYSTATE_OFFSET
 #define PYSTATE_OFFSET 0
+#endif
+#ifndef BUNDLED_RUNTIME
+#define BUNDLED_RUNTIME ""      /* an ordinary build: no runtime of its own */
 #endif
 
 #define EXPORT __attribute__((visibility("default")))
@@ -115,6 +124,26 @@ static int own_folder(char *out, size_t size)
     return 1;
 }
 
+static char bundled_home[4096];     /* the standalone runtime's folder, once it is loaded */
+
+/* A standalone FMU's own runtime: dlopen its libpython, remember its home; 0 if it has none
+ * or it does not load (the reason is in load_error). */
+static int load_bundled_python(void)
+{
+    char home[4096], library[4096 + 64 + sizeof LIBPYTHON_SONAME];
+    if (!*BUNDLED_RUNTIME || !own_folder(home, sizeof home - sizeof BUNDLED_RUNTIME)) return 0;
+    strcat(home, BUNDLED_RUNTIME);
+    if (!realpath(home, bundled_home)) {
+        fail("this standalone FMU's Python runtime %s is missing", home);
+        return 0;
+    }
+    snprintf(library, sizeof library, "%s/lib/%s", bundled_home, LIBPYTHON_SONAME);
+    if (dlopen(library, RTLD_NOW | RTLD_GLOBAL)) return 1;
+    fail("cannot load this standalone FMU's Python runtime %s: %s", library, dlerror());
+    bundled_home[0] = '\0';
+    return 0;
+}
+
 /* Make libpython's symbols global: the process's own if it has them, else a dlopened one. */
 static int find_python(void)
 {
@@ -125,6 +154,7 @@ static int find_python(void)
         fail("cannot load the Python runtime named by T3NWR_LIBPYTHON (%s): %s", override, dlerror());
         return 0;
     }
+    if (*BUNDLED_RUNTIME) return load_bundled_python();
     if (!*LIBPYTHON) {
         fail("this FMU was built by a Python %s without a shared libpython (static build, "
              "Py_ENABLE_SHARED=0), and the host process has no Python: set T3NWR_LIBPYTHON to "
@@ -161,9 +191,21 @@ static int start_python(void)
     }
     const char *executable = getenv("T3NWR_PYTHON");
     if (!executable || !*executable) executable = PYTHON_EXECUTABLE;
-    /* The program name decides sys.executable, sys.prefix and so site-packages: the
-     * interpreter's pyvenv.cfg is found beside it.  Kept for the life of the process. */
-    if (set_program_name && access(executable, X_OK) == 0) {
+    void (*set_home)(const wchar_t *) =
+        (void (*)(const wchar_t *))dlsym(RTLD_DEFAULT, "Py_SetPythonHome");
+    int *ignore_environment = (int *)dlsym(RTLD_DEFAULT, "Py_IgnoreEnvironmentFlag");
+    int *no_user_site = (int *)dlsym(RTLD_DEFAULT, "Py_NoUserSiteDirectory");
+    if (*bundled_home) {
+        /* the standalone runtime: its home is its prefix, and nothing of the host's
+         * environment reaches it.  Kept for the life of the process. */
+        wchar_t *home = decode(bundled_home, NULL);
+        if (!set_home || !home) { fail("cannot set the standalone runtime's home"); return 0; }
+        set_home(home);
+        if (ignore_environment) *ignore_environment = 1;
+        if (no_user_site) *no_user_site = 1;
+    } else if (set_program_name && access(executable, X_OK) == 0) {
+        /* The program name decides sys.executable, sys.prefix and so site-packages: the
+         * interpreter's pyvenv.cfg is found beside it.  Kept for the life of the process. */
         wchar_t *name = decode(executable, NULL);
         if (name) set_program_name(name);
     } else {

@@ -64,9 +64,14 @@ def c_string(text):
 CFLAGS = ("-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-fvisibility=hidden")
 
 
-def compile_loader(model, real_library_bytes, runtime=None, extra_flags=()):
+# where a standalone FMU's runtime is, from the loader's folder binaries/linux64/
+BUNDLED_RUNTIME = "../../resources/python"
+
+
+def compile_loader(model, real_library_bytes, runtime=None, extra_flags=(), standalone=False):
     """The loader's shared library for `model` (bytes), built with cc.  extra_flags go after
-    CFLAGS (tests/native/sanitizer_checks.py builds it with AddressSanitizer so)."""
+    CFLAGS (tests/native/sanitizer_checks.py builds it with AddressSanitizer so); standalone:
+    the FMU carries its runtime (fmu_src/native/standalone.py)."""
     cc = shutil.which("cc")
     if cc is None:
         raise RuntimeError("building the FMUs needs a C compiler on PATH as `cc` (for the "
@@ -78,7 +83,8 @@ def compile_loader(model, real_library_bytes, runtime=None, extra_flags=()):
               "LIBPYTHON_SONAME": c_string(runtime["soname"]),
               "PYTHON_EXECUTABLE": c_string(runtime["executable"]),
               "PYTHON_VERSION": c_string(runtime["version"]),
-              "PYSTATE_OFFSET": f"{symbol_offset(real_library_bytes, PYSTATE_SYMBOL):#x}UL"}
+              "PYSTATE_OFFSET": f"{symbol_offset(real_library_bytes, PYSTATE_SYMBOL):#x}UL",
+              "BUNDLED_RUNTIME": c_string(BUNDLED_RUNTIME if standalone else "")}
     with tempfile.TemporaryDirectory(prefix="t3nwr_loader_") as tmp:
         header = Path(tmp) / "loader_config.h"
         header.write_text("".join(f"#define {k} {v}\n" for k, v in config.items()))
@@ -92,7 +98,7 @@ def compile_loader(model, real_library_bytes, runtime=None, extra_flags=()):
         return out.read_bytes()
 
 
-def replace_linux_binary(files, model, runtime=None):
+def replace_linux_binary(files, model, runtime=None, standalone=False):
     """In {zip entry: bytes} of a pythonfmu FMU, put the loader in place of the Linux binary
     and pythonfmu's library beside it.  Does nothing off Linux or without a Linux binary."""
     binary = f"binaries/linux64/{model}.so"
@@ -101,5 +107,5 @@ def replace_linux_binary(files, model, runtime=None):
     real = files[binary]
     files = dict(files)
     files[f"binaries/linux64/{model}_pythonfmu.so"] = real
-    files[binary] = compile_loader(model, real, runtime)
+    files[binary] = compile_loader(model, real, runtime, standalone=standalone)
     return files

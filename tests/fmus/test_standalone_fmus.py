@@ -1,0 +1,118 @@
+"""Standalone FMUs (build_fmu.py --standalone) the way a toolchain uses them: a native FMI
+host written in C (tests/native/fmi_host.c, no Python in it) runs NWRPlant and T3Controller in
+the paper's loop in a mount namespace where every Python installation of the machine is hidden
+under an empty tmpfs, with an empty environment (`unshare -m`, `env -i`).  The same host runs
+the ordinary FMUs beside, with Python there: the trajectories must be the same to the bit."""
+import importlib.util
+import glob
+import json
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT
+
+NATIVE = ROOT / "tests" / "native"
+STEPS = 2000
+
+
+def native_helpers():
+    """tests/native/sanitizer_checks.py's helpers (the host's arguments, extraction)."""
+    spec = importlib.util.spec_from_file_location("sanitizer_checks",
+                                                  NATIVE / "sanitizer_checks.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+helpers = native_helpers()
+
+
+@pytest.fixture(scope="session")
+def standalone(tmp_path_factory):
+    """The standalone NWRPlant and T3Controller, built by the entry point a user calls."""
+    out = tmp_path_factory.mktemp("standalone")
+    r = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--standalone", "--model",
+                        "NWRPlant", "--model", "T3Controller", "--out", str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return out
+
+
+def python_installations():
+    """The folders and files of every Python on this machine: the running interpreter's
+    prefixes (a venv's and its base), pyenv's versions, the system's."""
+    folders = {sys.prefix, sys.base_prefix, sys.exec_prefix, str(Path.home() / ".pyenv")}
+    folders |= set(glob.glob("/usr/lib/python3*")) | set(glob.glob("/usr/local/lib/python3*"))
+    files = set(glob.glob("/usr/lib/*/libpython3*")) | set(glob.glob("/usr/bin/python3*"))
+    files |= set(glob.glob("/usr/local/bin/python3*")) | set(glob.glob("/usr/local/lib/libpython3*"))
+    folders = sorted(f for f in folders if Path(f).is_dir())
+    outer = [f for f in folders if not any(f != o and f.startswith(o + "/") for o in folders)]
+    return outer, sorted(f for f in files if Path(f).is_file())
+
+
+def hidden(cmd):
+    """cmd run in a new mount namespace with every Python hidden and no environment."""
+    folders, files = python_installations()
+    # files first: some are links into the folders, which dangle once those are hidden
+    script = "".join(f"mount --bind /dev/null '{f}' && " for f in files)
+    script += "".join(f"mount -t tmpfs tmpfs '{f}' && " for f in folders)
+    script += "exec env -i " + " ".join(f"'{c}'" for c in cmd)
+    assert shutil.which("unshare"), "unshare is needed (util-linux)"
+    return ["unshare", "-m", "sh", "-c", script]
+
+
+@pytest.fixture(scope="module")
+def host(tmp_path_factory):
+    out = tmp_path_factory.mktemp("host")
+    return helpers.compile_c(out / "fmi_host", NATIVE / "fmi_host.c", "-ldl", "-lpthread",
+                             "-lm")
+
+
+def run_host(host, folders, wrap=lambda cmd: cmd):
+    cmd = [str(c) for c in [host, STEPS, *helpers.host_arguments(folders)]]
+    r = subprocess.run(wrap(cmd), capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, f"exit {r.returncode}:\n{r.stdout[-2000:]}\n{r.stderr[-4000:]}"
+    return helpers.assert_host_ran(r, STEPS), r
+
+
+def test_the_standalone_fmus_carry_their_python_and_say_so(standalone):
+    with zipfile.ZipFile(standalone / "T3Controller.fmu") as fmu:
+        names = set(fmu.namelist())
+        description = fmu.read("modelDescription.xml").decode()
+    assert any(n.startswith("resources/python/lib/libpython3") for n in names)
+    assert any(n.startswith("resources/python/lib/python3.") and n.endswith("/os.py")
+               for n in names)
+    assert any("/site-packages/numpy/" in n for n in names)
+    assert any("/site-packages/pythonfmu/" in n for n in names)
+    assert not any("/site-packages/scipy/" in n for n in names)     # only what it imports
+    assert not any("/idlelib/" in n or "/tkinter/" in n for n in names)
+    assert 'needsExecutionTool="false"' in description
+
+
+def test_a_native_host_runs_them_where_no_python_is_as_the_ordinary_ones(standalone, dist,
+                                                                        host, tmp_path):
+    """Hidden: no interpreter, no libpython, no standard library; the loader starts the FMU's
+    own runtime.  The trajectory equals the ordinary FMUs' (with Python there) to the bit."""
+    probe = subprocess.run(hidden(["/bin/sh", "-c", "ls /usr/bin/python3* 2>/dev/null | "
+                                   "xargs -r cat 2>/dev/null | wc -c; python3 -c 1 2>&1; "
+                                   "echo done"]), capture_output=True, text=True, timeout=60)
+    assert probe.stdout.split()[0] == "0" and "done" in probe.stdout, probe.stdout + probe.stderr
+    mine, r = run_host(host, helpers.extract(standalone, tmp_path / "standalone fmus"), hidden)
+    theirs, _ = run_host(host, helpers.extract(dist, tmp_path / "ordinary fmus"))
+    assert mine == theirs
+    assert "not found" not in r.stderr      # no warning about a missing interpreter
+
+
+def test_the_ordinary_fmus_do_not_run_where_no_python_is(dist, host, tmp_path):
+    """What the standalone build is for: the ordinary FMU needs the build's Python."""
+    folders = helpers.extract(dist, tmp_path / "ordinary fmus")
+    cmd = [str(c) for c in [host, 10, *helpers.host_arguments(folders)]]
+    r = subprocess.run(hidden(cmd), capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0
+    assert "fmi_host: ok" not in r.stdout
+    print(json.dumps({"stdout": r.stdout[-500:], "stderr": r.stderr[-500:]}))
