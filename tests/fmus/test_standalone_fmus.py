@@ -116,3 +116,36 @@ def test_the_ordinary_fmus_do_not_run_where_no_python_is(dist, host, tmp_path):
     assert r.returncode != 0
     assert "fmi_host: ok" not in r.stdout
     print(json.dumps({"stdout": r.stdout[-500:], "stderr": r.stderr[-500:]}))
+
+
+def paper_host_run(host, folder, cycles, wrap=lambda cmd: cmd):
+    """The JSON line of each cycle of tests/native/paper_host.c on T3Controller."""
+    guid, found = helpers.variables(folder)
+    vr = {name: ref for pairs in found.values() for name, ref in pairs}
+    cmd = [str(host), str(folder), "T3Controller", guid, str(cycles), "20",
+           ",".join(vr[n] for n in ("x1", "x2", "x3")), ",".join(vr[n] for n in ("u1", "u2")),
+           ",".join(vr[n] for n in ("x1d", "x2d", "x3d"))]
+    r = subprocess.run(wrap(cmd), capture_output=True, text=True, timeout=900)
+    lines = r.stdout.splitlines()
+    assert r.returncode == 0 and lines[-1] == "paper_host: ok", r.stdout + r.stderr[-4000:]
+    return [json.loads(line) for line in lines[:-1]]
+
+
+def test_a_toolchain_host_loads_runs_and_unloads_it_three_times_where_no_python_is(
+        standalone, dist, tmp_path):
+    """The paper's loop with a plant in C, the FMU dlopened, run 20 s, freed and dlclosed
+    three times in one process, as Simulink does on each run: every run tracks as the README
+    says (RMSE 0.1111, 0.0376, 0.0437) and equals the others and the ordinary FMU's."""
+    host = helpers.compile_c(tmp_path / "paper_host", NATIVE / "paper_host.c", "-ldl", "-lm")
+    folder = tmp_path / "standalone fmus"
+    with zipfile.ZipFile(standalone / "T3Controller.fmu") as fmu:
+        fmu.extractall(folder)
+    runs = paper_host_run(host, folder, 3, hidden)
+    assert len(runs) == 3
+    assert runs[0]["rmse"] == pytest.approx([0.1111, 0.0376, 0.0437], abs=5e-5)
+    assert runs[0]["late_max"] < 0.005
+    assert all({**run, "cycle": 0} == runs[0] for run in runs)
+    ordinary = tmp_path / "ordinary fmus"
+    with zipfile.ZipFile(dist / "T3Controller.fmu") as fmu:
+        fmu.extractall(ordinary)
+    assert paper_host_run(host, ordinary, 1) == runs[:1]
