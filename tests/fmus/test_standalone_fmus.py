@@ -144,8 +144,12 @@ def test_a_toolchain_host_loads_runs_and_unloads_it_three_times_where_no_python_
     assert len(runs) == 3
     assert runs[0]["rmse"] == pytest.approx([0.1111, 0.0376, 0.0437], abs=5e-5)
     assert runs[0]["late_max"] < 0.005
-    assert all({**run, "cycle": 0} == runs[0] for run in runs)
+    timeless = [{k: v for k, v in run.items() if not k.endswith("_s") and k != "cycle"}
+                for run in runs]
+    assert all(run == timeless[0] for run in timeless)
     ordinary = tmp_path / "ordinary fmus"
     with zipfile.ZipFile(dist / "T3Controller.fmu") as fmu:
         fmu.extractall(ordinary)
-    assert paper_host_run(host, ordinary, 1) == runs[:1]
+    again = paper_host_run(host, ordinary, 1)[0]
+    assert {k: v for k, v in again.items() if not k.endswith("_s") and k != "cycle"} == \
+        timeless[0]

@@ -3,7 +3,8 @@
  * here in C (eq. 53, RK4 with the input held), controller-first Gauss-Seidel at 1 ms.  Like
  * Simulink on each run, it loads, runs, frees and unloads (dlclose) the FMU `cycles` times in
  * one process.  Each cycle prints one JSON line with the RMSE of x - xd, the late max |e|
- * (after 10 s) and the last state; a failed call prints itself and exits 1.
+ * (after 10 s), the last state, and the wall times of fmi2Instantiate and of the rest of the
+ * run [s]; a failed call prints itself and exits 1.
  *
  *     paper_host FMU_DIR MODEL GUID CYCLES STOP  X1,X2,X3 U1,U2 X1D,X2D,X3D
  *
@@ -15,6 +16,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 typedef void *fmi2Component;
 typedef unsigned int fmi2ValueReference;
@@ -102,7 +104,10 @@ int main(int argc, char **argv)
         void (*free_instance)(fmi2Component) = dlsym(fmu, "fmi2FreeInstance");
         if (!instantiate || !setup || !enter || !leave || !set_real || !get_real || !do_step
             || !terminate || !free_instance) die("dlsym");
+        struct timespec t0, t1, t2;
+        clock_gettime(CLOCK_MONOTONIC, &t0);
         fmi2Component c = instantiate("controller", 1, guid, uri, &callbacks, 0, 0);
+        clock_gettime(CLOCK_MONOTONIC, &t1);
         if (!c) die("fmi2Instantiate");
         double x[3] = {2.5, 0.5, 0.5}, u[2], xd[3], sq[3] = {0, 0, 0}, late = 0.0;
         if (setup(c, 0, 0.0, 0.0, 0, 0.0) > 1 || enter(c) > 1) die("initialisation");
@@ -123,12 +128,15 @@ int main(int argc, char **argv)
             if (get_real(c, u_out, 2, u) > 1) die("fmi2GetReal u");
             plant_step(t, x, u[0], u[1], h, 4);
         }
+        clock_gettime(CLOCK_MONOTONIC, &t2);
         if (terminate(c) > 1) die("fmi2Terminate");
         free_instance(c);
         if (dlclose(fmu) != 0) die("dlclose");
         printf("{\"cycle\": %d, \"rmse\": [%.17g, %.17g, %.17g], \"late_max\": %.17g, "
-               "\"x\": [%.17g, %.17g, %.17g]}\n", cycle, sqrt(sq[0] / rows),
-               sqrt(sq[1] / rows), sqrt(sq[2] / rows), late, x[0], x[1], x[2]);
+               "\"x\": [%.17g, %.17g, %.17g], \"instantiate_s\": %.6f, \"loop_s\": %.6f}\n",
+               cycle, sqrt(sq[0] / rows), sqrt(sq[1] / rows), sqrt(sq[2] / rows), late, x[0],
+               x[1], x[2], (t1.tv_sec - t0.tv_sec) + 1e-9 * (t1.tv_nsec - t0.tv_nsec),
+               (t2.tv_sec - t1.tv_sec) + 1e-9 * (t2.tv_nsec - t1.tv_nsec));
         fflush(stdout);
     }
     printf("paper_host: ok\n");
