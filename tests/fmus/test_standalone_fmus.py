@@ -153,3 +153,25 @@ def test_a_toolchain_host_loads_runs_and_unloads_it_three_times_where_no_python_
     again = paper_host_run(host, ordinary, 1)[0]
     assert {k: v for k, v in again.items() if not k.endswith("_s") and k != "cycle"} == \
         timeless[0]
+
+
+def test_ecos_runs_the_paper_s_ssp_of_standalone_fmus_where_no_python_is(standalone, tmp_path):
+    """ecos (a native program, copied out of the ecospy package before Python is hidden)
+    runs the SSP of the standalone NWRPlant and T3Controller: it tracks as the README's ecos
+    row says."""
+    from harness.core.config import PAPER_CONFIG, load_config
+    from harness.core.tracking import true_errors
+    from harness.engines import make_engine
+
+    system = load_config(PAPER_CONFIG, standalone)
+    engine = make_engine("ecos", system, 20.0, 1e-3, log_path=tmp_path / "ecos.log")
+    engine.initialise({})
+    engine.command = hidden(engine.command)
+    rows = []
+    engine.run(lambda t, values: rows.append(values))
+    engine.free()
+    columns = {name: [row[i] for row in rows] for i, name in enumerate(engine.columns)}
+    errors = true_errors(columns, system.tracking)
+    rmse = [float((errors[:, i] ** 2).mean() ** 0.5) for i in range(3)]
+    assert len(rows) == 20001
+    assert rmse == pytest.approx([0.1115, 0.0376, 0.0432], abs=2e-4), rmse
