@@ -173,12 +173,12 @@ def build_all(out_dir=DIST, force=False, report_current=True, standalone=False, 
     """Build (when missing, stale or forced) and validate every FMU (or those of `models`);
     return their paths.  Prints what it built and, with report_current, what was up to date.
     standalone: FMUs that carry their Python runtime."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     unknown = set(models or ()) - set(FMUS.values())
     if unknown:
         raise ValueError(f"--model {', '.join(sorted(unknown))}: not one of "
                          f"{', '.join(FMUS.values())}")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
     digest, paths = source_hash() + ("-standalone" if standalone else ""), []
     for script, model in FMUS.items():
         if models and model not in models:

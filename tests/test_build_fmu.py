@@ -5,6 +5,8 @@ import sys
 import xml.etree.ElementTree as ET
 import zipfile
 
+import pytest
+
 import build_fmu
 from conftest import ROOT
 
@@ -72,3 +74,13 @@ def test_complete_model_description_adds_units_dependencies_and_initial_unknowns
                for u in root.find("ModelStructure/Outputs")}
     assert outputs == {"3": ("1", "dependent"), "4": ("", "")}
     assert [u.get("index") for u in root.find("ModelStructure/InitialUnknowns")] == ["3", "4"]
+
+
+def test_a_standalone_build_says_it_needs_no_execution_tool_and_an_unknown_model_is_named():
+    xml = (b'<fmiModelDescription><CoSimulation modelIdentifier="M" needsExecutionTool="true"/>'
+           b'<ModelVariables/><ModelStructure><Outputs/></ModelStructure></fmiModelDescription>')
+    assert b'needsExecutionTool="false"' in build_fmu.complete_model_description(xml, {}, {},
+                                                                                 True)
+    assert b'needsExecutionTool="true"' in build_fmu.complete_model_description(xml, {}, {})
+    with pytest.raises(ValueError, match="--model Nope: not one of T3Controller"):
+        build_fmu.build_all("/nonexistent/never", models=["Nope"])
