@@ -34,10 +34,12 @@ helpers = native_helpers()
 
 @pytest.fixture(scope="session")
 def standalone(tmp_path_factory):
-    """The standalone NWRPlant and T3Controller, built by the entry point a user calls."""
+    """The standalone NWRPlant, T3Controller and MPCController (scipy and osqp inside), built
+    by the entry point a user calls."""
     out = tmp_path_factory.mktemp("standalone")
     r = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--standalone", "--model",
-                        "NWRPlant", "--model", "T3Controller", "--out", str(out)],
+                        "NWRPlant", "--model", "T3Controller", "--model", "MPCController",
+                        "--out", str(out)],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
     return out
@@ -118,11 +120,11 @@ def test_the_ordinary_fmus_do_not_run_where_no_python_is(dist, host, tmp_path):
     print(json.dumps({"stdout": r.stdout[-500:], "stderr": r.stderr[-500:]}))
 
 
-def paper_host_run(host, folder, cycles, wrap=lambda cmd: cmd):
-    """The JSON line of each cycle of tests/native/paper_host.c on T3Controller."""
+def paper_host_run(host, folder, cycles, wrap=lambda cmd: cmd, model="T3Controller"):
+    """The JSON line of each cycle of tests/native/paper_host.c on a controller FMU."""
     guid, found = helpers.variables(folder)
     vr = {name: ref for pairs in found.values() for name, ref in pairs}
-    cmd = [str(host), str(folder), "T3Controller", guid, str(cycles), "20",
+    cmd = [str(host), str(folder), model, guid, str(cycles), "20",
            ",".join(vr[n] for n in ("x1", "x2", "x3")), ",".join(vr[n] for n in ("u1", "u2")),
            ",".join(vr[n] for n in ("x1d", "x2d", "x3d"))]
     r = subprocess.run(wrap(cmd), capture_output=True, text=True, timeout=900)
@@ -153,6 +155,19 @@ def test_a_toolchain_host_loads_runs_and_unloads_it_three_times_where_no_python_
     again = paper_host_run(host, ordinary, 1)[0]
     assert {k: v for k, v in again.items() if not k.endswith("_s") and k != "cycle"} == \
         timeless[0]
+
+
+def test_the_standalone_mpc_brings_scipy_and_osqp_where_no_python_is(standalone, tmp_path):
+    """MPCController imports scipy and osqp: the build finds them by importing its script and
+    bundles them, and it tracks as the README's MPC row says."""
+    with zipfile.ZipFile(standalone / "MPCController.fmu") as fmu:
+        names = fmu.namelist()
+        fmu.extractall(tmp_path / "mpc fmu")
+    assert any("/site-packages/scipy/" in n for n in names)
+    assert any("/site-packages/osqp/" in n for n in names)
+    host = helpers.compile_c(tmp_path / "paper_host", NATIVE / "paper_host.c", "-ldl", "-lm")
+    run, = paper_host_run(host, tmp_path / "mpc fmu", 1, hidden, model="MPCController")
+    assert run["rmse"] == pytest.approx([0.0558, 0.0879, 0.0527], abs=5e-5)
 
 
 def test_ecos_runs_the_paper_s_ssp_of_standalone_fmus_where_no_python_is(standalone, tmp_path):
