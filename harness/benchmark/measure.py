@@ -5,7 +5,9 @@
    FMU (harness/benchmark/noop_fmu.py), called the way our master calls them.
 2. The controller's step: T3Controller.fmu's fmi2DoStep against that floor, and the same step
    of the algorithm package (t3nwr) called directly in Python, on the same inputs; and
-   T3UnicycleController.fmu's fmi2DoStep beside T3Controller.fmu's, timed in turns.
+   T3UnicycleController.fmu's fmi2DoStep beside T3Controller.fmu's, timed in turns; and the
+   standalone T3Controller.fmu (build_fmu.py --standalone) beside the ordinary one in a
+   native host: size, first fmi2Instantiate, step cost.
 3. The paper's 20 s case at 1 ms: our Gauss-Seidel and Jacobi masters (and Gauss-Seidel with
    its loop in Python throughout), the direct-call baseline (the very step functions the FMUs
    call, in a plain Python loop: the floor for our FMUs), the in-process reference simulation
@@ -305,6 +307,53 @@ def robot_controller_replay(stop, step):
             "ratio": spent["robot"] / spent["paper"]}
 
 
+PAPER_HOST = Path(__file__).resolve().with_name("native") / "paper_host.c"
+
+
+def paper_host_figures(folder, stop):
+    """fmi2Instantiate's and the loop's wall [s] of T3Controller unzipped in `folder`, in
+    the native host paper_host.c (no Python in the process: a standalone FMU starts its own
+    runtime, an ordinary one the build's)."""
+    import json
+    import subprocess
+    import xml.etree.ElementTree as ET
+
+    host = Path(folder).parent / "paper_host"
+    if not host.exists():
+        subprocess.run(["cc", "-O2", str(PAPER_HOST), "-ldl", "-lm", "-o", str(host)],
+                       check=True, capture_output=True)
+    root = ET.parse(Path(folder) / "modelDescription.xml").getroot()
+    vr = {v.get("name"): v.get("valueReference") for v in root.iter("ScalarVariable")}
+    cmd = [str(host), str(folder), "T3Controller", root.get("guid"), "1", repr(stop),
+           ",".join(vr[n] for n in ("x1", "x2", "x3")), ",".join(vr[n] for n in ("u1", "u2")),
+           ",".join(vr[n] for n in ("x1d", "x2d", "x3d"))]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout.splitlines()
+    return json.loads(out[0])
+
+
+def standalone_figures(stop):
+    """The standalone T3Controller.fmu beside the ordinary one: the files' sizes [MB], the
+    first fmi2Instantiate and the controller's cost per step in the native host [us]
+    (each host process starts its Python afresh)."""
+    import zipfile
+
+    import build_fmu
+
+    with tempfile.TemporaryDirectory(prefix="t3nwr_bench_") as tmp:
+        built = build_fmu.build_all(Path(tmp) / "standalone", report_current=False,
+                                    standalone=True, models=["T3Controller"])[0]
+        out = {}
+        for kind, fmu in (("standalone", built), ("ordinary", DIST / "T3Controller.fmu")):
+            folder = Path(tmp) / kind
+            with zipfile.ZipFile(fmu) as archive:
+                archive.extractall(folder)
+            run = paper_host_figures(folder, stop)
+            out[kind] = {"size_mb": fmu.stat().st_size / 1e6,
+                         "first_instantiate_s": run["instantiate_s"],
+                         "step_us": 1e6 * run["loop_s"] / steps_for(stop, 1e-3)}
+    return out
+
+
 def libcosim_wall(stop, step):
     """Wall time of the libcosim engine's loop (its steps and the reading of every output
     from its observer, as our master reads them) on the same FMUs."""
@@ -390,6 +439,7 @@ def measure(repeats=3, quick=False):
     states = rows[:-1, [columns.index(f"plant.x{i}") for i in (1, 2, 3)]]
     out["controller"] = median_of(repeats, lambda: controller_replay(states, step))
     out["robot_controller"] = median_of(repeats, lambda: robot_controller_replay(stop, step))
+    out["standalone"] = standalone_figures(stop)
     figures = {name: medians([r[0] for r in rs]) for name, rs in runs.items()}
     gs, jacobi = figures["gauss-seidel"], figures["jacobi"]
     engines = {name: f["wall_s"] for name, f in figures.items()}
@@ -434,6 +484,12 @@ def table(b):
              f"{'  T3Controller set, get, doStep, in turns with it':52s} "
              f"{b['robot_controller']['paper_step_us']:9.1f} "
              f"{b['robot_controller']['paper_step_us'] / floor_us:9.1f}",
+             "",
+             f"{'T3Controller.fmu, standalone and ordinary':36s} {'size MB':>8s} "
+             f"{'1st instantiate s':>18s} {'step us':>8s}",
+             *(f"  {kind:34s} {f['size_mb']:8.1f} {f['first_instantiate_s']:18.3f} "
+               f"{f['step_us']:8.1f}" for kind, f in b["standalone"].items()),
+             "  (a native host, paper_host.c, with a plant in C; each in a fresh process)",
              "",
              f"{'the ' + format(b['stop'], 'g') + ' s case at 1 ms':52s} {'wall [s]':>9s} "
              f"{'x ours':>9s}"]

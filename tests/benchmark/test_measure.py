@@ -35,7 +35,11 @@ def test_quick_bench_writes_every_figure(tmp_path):
     assert b["controller"]["direct_step_us"] > 0 and b["floor"]["get_real_us"] > 0
     robot = b["robot_controller"]
     assert robot["robot_step_us"] > 0 and robot["paper_step_us"] > 0 and robot["ratio"] > 0
-    for line in ("FMI call floor", "direct-call baseline", "targets", "T3UnicycleController"):
+    alone, ordinary = b["standalone"]["standalone"], b["standalone"]["ordinary"]
+    assert alone["size_mb"] > 20 * ordinary["size_mb"]          # it carries its Python
+    assert alone["first_instantiate_s"] > 0 and alone["step_us"] > 0 < ordinary["step_us"]
+    for line in ("FMI call floor", "direct-call baseline", "targets", "T3UnicycleController",
+                 "standalone and ordinary"):
         assert line in r.stdout
 
 

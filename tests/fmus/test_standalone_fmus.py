@@ -17,6 +17,7 @@ import pytest
 from conftest import ROOT
 
 NATIVE = ROOT / "tests" / "native"
+PAPER_HOST = ROOT / "harness" / "benchmark" / "native" / "paper_host.c"     # the bench's too
 STEPS = 2000
 
 
@@ -121,7 +122,7 @@ def test_the_ordinary_fmus_do_not_run_where_no_python_is(dist, host, tmp_path):
 
 
 def paper_host_run(host, folder, cycles, wrap=lambda cmd: cmd, model="T3Controller"):
-    """The JSON line of each cycle of tests/native/paper_host.c on a controller FMU."""
+    """The JSON line of each cycle of the paper_host (PAPER_HOST) on a controller FMU."""
     guid, found = helpers.variables(folder)
     vr = {name: ref for pairs in found.values() for name, ref in pairs}
     cmd = [str(host), str(folder), model, guid, str(cycles), "20",
@@ -138,7 +139,7 @@ def test_a_toolchain_host_loads_runs_and_unloads_it_three_times_where_no_python_
     """The paper's loop with a plant in C, the FMU dlopened, run 20 s, freed and dlclosed
     three times in one process, as Simulink does on each run: every run tracks as the README
     says (RMSE 0.1111, 0.0376, 0.0437) and equals the others and the ordinary FMU's."""
-    host = helpers.compile_c(tmp_path / "paper_host", NATIVE / "paper_host.c", "-ldl", "-lm")
+    host = helpers.compile_c(tmp_path / "paper_host", PAPER_HOST, "-ldl", "-lm")
     folder = tmp_path / "standalone fmus"
     with zipfile.ZipFile(standalone / "T3Controller.fmu") as fmu:
         fmu.extractall(folder)
@@ -165,7 +166,7 @@ def test_the_standalone_mpc_brings_scipy_and_osqp_where_no_python_is(standalone,
         fmu.extractall(tmp_path / "mpc fmu")
     assert any("/site-packages/scipy/" in n for n in names)
     assert any("/site-packages/osqp/" in n for n in names)
-    host = helpers.compile_c(tmp_path / "paper_host", NATIVE / "paper_host.c", "-ldl", "-lm")
+    host = helpers.compile_c(tmp_path / "paper_host", PAPER_HOST, "-ldl", "-lm")
     run, = paper_host_run(host, tmp_path / "mpc fmu", 1, hidden, model="MPCController")
     assert run["rmse"] == pytest.approx([0.0558, 0.0879, 0.0527], abs=5e-5)
 
