@@ -114,10 +114,6 @@ def run(args, settings, info):
     row."""
     if args.engine == "reference":          # its FMUs are not run: none to build
         system = load_config(args.config)
-        if system.robot:
-            raise CosimError("the reference engine runs the paper's chained-form loop in one "
-                             "process; run a robot's system on an FMU engine (fmpy, libcosim, "
-                             "ecos)")
     else:
         system = prepared(args.config, args.controller)
     if not system.tracking:

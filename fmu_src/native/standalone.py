@@ -53,9 +53,9 @@ def site_entries(script, src):
         except ValueError:
             continue            # the standard library, or the FMU's own sources
     found = set(names)
+    owners = {n.split(".")[0].lower().replace("_", "") for n in names}
     for entry in site.iterdir():
         stem = entry.name.split("-")[0].lower().replace("_", "")
-        owners = {n.split(".")[0].lower().replace("_", "") for n in names}
         if entry.name.endswith(".libs") and entry.name[:-5] in names:
             found.add(entry.name)
         elif entry.name.endswith(".dist-info") and stem in owners:

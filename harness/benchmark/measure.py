@@ -20,15 +20,20 @@ Times are medians over `repeats` runs (wall clock, so run it on a quiet machine)
 benchmark's).
 """
 import importlib
+import json
 import os
 import platform
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
+import xml.etree.ElementTree as ET
+import zipfile
 from ctypes import c_double
 from pathlib import Path
 
+import build_fmu
 import numpy as np
 from t3nwr.control import ControllerParams
 from t3nwr.controller import InitialState, SampledStep, T3Controller
@@ -314,10 +319,6 @@ def paper_host_figures(folder, stop):
     """fmi2Instantiate's and the loop's wall [s] of T3Controller unzipped in `folder`, in
     the native host paper_host.c (no Python in the process: a standalone FMU starts its own
     runtime, an ordinary one the build's)."""
-    import json
-    import subprocess
-    import xml.etree.ElementTree as ET
-
     host = Path(folder).parent / "paper_host"
     if not host.exists():
         subprocess.run(["cc", "-O2", str(PAPER_HOST), "-ldl", "-lm", "-o", str(host)],
@@ -335,10 +336,6 @@ def standalone_figures(stop):
     """The standalone T3Controller.fmu beside the ordinary one: the files' sizes [MB], the
     first fmi2Instantiate and the controller's cost per step in the native host [us]
     (each host process starts its Python afresh)."""
-    import zipfile
-
-    import build_fmu
-
     with tempfile.TemporaryDirectory(prefix="t3nwr_bench_") as tmp:
         built = build_fmu.build_all(Path(tmp) / "standalone", report_current=False,
                                     standalone=True, models=["T3Controller"])[0]

@@ -81,7 +81,8 @@ class ReferenceEngine:
     Parameters
     ----------
     system : harness.core.system.System
-        Its parameters apply (by the FMUs' variable names); its FMUs are not run.
+        Its parameters apply (by the FMUs' variable names); its FMUs are not run.  A robot's
+        system (one with a `robot` view) is refused: its loop is not this one.
     stop, step : float
         Stop time and communication step [s].
     """
@@ -89,6 +90,10 @@ class ReferenceEngine:
     algorithm = ALGORITHM
 
     def __init__(self, system, stop, step):
+        if system.robot:
+            raise CosimError("the reference engine runs the paper's chained-form loop in one "
+                             "process; run a robot's system on an FMU engine (fmpy, libcosim, "
+                             "ecos)")
         self.n = steps_for(stop, step)
         self.system, self.stop, self.step = system, stop, step
         self.columns = column_names()
