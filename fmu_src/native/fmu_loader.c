@@ -1,73 +1,65 @@
-/* The Linux binary of our FMUs: a small loader in front of pythonfmu's library.
+/* The Linux binary of our FMUs: an FMI 2.0 co-simulation layer over pythonfmu's slave classes.
  *
- * pythonfmu 0.7's export library leaves every libpython symbol undefined, so a host that is not
- * itself a Python program cannot load it (dlopen: "undefined symbol: _Py_NoneStruct").  This
- * loader becomes binaries/linux64/<modelIdentifier>.so; pythonfmu's library sits beside it as
- * <modelIdentifier>_pythonfmu.so (REAL_LIBRARY).  On the first FMI call it
+ * It becomes binaries/linux64/<modelIdentifier>.so.  pythonfmu builds the FMU (its model
+ * description, its resources, its Fmi2Slave API); this file takes the place of pythonfmu's
+ * export library, and calls the slave class's methods (do_step, get_real, ...) through
+ * Python's stable C API.  It needs nothing of libpython at link time, so the one binary runs
+ * in any Python host from 3.10 on, and in a host without Python.  On the first FMI call it
  *
  *   1. uses the Python that is already in the process (found by dlsym(RTLD_DEFAULT)), or else
- *      dlopens the libpython recorded at build time (or $T3NWR_LIBPYTHON) with RTLD_GLOBAL, so
- *      that pythonfmu's undefined symbols resolve against it;
- *   2. if nobody has initialised that Python yet, initialises it as the build-time interpreter
- *      (or $T3NWR_PYTHON): its program name makes Python find that interpreter's pyvenv.cfg, so
- *      a venv's site-packages (numpy, scipy, osqp) are on sys.path; without signal handlers (the
- *      host keeps its own), unbuffered stdio (we never finalise, so nothing may stay buffered);
- *      then it releases the GIL, so that pythonfmu can take it from whichever thread calls;
- *   3. dlopens pythonfmu's library and forwards every fmi2 function to it.
+ *      dlopens a libpython with RTLD_GLOBAL: $T3NWR_LIBPYTHON, a standalone FMU's own runtime
+ *      (BUNDLED_RUNTIME), or the build's;
+ *   2. if nobody has initialised that Python yet, initialises it: a standalone runtime with its
+ *      home in the FMU, isolated from the host's environment; otherwise as the build-time
+ *      interpreter (or $T3NWR_PYTHON), whose program name makes Python find its pyvenv.cfg, so
+ *      that a venv's site-packages (numpy, scipy, osqp) are on sys.path.  Without signal
+ *      handlers (the host keeps its own) and with unbuffered stdio (we never finalise, so
+ *      nothing may stay buffered).  Then it releases the GIL; each call takes it, from
+ *      whichever thread calls;
+ *   3. looks up the C API functions it uses (PYTHON_API below, all in the stable ABI).
  *
  * Python is never finalised here: numpy cannot be re-initialised in one process, and a host may
- * unload and reload the FMU.  pythonfmu sees an initialised interpreter and leaves it alone.
+ * unload and reload the FMU.  The library is linked -z nodelete: Python objects hold pointers
+ * into it (the value cache's functions), so it stays loaded once loaded.
  *
- * One containment of a pythonfmu 0.7 bug (docs/fmi-notes.md): at exit its library releases its
- * shared interpreter state twice (the static destructor of a global std::shared_ptr, then its
- * finaliser), writing into freed heap memory.  After the first instantiation the loader adds one
- * reference to that shared_ptr's control block (its address comes from the library's symbol table,
- * read at build time by loader.py: PYSTATE_OFFSET), so the two releases together drop exactly the
- * one reference the global holds.
+ * fmi_bridge.py (beside this file; in the FMU's resources) is the Python half: it imports the FMU's script and
+ * makes the slave (with a clear message when the host's Python lacks a package), and words the
+ * log message of an exception that escaped the slave.  Such an exception makes the call return
+ * fmi2Error; our slaves let none escape (docs/fmi-behaviour.md).
  *
- * Diagnostics for hosts that ignore statuses or drop log messages (ecos does both): with
- * T3NWR_FMU_LOG=1 in the environment the loader also writes to stderr every message the FMU logs
- * and the first non-OK statuses of fmi2DoStep, each with the instance name.  To do that it
- * instantiates pythonfmu's FMU with logging on and hands it its own logger, which formats each
- * message and passes it on to the host's logger when the host asked for logging.
+ * Log messages: the slave appends them to its log queue (pythonfmu's Fmi2Slave.log); after
+ * each call the loader passes them to the host's logger when the host asked for logging.  With
+ * T3NWR_FMU_LOG=1 in the environment it also writes them to stderr, with the first non-OK
+ * statuses of fmi2DoStep and the instance's name: for hosts that ignore statuses or drop log
+ * messages (ecos does both).
  *
  * The value cache: fmi2SetReal of inputs and fmi2GetReal of current outputs without Python.
- * pythonfmu enters Python for every call (a GIL round trip, lists built, a method looked up by
- * name, its log queue read), 1.5 to 2.5 us each, where a master makes 7 calls per step.  Our
- * FMUs' Python class (fmu_src/nwr_fmu_base.py) gives the loader, after initialisation, arrays
- * it owns: a slot per Real input and per Real output that depends on no input, the slots'
- * values, and whether each output's value is current.  The loader then stores a set of inputs
- * in their slots (marking the inputs as set, which the class reads on its next call) and
- * answers a get of outputs that all have current slots from them.  Any other call, or a get
- * of an output without a current slot, goes to pythonfmu as before; after each step the class
- * writes the outputs' slots.
- * Python finds this loader's instance through t3nwr_instance_being_made() while its constructor
- * runs, inside fmi2Instantiate or fmi2Reset.
+ * A call into Python costs a GIL round trip, a list built, a method looked up, its log queue
+ * read: 1.5 to 2.5 us, where a master makes 7 calls per step.  Our FMUs' Python class
+ * (fmu_src/nwr_fmu_base.py) gives the loader, after initialisation, arrays it owns: a slot
+ * per Real input and per Real output that depends on no input, the slots' values, and whether
+ * each output's value is current.  The loader then stores a set of inputs in their slots
+ * (marking the inputs as set, which the class reads on its next call) and answers a get of
+ * outputs that all have current slots from them.  Any other call, or a get of an output
+ * without a current slot, goes to Python; after each step the class writes the outputs'
+ * slots.  Python finds this loader's instance through t3nwr_instance_being_made() while its
+ * constructor runs, inside fmi2Instantiate or fmi2Reset.
  *
- * A standalone FMU (build_fmu.py --standalone) carries a Python runtime of its own in
- * resources/python/ (BUNDLED_RUNTIME, relative to this loader's folder): its libpython, the
- * standard library and the packages the FMU's code imports.  In a host with no Python the
- * loader takes that runtime instead of the build machine's (step 1), and starts it with its
- * home there, isolated from the host's environment (PYTHONPATH, PYTHONHOME, the user's site).
- *
- * Build facts come from loader.py (called by build_fmu.py) as macros: REAL_LIBRARY, LIBPYTHON, LIBPYTHON_SONAME,
- * PYTHON_EXECUTABLE, PYTHON_VERSION, PYSTATE_OFFSET, BUNDLED_RUNTIME.
+ * Build facts come from loader.py (called by build_fmu.py) as macros: LIBPYTHON,
+ * LIBPYTHON_SONAME, PYTHON_EXECUTABLE, PYTHON_VERSION, BUNDLED_RUNTIME.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
-#include <link.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/types.h>
 #include <unistd.h>
 #include <wchar.h>
 
-#ifndef PYSTATE_OFFSET
-#define PYSTATE_OFFSET 0
-#endif
 #ifndef BUNDLED_RUNTIME
 #define BUNDLED_RUNTIME ""      /* an ordinary build: no runtime of its own */
 #endif
@@ -98,9 +90,50 @@ typedef struct {
     fmi2ComponentEnvironment componentEnvironment;
 } fmi2CallbackFunctions;
 
+/* ---- Python's C API, looked up at run time (stable ABI functions only: no macros) ---- */
+typedef struct PyObjectOpaque PyObject;
+#define PYTHON_API(X)                                                                   \
+    X(void, Py_IncRef, (PyObject *))                                                    \
+    X(void, Py_DecRef, (PyObject *))                                                    \
+    X(int, PyGILState_Ensure, (void))                                                   \
+    X(void, PyGILState_Release, (int))                                                  \
+    X(PyObject *, PyImport_ImportModule, (const char *))                                \
+    X(PyObject *, PyObject_GetAttrString, (PyObject *, const char *))                   \
+    X(PyObject *, PyObject_CallObject, (PyObject *, PyObject *))                        \
+    X(PyObject *, Py_BuildValue, (const char *, ...))                                   \
+    X(PyObject *, Py_VaBuildValue, (const char *, va_list))                             \
+    X(PyObject *, PyList_New, (ssize_t))                                                \
+    X(int, PyList_SetItem, (PyObject *, ssize_t, PyObject *))                           \
+    X(int, PyList_SetSlice, (PyObject *, ssize_t, ssize_t, PyObject *))                 \
+    X(ssize_t, PySequence_Size, (PyObject *))                                           \
+    X(PyObject *, PySequence_GetItem, (PyObject *, ssize_t))                            \
+    X(PyObject *, PyLong_FromUnsignedLong, (unsigned long))                             \
+    X(long, PyLong_AsLong, (PyObject *))                                                \
+    X(double, PyFloat_AsDouble, (PyObject *))                                           \
+    X(int, PyObject_IsTrue, (PyObject *))                                               \
+    X(const char *, PyUnicode_AsUTF8AndSize, (PyObject *, ssize_t *))                   \
+    X(PyObject *, PyBytes_FromStringAndSize, (const char *, ssize_t))                   \
+    X(int, PyBytes_AsStringAndSize, (PyObject *, char **, ssize_t *))                   \
+    X(PyObject *, PyErr_Occurred, (void))                                               \
+    X(void, PyErr_Fetch, (PyObject **, PyObject **, PyObject **))                       \
+    X(void, PyErr_NormalizeException, (PyObject **, PyObject **, PyObject **))          \
+    X(void, PyErr_Clear, (void))                                                        \
+    X(PyObject *, PyObject_Str, (PyObject *))                                           \
+    X(int, PySequence_Contains, (PyObject *, PyObject *))                               \
+    X(PyObject *, PyUnicode_FromString, (const char *))                                 \
+    X(PyObject *, PyFloat_FromDouble, (double))                                         \
+    X(PyObject *, PyLong_FromLong, (long))                                              \
+    X(PyObject *, PyBool_FromLong, (long))
+
+static struct {
+#define DECLARE(type, name, params) type (*name) params;
+    PYTHON_API(DECLARE)
+#undef DECLARE
+} py;
+
 /* ---- loading ---- */
 static pthread_once_t load_once = PTHREAD_ONCE_INIT;
-static void *real_library;          /* pythonfmu's library, NULL until loaded */
+static int python_ready;            /* 1 once Python runs and py is filled */
 static char load_error[2048];       /* why loading failed, for the host's log and stderr */
 
 static void fail(const char *format, ...)
@@ -166,12 +199,13 @@ static int find_python(void)
     snprintf(first, sizeof first, "%s", dlerror());
     if (dlopen(LIBPYTHON_SONAME, RTLD_NOW | RTLD_GLOBAL)) return 1;     /* the system's search path */
     fail("cannot load the Python %s runtime: %s; nor %s from the library search path: %s. "
-         "Install Python %s with its shared library, or set T3NWR_LIBPYTHON to its path",
+         "Install Python %s with its shared library, or take the standalone FMU "
+         "(build_fmu.py --standalone), or set T3NWR_LIBPYTHON to its path",
          PYTHON_VERSION, first, LIBPYTHON_SONAME, dlerror(), PYTHON_VERSION);
     return 0;
 }
 
-/* Initialise the Python now in the process if nobody has, as the build-time interpreter. */
+/* Initialise the Python now in the process if nobody has (see the top). */
 static int start_python(void)
 {
     int (*is_initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
@@ -214,51 +248,35 @@ static int start_python(void)
     }
     if (unbuffered) *unbuffered = 1;
     initialize(0);          /* 0: no signal handlers, the host keeps its own */
-    save_thread();          /* release the GIL: pythonfmu takes it per call, from any thread */
+    save_thread();          /* release the GIL: each call takes it, from any thread */
+    return 1;
+}
+
+static int find_python_api(void)
+{
+#define LOOK_UP(type, name, params)                                                      \
+    if (!(py.name = (type (*) params)dlsym(RTLD_DEFAULT, #name))) {                     \
+        fail("the Python runtime in this process lacks %s (this FMU needs Python 3.10 or "  \
+             "newer)", #name);                                                          \
+        return 0;                                                                       \
+    }
+    PYTHON_API(LOOK_UP)
+#undef LOOK_UP
     return 1;
 }
 
 static void load(void)
 {
-    char path[4096];
-    if (!find_python() || !start_python()) return;
-    if (!own_folder(path, sizeof path - sizeof REAL_LIBRARY)) {
-        fail("cannot tell the folder of the FMU's binary");
-        return;
-    }
-    strcat(path, REAL_LIBRARY);
-    /* RTLD_NODELETE: pythonfmu's library is never unloaded (its unload path has the bug above) */
-    real_library = dlopen(path, RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
-    if (!real_library) fail("cannot load pythonfmu's library %s: %s", path, dlerror());
+    python_ready = find_python() && start_python() && find_python_api();
 }
 
 static int loaded(void)
 {
     pthread_once(&load_once, load);
-    return real_library != NULL;
+    return python_ready;
 }
 
-static void *real_function(const char *name)
-{
-    return loaded() ? dlsym(real_library, name) : NULL;
-}
-
-/* See the header comment: one extra reference on pythonfmu's global interpreter state, once. */
-static void hold_interpreter_state(void)
-{
-    static int done;
-    struct link_map *map;
-    if (done || PYSTATE_OFFSET == 0 || dlinfo(real_library, RTLD_DI_LINKMAP, &map) != 0) return;
-    void **shared_ptr = (void **)(map->l_addr + PYSTATE_OFFSET);     /* {object, control block} */
-    char *control_block = shared_ptr[1];
-    if (!shared_ptr[0] || !control_block) return;
-    int *use_count = (int *)(control_block + sizeof(void *));       /* after the vtable pointer */
-    if (*use_count < 1 || *use_count > 1000000) return;             /* not what we expect: leave */
-    __atomic_add_fetch(use_count, 1, __ATOMIC_ACQ_REL);
-    done = 1;
-}
-
-/* ---- instances: pythonfmu's, with the host's callbacks and a name for diagnostics ---- */
+/* ---- instances ---- */
 enum { CACHED_INPUT = 1, CACHED_OUTPUT = 2 };   /* a slot's kind */
 
 typedef struct {              /* the value cache (see the top); the arrays are the class's */
@@ -270,15 +288,31 @@ typedef struct {              /* the value cache (see the top); the arrays are t
     int *inputs_set;                    /* 1: an input was stored here since the class read them */
 } ValueCache;
 
+/* the slave's methods that the loader calls, looked up once per slave */
+enum { DO_STEP, GET_REAL, SET_REAL, N_METHODS };
+static const char *const method_names[N_METHODS] = {"do_step", "get_real", "set_real"};
+
 typedef struct {
-    fmi2Component real;                 /* pythonfmu's instance */
+    PyObject *slave;                    /* the Python slave (a new one after fmi2Reset) */
+    PyObject *log_queue;                /* its list of pythonfmu LogMsg */
+    PyObject *method[N_METHODS];        /* its bound methods, or NULL until first used */
+    PyObject *bridge;                   /* the module fmi_bridge */
+    char *resources;                    /* the resources folder, a path */
+    int visible;
     ValueCache cache;
     fmi2CallbackFunctions host;         /* what the host gave */
-    fmi2CallbackFunctions ours;         /* what pythonfmu gets: our logger, the host's memory */
     int host_logging;                   /* the host's loggingOn, or its last fmi2SetDebugLogging */
     int statuses_shown;
+    char **strings;                     /* the last fmi2GetString's values, ours until the next */
+    size_t n_strings;
     char name[200];
 } Instance;
+
+typedef struct {                        /* an FMU state: the slave's _get_fmu_state() */
+    unsigned magic;
+    PyObject *value;
+} State;
+#define STATE_MAGIC 0x7433f5a7u
 
 #define STATUSES_SHOWN 5
 
@@ -295,33 +329,207 @@ static const char *status_name(fmi2Status status)
     return (unsigned)status < 6 ? names[status] : "unknown status";
 }
 
-static void logger(fmi2ComponentEnvironment environment, fmi2String instanceName, fmi2Status status,
-                   fmi2String category, fmi2String message, ...)
+/* One log message: to stderr when T3NWR_FMU_LOG asks, to the host when it logs. */
+static void tell(const Instance *instance, fmi2Status status, const char *category,
+                 const char *text)
 {
-    Instance *instance = environment;
-    char text[4096];
-    va_list args;
-    va_start(args, message);
-    vsnprintf(text, sizeof text, message ? message : "", args);
-    va_end(args);
     if (echo_to_stderr())
-        fprintf(stderr, "t3nwr-fmu %s [%s] %s\n", instanceName ? instanceName : "?",
-                status_name(status), text);
+        fprintf(stderr, "t3nwr-fmu %s [%s] %s\n", instance->name, status_name(status), text);
     if (instance->host.logger && instance->host_logging)
-        instance->host.logger(instance->host.componentEnvironment, instanceName, status, category,
-                              "%s", text);
+        instance->host.logger(instance->host.componentEnvironment, instance->name, status,
+                              category, "%s", text);
 }
 
-static void step_finished(fmi2ComponentEnvironment environment, fmi2Status status)
+/* The text of a Python object (str()), copied into out. */
+static void text_of(PyObject *object, char *out, size_t size)
 {
-    Instance *instance = environment;
-    if (instance->host.stepFinished)
-        instance->host.stepFinished(instance->host.componentEnvironment, status);
+    PyObject *text = object ? py.PyObject_Str(object) : NULL;
+    const char *utf8 = text ? py.PyUnicode_AsUTF8AndSize(text, NULL) : NULL;
+    snprintf(out, size, "%s", utf8 ? utf8 : "(no text)");
+    if (!utf8) py.PyErr_Clear();
+    if (text) py.Py_DecRef(text);
+}
+
+/* Pass the messages in the slave's log queue to tell() and empty it.  With the GIL. */
+static void drain_log(const Instance *instance)
+{
+    ssize_t n = instance->log_queue ? py.PySequence_Size(instance->log_queue) : 0;
+    for (ssize_t i = 0; i < n; i++) {
+        PyObject *message = py.PySequence_GetItem(instance->log_queue, i);
+        PyObject *status = message ? py.PyObject_GetAttrString(message, "status") : NULL;
+        PyObject *category = message ? py.PyObject_GetAttrString(message, "category") : NULL;
+        PyObject *msg = message ? py.PyObject_GetAttrString(message, "msg") : NULL;
+        long level = status ? py.PyLong_AsLong(status) : fmi2Error;
+        char text[8192], kind[64];
+        text_of(msg, text, sizeof text);
+        text_of(category, kind, sizeof kind);
+        py.PyErr_Clear();
+        tell(instance, (level >= fmi2OK && level <= fmi2Pending) ? (fmi2Status)level : fmi2Error,
+             kind, text);
+        if (message) py.Py_DecRef(message);
+        if (status) py.Py_DecRef(status);
+        if (category) py.Py_DecRef(category);
+        if (msg) py.Py_DecRef(msg);
+    }
+    if (n > 0 && py.PyList_SetSlice(instance->log_queue, 0, n, NULL) != 0) py.PyErr_Clear();
+    if (n < 0) py.PyErr_Clear();
+}
+
+/* The Python exception now raised, as a log message at error level (worded by fmi_bridge);
+ * the error is cleared.  With the GIL. */
+static void report_exception(const Instance *instance, const char *call)
+{
+    PyObject *kind = NULL, *value = NULL, *trace = NULL;
+    py.PyErr_Fetch(&kind, &value, &trace);
+    py.PyErr_NormalizeException(&kind, &value, &trace);
+    PyObject *none = py.Py_BuildValue("");
+    PyObject *description = NULL;
+    if (instance->bridge && kind) {
+        PyObject *describe = py.PyObject_GetAttrString(instance->bridge, "describe_exception");
+        PyObject *args = describe ? py.Py_BuildValue("(OOO)", kind, value ? value : none,
+                                                     trace ? trace : none) : NULL;
+        description = args ? py.PyObject_CallObject(describe, args) : NULL;
+        if (describe) py.Py_DecRef(describe);
+        if (args) py.Py_DecRef(args);
+    }
+    char text[8192], message[8400];
+    text_of(description ? description : value ? value : kind, text, sizeof text);
+    py.PyErr_Clear();
+    snprintf(message, sizeof message, "%s: %s", call, text);
+    tell(instance, fmi2Error, "logStatusError", message);
+    if (description) py.Py_DecRef(description);
+    if (none) py.Py_DecRef(none);
+    if (kind) py.Py_DecRef(kind);
+    if (value) py.Py_DecRef(value);
+    if (trace) py.Py_DecRef(trace);
+}
+
+/* Call a callable with arguments built from format (NULL: none); the result, or NULL with the
+ * exception reported as the error of `call`.  The log queue is drained either way.  With the
+ * GIL. */
+static PyObject *call_object(Instance *instance, const char *call, PyObject *callable,
+                             const char *format, ...)
+{
+    PyObject *args = NULL, *result = NULL;
+    if (format) {
+        va_list list;
+        va_start(list, format);
+        args = py.Py_VaBuildValue(format, list);
+        va_end(list);
+    }
+    if (callable && (!format || args)) result = py.PyObject_CallObject(callable, args);
+    if (args) py.Py_DecRef(args);
+    if (!result) report_exception(instance, call);
+    drain_log(instance);
+    return result;
+}
+
+/* A method of the slave (a new reference), or NULL with the exception reported. */
+static PyObject *slave_method(Instance *instance, const char *call, const char *name)
+{
+    PyObject *method = py.PyObject_GetAttrString(instance->slave, name);
+    if (!method) report_exception(instance, call);
+    return method;
+}
+
+/* A hot method of the slave, looked up once (a borrowed reference), or NULL. */
+static PyObject *cached_method(Instance *instance, const char *call, int which)
+{
+    if (!instance->method[which])
+        instance->method[which] = slave_method(instance, call, method_names[which]);
+    return instance->method[which];
+}
+
+/* Call the slave's method `name` (see call_object); a new reference or NULL. */
+static PyObject *call_method(Instance *instance, const char *call, const char *name,
+                             const char *format, ...)
+{
+    PyObject *method = slave_method(instance, call, name);
+    if (!method) return NULL;
+    PyObject *args = NULL, *result = NULL;
+    if (format) {
+        va_list list;
+        va_start(list, format);
+        args = py.Py_VaBuildValue(format, list);
+        va_end(list);
+    }
+    if (!format || args) result = py.PyObject_CallObject(method, args);
+    if (args) py.Py_DecRef(args);
+    py.Py_DecRef(method);
+    if (!result) report_exception(instance, call);
+    drain_log(instance);
+    return result;
+}
+
+/* Drop the slave, its queue and its methods.  With the GIL. */
+static void drop_slave(Instance *instance)
+{
+    for (int i = 0; i < N_METHODS; i++) {
+        if (instance->method[i]) py.Py_DecRef(instance->method[i]);
+        instance->method[i] = NULL;
+    }
+    if (instance->log_queue) py.Py_DecRef(instance->log_queue);
+    if (instance->slave) py.Py_DecRef(instance->slave);
+    instance->log_queue = instance->slave = NULL;
+}
+
+static __thread void *being_made;      /* the Instance whose Python class is being constructed */
+
+/* Make the slave (fmi2Instantiate, fmi2Reset): fmi_bridge.make_slave.  With the GIL. */
+static int make_slave(Instance *instance, const char *call)
+{
+    drop_slave(instance);
+    instance->cache.n_refs = 0;         /* the old slave's arrays go with it */
+    PyObject *make = py.PyObject_GetAttrString(instance->bridge, "make_slave");
+    if (!make) { report_exception(instance, call); return 0; }
+    being_made = instance;
+    instance->slave = call_object(instance, call, make, "(ssi)", instance->resources,
+                                  instance->name, instance->visible);
+    being_made = NULL;
+    py.Py_DecRef(make);
+    if (!instance->slave) return 0;
+    instance->log_queue = py.PyObject_GetAttrString(instance->slave, "log_queue");
+    if (!instance->log_queue) { report_exception(instance, call); return 0; }
+    drain_log(instance);
+    return 1;
+}
+
+/* A Python list of the value references (a new reference), or NULL with the error reported. */
+static PyObject *reference_list(Instance *instance, const char *call,
+                                const fmi2ValueReference vr[], size_t n)
+{
+    PyObject *list = py.PyList_New((ssize_t)n);
+    for (size_t i = 0; list && i < n; i++) {
+        PyObject *item = py.PyLong_FromUnsignedLong(vr[i]);
+        if (!item || py.PyList_SetItem(list, (ssize_t)i, item) != 0) {
+            py.Py_DecRef(list);
+            list = NULL;
+        }
+    }
+    if (!list) report_exception(instance, call);
+    return list;
+}
+
+/* Put folder first on sys.path unless it is there; 1 if done (else an exception is set).
+ * With the GIL. */
+static int put_first_on_path(Instance *instance, const char *folder)
+{
+    (void)instance;
+    PyObject *sys = py.PyImport_ImportModule("sys");
+    PyObject *path = sys ? py.PyObject_GetAttrString(sys, "path") : NULL;
+    PyObject *name = path ? py.PyUnicode_FromString(folder) : NULL;
+    int there = name ? py.PySequence_Contains(path, name) : -1;
+    PyObject *insert = there == 0 ? py.PyObject_GetAttrString(path, "insert") : NULL;
+    PyObject *args = insert ? py.Py_BuildValue("(iO)", 0, name) : NULL;
+    PyObject *done = args ? py.PyObject_CallObject(insert, args) : NULL;
+    int ok = there == 1 || done != NULL;
+    PyObject *owned[] = {done, args, insert, name, path, sys};
+    for (size_t i = 0; i < sizeof owned / sizeof *owned; i++)
+        if (owned[i]) py.Py_DecRef(owned[i]);
+    return ok;
 }
 
 /* ---- the value cache ---- */
-static __thread void *being_made;      /* the Instance whose Python class is being constructed */
-
 EXPORT void *t3nwr_instance_being_made(void) { return being_made; }
 
 /* Called by the class (ctypes) with its arrays, or with n_refs 0 to switch the cache off. */
@@ -366,27 +574,41 @@ static int cached_get(const ValueCache *cache, const fmi2ValueReference vr[], si
     return 1;
 }
 
-/* Whether the resource location holds the FMU's slavemodule.txt, read the way pythonfmu reads it
- * (each "%20" a space, the first "file://" dropped): without it pythonfmu's instantiation
- * crashes the host (a segmentation fault, pythonfmu 0.7).  If not, why says so. */
-static int resources_found(fmi2String location, char *why, size_t size)
+/* ---- the resource location ---- */
+static int hex_digit(char c)
 {
-    char path[4096];
-    size_t n = 0;
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return -1;
+}
+
+/* The resources folder of a file URI (file:///p, file:/p, file://localhost/p, each %XX
+ * decoded) or of a plain path, holding the FMU's slavemodule.txt; 0 with why if not. */
+static int resources_folder(fmi2String location, char *out, size_t size, char *why, size_t why_size)
+{
     const char *from = location ? location : "";
-    const char *scheme = strstr(from, "file://");
-    for (const char *c = from; *c && n + 1 < sizeof path; c++) {
-        if (c == scheme) { c += 6; continue; }
-        if (c[0] == '%' && c[1] == '2' && c[2] == '0') { path[n++] = ' '; c += 2; continue; }
-        path[n++] = *c;
+    const char *c = from;
+    if (strncmp(c, "file://localhost/", 17) == 0) c += 16;
+    else if (strncmp(c, "file://", 7) == 0) c += 7;
+    else if (strncmp(c, "file:", 5) == 0) c += 5;
+    size_t n = 0;
+    for (; *c && n + 1 < size; c++) {
+        int high, low;
+        if (c[0] == '%' && (high = hex_digit(c[1])) >= 0 && (low = hex_digit(c[2])) >= 0) {
+            out[n++] = (char)(high * 16 + low);
+            c += 2;
+        } else {
+            out[n++] = *c;
+        }
     }
-    path[n] = '\0';
-    if (n + sizeof "/slavemodule.txt" <= sizeof path) {
-        strcat(path, "/slavemodule.txt");
-        if (access(path, R_OK) == 0) return 1;
-    }
-    snprintf(why, size, "resource location '%s' is not this FMU's resources folder (no readable "
-             "%s): pass the URI of the unzipped FMU's resources folder", from, path);
+    out[n] = '\0';
+    while (n > 1 && out[n - 1] == '/') out[--n] = '\0';
+    char file[4096 + 32];
+    snprintf(file, sizeof file, "%s/slavemodule.txt", out);
+    if (*c == '\0' && n > 0 && access(file, R_OK) == 0) return 1;
+    snprintf(why, why_size, "resource location '%s' is not this FMU's resources folder (no "
+             "readable %s): pass the URI of the unzipped FMU's resources folder", from, file);
     return 0;
 }
 
@@ -394,65 +616,183 @@ static int resources_found(fmi2String location, char *why, size_t size)
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
 
+static void refuse_instance(const char *name, const fmi2CallbackFunctions *functions,
+                            const char *why)
+{
+    fprintf(stderr, "t3nwr FMU loader: %s: %s\n", name ? name : "?", why);
+    if (functions && functions->logger)
+        functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
+                          "%s", why);
+}
+
+static void free_strings(Instance *instance)
+{
+    for (size_t i = 0; i < instance->n_strings; i++) free(instance->strings[i]);
+    free(instance->strings);
+    instance->strings = NULL;
+    instance->n_strings = 0;
+}
+
+static void free_instance(Instance *instance)
+{
+    free_strings(instance);
+    free(instance->resources);
+    free(instance);
+}
+
 EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String guid,
                                      fmi2String resourceLocation,
                                      const fmi2CallbackFunctions *functions, fmi2Boolean visible,
                                      fmi2Boolean loggingOn)
 {
-    typedef fmi2Component (*instantiate_fn)(fmi2String, fmi2Type, fmi2String, fmi2String,
-                                            const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
-    instantiate_fn real = (instantiate_fn)real_function("fmi2Instantiate");
-    if (!real && !*load_error) fail("pythonfmu's library has no fmi2Instantiate");
-    char why[5000];
-    snprintf(why, sizeof why, "%s", load_error);
-    if (!real || !resources_found(resourceLocation, why, sizeof why)) {
-        fprintf(stderr, "t3nwr FMU loader: %s: %s\n", instanceName ? instanceName : "?", why);
-        if (functions && functions->logger)
-            functions->logger(functions->componentEnvironment, instanceName, fmi2Error,
-                              "logStatusError", "%s", why);
+    (void)guid;     /* one binary per model: the importer checks the GUID against the XML */
+    char why[5000], folder[4096];
+    if (fmuType != fmi2CoSimulation) {
+        refuse_instance(instanceName, functions, "this FMU is for co-simulation only "
+                        "(fmi2CoSimulation); it has no model exchange interface");
+        return NULL;
+    }
+    if (!loaded()) {
+        refuse_instance(instanceName, functions, load_error);
+        return NULL;
+    }
+    if (!resources_folder(resourceLocation, folder, sizeof folder, why, sizeof why)) {
+        refuse_instance(instanceName, functions, why);
         return NULL;
     }
     Instance *instance = calloc(1, sizeof *instance);
-    if (!instance) return NULL;
-    if (functions) instance->host = *functions;
-    instance->ours = instance->host;
-    instance->ours.logger = logger;
-    instance->ours.stepFinished = step_finished;
-    instance->ours.componentEnvironment = instance;
-    snprintf(instance->name, sizeof instance->name, "%s", instanceName ? instanceName : "");
-    instance->host_logging = loggingOn;
-    being_made = instance;
-    instance->real = real(instanceName, fmuType, guid, resourceLocation, &instance->ours, visible,
-                          loggingOn || echo_to_stderr());
-    being_made = NULL;
-    if (!instance->real) {
+    if (!instance || !(instance->resources = strdup(folder))) {
         free(instance);
         return NULL;
     }
-    hold_interpreter_state();
+    if (functions) instance->host = *functions;
+    snprintf(instance->name, sizeof instance->name, "%s", instanceName ? instanceName : "");
+    instance->host_logging = loggingOn;
+    instance->visible = visible;
+
+    int gil = py.PyGILState_Ensure();
+    int made = put_first_on_path(instance, folder)
+               && (instance->bridge = py.PyImport_ImportModule("fmi_bridge")) != NULL;
+    if (!made) report_exception(instance, "fmi2Instantiate: importing fmi_bridge");
+    made = made && make_slave(instance, "fmi2Instantiate");
+    if (!made) {
+        drop_slave(instance);
+        if (instance->bridge) py.Py_DecRef(instance->bridge);
+    }
+    py.PyGILState_Release(gil);
+    if (!made) {
+        free_instance(instance);
+        return NULL;
+    }
     return instance;
 }
 
 EXPORT void fmi2FreeInstance(fmi2Component c)
 {
-    void (*real)(fmi2Component) = (void (*)(fmi2Component))real_function("fmi2FreeInstance");
-    if (!c) return;
-    if (real) real(((Instance *)c)->real);
-    free(c);
+    Instance *instance = c;
+    if (!instance || !python_ready) return;
+    int gil = py.PyGILState_Ensure();
+    drop_slave(instance);
+    if (instance->bridge) py.Py_DecRef(instance->bridge);
+    py.PyGILState_Release(gil);
+    free_instance(instance);
 }
 
-/* fmi2DoStep, with the first non-OK statuses told on stderr when asked (see the top) */
+/* The status of a call that returns nothing of interest; the result is released. */
+static fmi2Status status_of(PyObject *result)
+{
+    if (!result) return fmi2Error;
+    py.Py_DecRef(result);
+    return fmi2OK;
+}
+
+/* A slave method without arguments, as an FMI call. */
+static fmi2Status simple_call(fmi2Component c, const char *call, const char *method)
+{
+    Instance *instance = c;
+    if (!instance) return fmi2Error;
+    int gil = py.PyGILState_Ensure();
+    fmi2Status status = status_of(call_method(instance, call, method, NULL));
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
+                                      const fmi2String categories[])
+{
+    (void)n, (void)categories;      /* the slaves log few messages: all categories or none */
+    Instance *instance = c;
+    if (!instance) return fmi2Error;
+    instance->host_logging = on;
+    return fmi2OK;
+}
+
+EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
+                                      fmi2Real tolerance, fmi2Real startTime,
+                                      fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    Instance *instance = c;
+    if (!instance) return fmi2Error;
+    int gil = py.PyGILState_Ensure();
+    PyObject *stop = stopTimeDefined ? py.Py_BuildValue("d", stopTime) : py.Py_BuildValue("");
+    PyObject *tol = toleranceDefined ? py.Py_BuildValue("d", tolerance) : py.Py_BuildValue("");
+    fmi2Status status = (stop && tol) ? status_of(call_method(
+        instance, "fmi2SetupExperiment", "setup_experiment", "(dOO)", startTime, stop, tol))
+        : fmi2Error;
+    if (stop) py.Py_DecRef(stop);
+    if (tol) py.Py_DecRef(tol);
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    return simple_call(c, "fmi2EnterInitializationMode", "enter_initialization_mode");
+}
+
+EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    return simple_call(c, "fmi2ExitInitializationMode", "exit_initialization_mode");
+}
+
+EXPORT fmi2Status fmi2Terminate(fmi2Component c)
+{
+    return simple_call(c, "fmi2Terminate", "terminate");
+}
+
+/* A new slave, as pythonfmu does: its constructor gives the defaults and time 0. */
+EXPORT fmi2Status fmi2Reset(fmi2Component c)
+{
+    Instance *instance = c;
+    if (!instance) return fmi2Error;
+    int gil = py.PyGILState_Ensure();
+    fmi2Status status = make_slave(instance, "fmi2Reset") ? fmi2OK : fmi2Error;
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+/* fmi2DoStep: do_step's True is fmi2OK, False fmi2Discard; the first non-OK statuses are told
+ * on stderr when asked (see the top). */
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                              fmi2Real communicationStepSize,
                              fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
-    static fmi2Status (*real)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
-    if (!real) real = (fmi2Status (*)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean))
-                          real_function("fmi2DoStep");
-    if (!c || !real) return fmi2Error;
+    (void)noSetFMUStatePriorToCurrentPoint;
     Instance *instance = c;
-    fmi2Status status = real(instance->real, currentCommunicationPoint, communicationStepSize,
-                             noSetFMUStatePriorToCurrentPoint);
+    if (!instance) return fmi2Error;
+    int gil = py.PyGILState_Ensure();
+    PyObject *method = cached_method(instance, "fmi2DoStep", DO_STEP);
+    PyObject *result = method ? call_object(instance, "fmi2DoStep", method, "(dd)",
+                                            currentCommunicationPoint, communicationStepSize)
+                              : NULL;
+    fmi2Status status = fmi2Error;
+    if (result) {
+        int accepted = py.PyObject_IsTrue(result);
+        status = accepted > 0 ? fmi2OK : accepted == 0 ? fmi2Discard : fmi2Error;
+        if (accepted < 0) report_exception(instance, "fmi2DoStep: do_step's result");
+        py.Py_DecRef(result);
+    }
+    py.PyGILState_Release(gil);
     if (status != fmi2OK && echo_to_stderr() && instance->statuses_shown < STATUSES_SHOWN) {
         instance->statuses_shown++;
         fprintf(stderr, "t3nwr-fmu %s fmi2DoStep(t = %.17g, h = %.17g) returned %s%s\n",
@@ -463,113 +803,390 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint
     return status;
 }
 
-/* Every other function takes the instance first and returns a status: forward it. */
-#define FORWARD_AS(scope, name, real_name, params, args)                       \
-    scope fmi2Status name params                                              \
-    {                                                                         \
-        static fmi2Status (*real) params;                                     \
-        if (!real) real = (fmi2Status (*) params)real_function(#real_name);   \
-        if (!c || !real) return fmi2Error;                                    \
-        c = ((Instance *)c)->real;                                            \
-        return real args;                                                     \
-    }
-#define FORWARD(name, params, args) FORWARD_AS(EXPORT, name, name, params, args)
+/* ---- get and set ---- */
+typedef enum { REAL, INTEGER, BOOLEAN, STRING } Kind;
 
-EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
-                                      const fmi2String categories[])
+/* One value of kind from a Python object into out[i]; 0 (with an exception) on failure. */
+static int read_value(Instance *instance, Kind kind, PyObject *item, void *out, size_t i)
 {
-    static fmi2Status (*real)(fmi2Component, fmi2Boolean, size_t, const fmi2String[]);
-    if (!real) real = (fmi2Status (*)(fmi2Component, fmi2Boolean, size_t, const fmi2String[]))
-                          real_function("fmi2SetDebugLogging");
-    if (!c || !real) return fmi2Error;
-    Instance *instance = c;
-    instance->host_logging = on;
-    return real(instance->real, on || echo_to_stderr(), n, categories);
+    switch (kind) {
+    case REAL: ((fmi2Real *)out)[i] = py.PyFloat_AsDouble(item); break;
+    case INTEGER: ((fmi2Integer *)out)[i] = (fmi2Integer)py.PyLong_AsLong(item); break;
+    case BOOLEAN: ((fmi2Boolean *)out)[i] = py.PyObject_IsTrue(item) > 0; break;
+    case STRING: {
+        const char *text = py.PyUnicode_AsUTF8AndSize(item, NULL);
+        char *copy = text ? strdup(text) : NULL;
+        if (copy) instance->strings[instance->n_strings++] = copy;
+        ((fmi2String *)out)[i] = copy ? copy : "";
+        break;
+    }
+    }
+    return py.PyErr_Occurred() == NULL;
 }
 
-FORWARD(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
-        fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime),
-        (c, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime))
-FORWARD(fmi2EnterInitializationMode, (fmi2Component c), (c))
-FORWARD(fmi2ExitInitializationMode, (fmi2Component c), (c))
-FORWARD(fmi2Terminate, (fmi2Component c), (c))
-
-/* pythonfmu's reset makes a new Python instance: the old one's arrays go with it */
-EXPORT fmi2Status fmi2Reset(fmi2Component c)
+/* A Python object for value i of kind (a new reference). */
+static PyObject *value_object(Kind kind, const void *values, size_t i)
 {
-    static fmi2Status (*real)(fmi2Component);
-    if (!real) real = (fmi2Status (*)(fmi2Component))real_function("fmi2Reset");
-    if (!c || !real) return fmi2Error;
+    switch (kind) {
+    case REAL: return py.PyFloat_FromDouble(((const fmi2Real *)values)[i]);
+    case INTEGER: return py.PyLong_FromLong(((const fmi2Integer *)values)[i]);
+    case BOOLEAN: return py.PyBool_FromLong(((const fmi2Boolean *)values)[i]);
+    case STRING: {
+        const char *text = ((const fmi2String *)values)[i];
+        return py.PyUnicode_FromString(text ? text : "");
+    }
+    }
+    return NULL;
+}
+
+static const char *const get_methods[] = {"get_real", "get_integer", "get_boolean", "get_string"};
+static const char *const set_methods[] = {"set_real", "set_integer", "set_boolean", "set_string"};
+
+/* A harmless value in each of out[0..n) (a failed get, or no instance: ecos reads on). */
+static void fill_harmless(Kind kind, void *out, size_t n)
+{
+    for (size_t i = 0; out && i < n; i++) {
+        switch (kind) {
+        case REAL: ((fmi2Real *)out)[i] = __builtin_nan(""); break;
+        case INTEGER: ((fmi2Integer *)out)[i] = 0; break;
+        case BOOLEAN: ((fmi2Boolean *)out)[i] = 0; break;
+        case STRING: ((fmi2String *)out)[i] = ""; break;
+        }
+    }
+}
+
+static fmi2Status get_values(fmi2Component c, const char *call, Kind kind,
+                             const fmi2ValueReference vr[], size_t n, void *out)
+{
     Instance *instance = c;
-    instance->cache.n_refs = 0;
-    being_made = instance;
-    fmi2Status status = real(instance->real);
-    being_made = NULL;
+    if (!instance || (n && (!vr || !out))) {
+        fill_harmless(kind, out, n);
+        return fmi2Error;
+    }
+    int gil = py.PyGILState_Ensure();
+    if (kind == STRING) {
+        free_strings(instance);
+        instance->strings = calloc(n ? n : 1, sizeof *instance->strings);
+    }
+    fmi2Status status = fmi2Error;
+    PyObject *list = reference_list(instance, call, vr, n);
+    PyObject *method = !list ? NULL : kind == REAL ? cached_method(instance, call, GET_REAL)
+                                                   : slave_method(instance, call, get_methods[kind]);
+    PyObject *values = method ? call_object(instance, call, method, "(O)", list) : NULL;
+    if (values) {
+        status = py.PySequence_Size(values) == (ssize_t)n ? fmi2OK : fmi2Error;
+        for (size_t i = 0; status == fmi2OK && i < n; i++) {
+            PyObject *item = py.PySequence_GetItem(values, (ssize_t)i);
+            if (!item || !read_value(instance, kind, item, out, i)) status = fmi2Error;
+            if (item) py.Py_DecRef(item);
+        }
+        if (status != fmi2OK) {
+            if (py.PyErr_Occurred()) report_exception(instance, call);
+            else tell(instance, fmi2Error, "logStatusError", "the slave's getter returned a "
+                      "number of values other than the number of value references");
+        }
+        py.Py_DecRef(values);
+    }
+    if (status != fmi2OK) fill_harmless(kind, out, n);
+    if (method && kind != REAL) py.Py_DecRef(method);
+    if (list) py.Py_DecRef(list);
+    py.PyGILState_Release(gil);
     return status;
 }
-/* The getters also fill their output with a harmless value when there is no instance: a host
- * that ignores a failed fmi2Instantiate (ecos does) then reads NaN or "" instead of crashing on
- * uninitialised memory. */
-#define FORWARD_GET_AS(scope, name, real_name, type, empty)                                 \
-    scope fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t n, type v[])  \
-    {                                                                                      \
-        static fmi2Status (*real)(fmi2Component, const fmi2ValueReference[], size_t, type[]); \
-        if (c && !real)                                                                    \
-            real = (fmi2Status (*)(fmi2Component, const fmi2ValueReference[], size_t, type[])) \
-                real_function(#real_name);                                                 \
-        if (c && real) return real(((Instance *)c)->real, vr, n, v);                       \
-        for (size_t i = 0; v && i < n; i++) v[i] = empty;                                  \
-        return fmi2Error;                                                                  \
-    }
-#define FORWARD_GET(name, type, empty) FORWARD_GET_AS(EXPORT, name, name, type, empty)
 
-FORWARD_GET_AS(static, forward_get_real, fmi2GetReal, fmi2Real, __builtin_nan(""))
+static fmi2Status set_values(fmi2Component c, const char *call, Kind kind,
+                             const fmi2ValueReference vr[], size_t n, const void *values)
+{
+    Instance *instance = c;
+    if (!instance || (n && (!vr || !values))) return fmi2Error;
+    int gil = py.PyGILState_Ensure();
+    PyObject *list = reference_list(instance, call, vr, n);
+    PyObject *items = list ? py.PyList_New((ssize_t)n) : NULL;
+    for (size_t i = 0; items && i < n; i++) {
+        PyObject *item = value_object(kind, values, i);
+        if (!item || py.PyList_SetItem(items, (ssize_t)i, item) != 0) {
+            py.Py_DecRef(items);
+            items = NULL;
+        }
+    }
+    if (list && !items) report_exception(instance, call);
+    PyObject *method = !items ? NULL : kind == REAL ? cached_method(instance, call, SET_REAL)
+                                                    : slave_method(instance, call, set_methods[kind]);
+    fmi2Status status = method ? status_of(call_object(instance, call, method, "(OO)", list,
+                                                       items)) : fmi2Error;
+    if (method && kind != REAL) py.Py_DecRef(method);
+    if (items) py.Py_DecRef(items);
+    if (list) py.Py_DecRef(list);
+    py.PyGILState_Release(gil);
+    return status;
+}
 
 EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
 {
-    if (c && cached_get(&((Instance *)c)->cache, vr, n, v)) return fmi2OK;
-    return forward_get_real(c, vr, n, v);
+    if (c && vr && v && cached_get(&((Instance *)c)->cache, vr, n, v)) return fmi2OK;
+    return get_values(c, "fmi2GetReal", REAL, vr, n, v);
 }
-FORWARD_GET(fmi2GetInteger, fmi2Integer, 0)
-FORWARD_GET(fmi2GetBoolean, fmi2Boolean, 0)
-FORWARD_GET(fmi2GetString, fmi2String, "")
-FORWARD_AS(static, forward_set_real, fmi2SetReal, (fmi2Component c, const fmi2ValueReference vr[],
-           size_t n, const fmi2Real v[]), (c, vr, n, v))
+
+EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                 fmi2Integer v[])
+{
+    return get_values(c, "fmi2GetInteger", INTEGER, vr, n, v);
+}
+
+EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                 fmi2Boolean v[])
+{
+    return get_values(c, "fmi2GetBoolean", BOOLEAN, vr, n, v);
+}
+
+/* The strings stay valid until the next fmi2GetString of this instance, or its end. */
+EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                fmi2String v[])
+{
+    return get_values(c, "fmi2GetString", STRING, vr, n, v);
+}
 
 EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                               const fmi2Real v[])
 {
-    if (c && cached_set(&((Instance *)c)->cache, vr, n, v)) return fmi2OK;
-    return forward_set_real(c, vr, n, v);
+    if (c && vr && v && cached_set(&((Instance *)c)->cache, vr, n, v)) return fmi2OK;
+    return set_values(c, "fmi2SetReal", REAL, vr, n, v);
 }
-FORWARD(fmi2SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
-        const fmi2Integer v[]), (c, vr, n, v))
-FORWARD(fmi2SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
-        const fmi2Boolean v[]), (c, vr, n, v))
-FORWARD(fmi2SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
-        const fmi2String v[]), (c, vr, n, v))
-FORWARD(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *state), (c, state))
-FORWARD(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate state), (c, state))
-FORWARD(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *state), (c, state))
-FORWARD(fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate state, size_t *size),
-        (c, state, size))
-FORWARD(fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size),
-        (c, state, bytes, size))
-FORWARD(fmi2DeSerializeFMUstate, (fmi2Component c, const fmi2Byte bytes[], size_t size,
-        fmi2FMUstate *state), (c, bytes, size, state))
-FORWARD(fmi2GetDirectionalDerivative, (fmi2Component c, const fmi2ValueReference unknowns[],
-        size_t nUnknown, const fmi2ValueReference knowns[], size_t nKnown, const fmi2Real dvKnown[],
-        fmi2Real dvUnknown[]), (c, unknowns, nUnknown, knowns, nKnown, dvKnown, dvUnknown))
-FORWARD(fmi2SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
-        const fmi2Integer order[], const fmi2Real value[]), (c, vr, n, order, value))
-FORWARD(fmi2GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
-        const fmi2Integer order[], fmi2Real value[]), (c, vr, n, order, value))
-FORWARD(fmi2CancelStep, (fmi2Component c), (c))
-FORWARD(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Status *value), (c, s, value))
-FORWARD(fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Real *value), (c, s, value))
-FORWARD(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Integer *value),
-        (c, s, value))
-FORWARD(fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value),
-        (c, s, value))
-FORWARD(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind s, fmi2String *value),
-        (c, s, value))
+
+EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                 const fmi2Integer v[])
+{
+    return set_values(c, "fmi2SetInteger", INTEGER, vr, n, v);
+}
+
+EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                 const fmi2Boolean v[])
+{
+    return set_values(c, "fmi2SetBoolean", BOOLEAN, vr, n, v);
+}
+
+EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                const fmi2String v[])
+{
+    return set_values(c, "fmi2SetString", STRING, vr, n, v);
+}
+
+/* ---- FMU state: the slave's _get_fmu_state() held by a State ---- */
+static State *state_of(fmi2FMUstate state)
+{
+    State *s = state;
+    return (s && s->magic == STATE_MAGIC) ? s : NULL;
+}
+
+/* Keep value (a new reference) in *state: the State given back to reuse, or a new one. */
+static fmi2Status keep_state(Instance *instance, fmi2FMUstate *state, PyObject *value)
+{
+    State *kept = state_of(*state);
+    if (!kept && !(kept = calloc(1, sizeof *kept))) {
+        py.Py_DecRef(value);
+        tell(instance, fmi2Error, "logStatusError", "out of memory for an FMU state");
+        return fmi2Error;
+    }
+    if (kept->value) py.Py_DecRef(kept->value);
+    kept->magic = STATE_MAGIC;
+    kept->value = value;
+    *state = kept;
+    return fmi2OK;
+}
+
+static int refuse_state(Instance *instance, const char *call)
+{
+    char text[200];
+    snprintf(text, sizeof text, "%s: not an FMU state of this FMU (NULL, freed, or another's)",
+             call);
+    tell(instance, fmi2Error, "logStatusError", text);
+    return 0;
+}
+
+EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    Instance *instance = c;
+    if (!instance || !state) return fmi2Error;
+    int gil = py.PyGILState_Ensure();
+    PyObject *value = call_method(instance, "fmi2GetFMUstate", "_get_fmu_state", NULL);
+    fmi2Status status = value ? keep_state(instance, state, value) : fmi2Error;
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
+{
+    Instance *instance = c;
+    if (!instance) return fmi2Error;
+    int gil = py.PyGILState_Ensure();
+    State *s = state_of(state);
+    fmi2Status status = !s ? (refuse_state(instance, "fmi2SetFMUstate"), fmi2Error)
+        : status_of(call_method(instance, "fmi2SetFMUstate", "_set_fmu_state", "(O)", s->value));
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    Instance *instance = c;
+    if (!instance || !state) return fmi2Error;
+    if (!*state) return fmi2OK;         /* FMI: nothing to free */
+    int gil = py.PyGILState_Ensure();
+    State *s = state_of(*state);
+    fmi2Status status = fmi2Error;
+    if (!s) {
+        refuse_state(instance, "fmi2FreeFMUstate");
+    } else {
+        py.Py_DecRef(s->value);
+        s->magic = 0;
+        free(s);
+        *state = NULL;
+        status = fmi2OK;
+    }
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+/* The bytes of a state (a new reference to a bytes object), by the slave's
+ * _fmu_state_to_bytes; NULL with the error reported.  With the GIL. */
+static PyObject *state_bytes(Instance *instance, const char *call, fmi2FMUstate state)
+{
+    State *s = state_of(state);
+    if (!s) {
+        refuse_state(instance, call);
+        return NULL;
+    }
+    return call_method(instance, call, "_fmu_state_to_bytes", "(O)", s->value);
+}
+
+EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
+{
+    Instance *instance = c;
+    if (!instance || !size) return fmi2Error;
+    int gil = py.PyGILState_Ensure();
+    PyObject *bytes = state_bytes(instance, "fmi2SerializedFMUstateSize", state);
+    char *data;
+    ssize_t length = -1;
+    if (bytes && py.PyBytes_AsStringAndSize(bytes, &data, &length) != 0) {
+        report_exception(instance, "fmi2SerializedFMUstateSize");
+        length = -1;
+    }
+    if (length >= 0) *size = (size_t)length;
+    if (bytes) py.Py_DecRef(bytes);
+    py.PyGILState_Release(gil);
+    return length >= 0 ? fmi2OK : fmi2Error;
+}
+
+EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[],
+                                        size_t size)
+{
+    Instance *instance = c;
+    if (!instance || (size && !bytes)) return fmi2Error;
+    int gil = py.PyGILState_Ensure();
+    PyObject *serial = state_bytes(instance, "fmi2SerializeFMUstate", state);
+    char *data;
+    ssize_t length = -1;
+    fmi2Status status = fmi2Error;
+    if (serial && py.PyBytes_AsStringAndSize(serial, &data, &length) != 0) {
+        report_exception(instance, "fmi2SerializeFMUstate");
+    } else if (serial && (size_t)length != size) {
+        char text[200];
+        snprintf(text, sizeof text, "fmi2SerializeFMUstate: the state takes %zd bytes, the "
+                 "buffer has %zu (ask fmi2SerializedFMUstateSize)", length, size);
+        tell(instance, fmi2Error, "logStatusError", text);
+    } else if (serial) {
+        memcpy(bytes, data, size);
+        status = fmi2OK;
+    }
+    if (serial) py.Py_DecRef(serial);
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size,
+                                          fmi2FMUstate *state)
+{
+    Instance *instance = c;
+    if (!instance || !state || (size && !bytes)) return fmi2Error;
+    int gil = py.PyGILState_Ensure();
+    PyObject *serial = py.PyBytes_FromStringAndSize(bytes, (ssize_t)size);
+    if (!serial) report_exception(instance, "fmi2DeSerializeFMUstate");
+    PyObject *value = serial ? call_method(instance, "fmi2DeSerializeFMUstate",
+                                           "_fmu_state_from_bytes", "(O)", serial) : NULL;
+    fmi2Status status = value ? keep_state(instance, state, value) : fmi2Error;
+    if (serial) py.Py_DecRef(serial);
+    py.PyGILState_Release(gil);
+    return status;
+}
+
+/* ---- what the model description does not offer ---- */
+static fmi2Status not_offered(fmi2Component c, const char *call, fmi2Status status)
+{
+    Instance *instance = c;
+    if (!instance) return fmi2Error;
+    char text[300];
+    snprintf(text, sizeof text, "%s is not offered by this FMU (see its model description)",
+             call);
+    tell(instance, status, status == fmi2Error ? "logStatusError" : "logStatusDiscard", text);
+    return status;
+}
+
+EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[],
+                                               size_t nu, const fmi2ValueReference k[], size_t nk,
+                                               const fmi2Real dk[], fmi2Real du[])
+{
+    (void)u, (void)nu, (void)k, (void)nk, (void)dk, (void)du;
+    return not_offered(c, "fmi2GetDirectionalDerivative", fmi2Error);
+}
+
+EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                              size_t n, const fmi2Integer order[],
+                                              const fmi2Real value[])
+{
+    (void)vr, (void)n, (void)order, (void)value;
+    return not_offered(c, "fmi2SetRealInputDerivatives", fmi2Error);
+}
+
+EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                               size_t n, const fmi2Integer order[],
+                                               fmi2Real value[])
+{
+    (void)vr, (void)n, (void)order, (void)value;
+    return not_offered(c, "fmi2GetRealOutputDerivatives", fmi2Error);
+}
+
+/* Steps are synchronous: there is never a step to cancel, nor a pending status. */
+EXPORT fmi2Status fmi2CancelStep(fmi2Component c)
+{
+    return not_offered(c, "fmi2CancelStep", fmi2Error);
+}
+
+EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    (void)s, (void)value;
+    return not_offered(c, "fmi2GetStatus", fmi2Discard);
+}
+
+EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    (void)s, (void)value;
+    return not_offered(c, "fmi2GetRealStatus", fmi2Discard);
+}
+
+EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    (void)s, (void)value;
+    return not_offered(c, "fmi2GetIntegerStatus", fmi2Discard);
+}
+
+EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    (void)s, (void)value;
+    return not_offered(c, "fmi2GetBooleanStatus", fmi2Discard);
+}
+
+EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    (void)s, (void)value;
+    return not_offered(c, "fmi2GetStringStatus", fmi2Discard);
+}

@@ -1,11 +1,10 @@
 """Build the native loader (fmu_loader.c) that becomes each FMU's Linux binary.
 
-pythonfmu's library moves to binaries/linux64/<model>_pythonfmu.so and the loader, compiled
-with `cc` for this model, takes its place as binaries/linux64/<model>.so.  The loader finds or
-loads the Python runtime that this build runs on (see fmu_loader.c).  Used by build_fmu.py.
+The loader, compiled with `cc` for this model, takes the place of pythonfmu's export library
+as binaries/linux64/<model>.so: it is our FMI layer over the slave class, and finds or loads
+the Python runtime (see fmu_loader.c).  Used by build_fmu.py.
 """
 import shutil
-import struct
 import subprocess
 import sys
 import sysconfig
@@ -13,8 +12,8 @@ import tempfile
 from pathlib import Path
 
 SOURCE = Path(__file__).resolve().parent / "fmu_loader.c"
-# pythonfmu 0.7's global std::shared_ptr to its interpreter state (docs/fmi-notes.md)
-PYSTATE_SYMBOL = b"_ZN12_GLOBAL__N_17pyStateE"
+# the loader's Python half, which goes into the FMU's resources beside the slave's script
+BRIDGE = Path(__file__).resolve().parent / "fmi_bridge.py"
 
 
 def python_runtime():
@@ -30,27 +29,6 @@ def python_runtime():
             "soname": soname if shared else "", "version": version}
 
 
-def symbol_offset(elf_bytes, name):
-    """The value of a symbol in an ELF64 little-endian file's .symtab (0 if absent): for a
-    shared library, its offset from the load address."""
-    if elf_bytes[:4] != b"\x7fELF" or elf_bytes[4] != 2 or elf_bytes[5] != 1:
-        return 0
-    shoff, = struct.unpack_from("<Q", elf_bytes, 0x28)
-    shentsize, shnum = struct.unpack_from("<HH", elf_bytes, 0x3A)
-    sections = [struct.unpack_from("<IIQQQQIIQQ", elf_bytes, shoff + i * shentsize)
-                for i in range(shnum)]
-    for _, kind, _, _, offset, size, link, _, _, entsize in sections:
-        if kind != 2:           # SHT_SYMTAB
-            continue
-        strtab_offset = sections[link][4]
-        for at in range(offset, offset + size, entsize):
-            st_name, _, _, _, st_value, _ = struct.unpack_from("<IBBHQQ", elf_bytes, at)
-            start = strtab_offset + st_name
-            if elf_bytes[start:elf_bytes.index(b"\0", start)] == name:
-                return st_value
-    return 0
-
-
 def c_string(text):
     """A C string literal for any text (paths may hold anything but NUL)."""
     out = []
@@ -61,14 +39,16 @@ def c_string(text):
 
 
 # warnings are errors: the loader is small, and a warning in it is a bug until shown otherwise
-CFLAGS = ("-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-fvisibility=hidden")
+# -z nodelete: Python objects point into the loader (fmu_loader.c), so it is never unloaded
+CFLAGS = ("-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-fvisibility=hidden",
+          "-Wl,-z,nodelete")
 
 
 # where a standalone FMU's runtime is, from the loader's folder binaries/linux64/
 BUNDLED_RUNTIME = "../../resources/python"
 
 
-def compile_loader(model, real_library_bytes, runtime=None, extra_flags=(), standalone=False):
+def compile_loader(model, runtime=None, extra_flags=(), standalone=False):
     """The loader's shared library for `model` (bytes), built with cc.  extra_flags go after
     CFLAGS (tests/native/sanitizer_checks.py builds it with AddressSanitizer so); standalone:
     the FMU carries its runtime (fmu_src/native/standalone.py)."""
@@ -78,12 +58,10 @@ def compile_loader(model, real_library_bytes, runtime=None, extra_flags=(), stan
                            "loader that lets non-Python hosts load them, fmu_src/native/): "
                            "install one, e.g. `apt-get install gcc`")
     runtime = runtime or python_runtime()
-    config = {"REAL_LIBRARY": c_string(f"{model}_pythonfmu.so"),
-              "LIBPYTHON": c_string(runtime["libpython"]),
+    config = {"LIBPYTHON": c_string(runtime["libpython"]),
               "LIBPYTHON_SONAME": c_string(runtime["soname"]),
               "PYTHON_EXECUTABLE": c_string(runtime["executable"]),
               "PYTHON_VERSION": c_string(runtime["version"]),
-              "PYSTATE_OFFSET": f"{symbol_offset(real_library_bytes, PYSTATE_SYMBOL):#x}UL",
               "BUNDLED_RUNTIME": c_string(BUNDLED_RUNTIME if standalone else "")}
     with tempfile.TemporaryDirectory(prefix="t3nwr_loader_") as tmp:
         header = Path(tmp) / "loader_config.h"
@@ -99,13 +77,13 @@ def compile_loader(model, real_library_bytes, runtime=None, extra_flags=(), stan
 
 
 def replace_linux_binary(files, model, runtime=None, standalone=False):
-    """In {zip entry: bytes} of a pythonfmu FMU, put the loader in place of the Linux binary
-    and pythonfmu's library beside it.  Does nothing off Linux or without a Linux binary."""
+    """In {zip entry: bytes} of a pythonfmu FMU, put the loader in place of pythonfmu's Linux
+    binary, and its Python half into the resources.  Does nothing off Linux or without a Linux
+    binary."""
     binary = f"binaries/linux64/{model}.so"
     if not sys.platform.startswith("linux") or binary not in files:
         return files
-    real = files[binary]
     files = dict(files)
-    files[f"binaries/linux64/{model}_pythonfmu.so"] = real
-    files[binary] = compile_loader(model, real, runtime, standalone=standalone)
+    files[binary] = compile_loader(model, runtime, standalone=standalone)
+    files[f"resources/{BRIDGE.name}"] = BRIDGE.read_bytes()
     return files

@@ -119,12 +119,13 @@ def test_stock_pythonfmu_binary_does_not_load_without_python(probes, tmp_path):
     assert r.returncode == 0 and r.stdout.strip() == "loaded", r.stdout
 
 
-def test_build_finds_pythonfmus_interpreter_state(probes):
-    """The exit containment needs the offset of pythonfmu's global interpreter state: a
-    pythonfmu library without that symbol would silently lose it."""
-    real = fmu_files(probes[1])["binaries/linux64/Probe_pythonfmu.so"]
-    loader = build_fmu.native_loader
-    assert loader.symbol_offset(real, loader.PYSTATE_SYMBOL) > 0
+def test_our_binary_replaces_pythonfmus(probes):
+    """Our FMUs carry one Linux binary, the loader, and its Python half in the resources:
+    nothing of pythonfmu's export library."""
+    files = fmu_files(probes[1])
+    assert [n for n in files if n.startswith("binaries/linux64/")] == ["binaries/linux64/Probe.so"]
+    assert files["resources/fmi_bridge.py"] == build_fmu.native_loader.BRIDGE.read_bytes()
+    assert b"pythonfmu::" not in files["binaries/linux64/Probe.so"]
 
 
 def test_stock_pythonfmu_fmu_fails_in_ecos(ecos, probes, tmp_path):
@@ -158,8 +159,7 @@ def test_static_python_build_is_a_clear_error(ecos, probes, tmp_path, monkeypatc
     monkeypatch.undo()
     assert runtime["libpython"] == "" and runtime["soname"] == ""
     files = fmu_files(probes[1])
-    files["binaries/linux64/Probe.so"] = build_fmu.native_loader.compile_loader(
-        "Probe", files["binaries/linux64/Probe_pythonfmu.so"], runtime)
+    files["binaries/linux64/Probe.so"] = build_fmu.native_loader.compile_loader("Probe", runtime)
     fmu = write_fmu(tmp_path / "ProbeStatic.fmu", files)
     r, _ = run_ecos(ecos, fmu, tmp_path / "run")
     assert r.returncode >= 0, f"ecos died of signal {-r.returncode}"

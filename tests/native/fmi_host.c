@@ -9,12 +9,11 @@
  * steps (Gauss-Seidel, then a part with both FMUs stepped at once on two threads, as ecos
  * does) and on the way every path of the loader it can reach: a refused instantiation (the
  * getters' harmless values without an instance), the value cache (sets of inputs, gets of
- * state outputs) and the calls it forwards (a get of outputs that depend on inputs, a set
- * before initialisation, an unknown value reference), FMU state, reset, logging, a step that
- * fails.  It checks statuses and values, frees both instances and returns from main: the
- * process exits normally, through pythonfmu's exit handlers, as ecos does
- * (docs/fmi-notes.md, "Hosts: an abort at exit").  It prints "fmi_host: ok" and a summary
- * last; a failed check prints itself and exits 1.
+ * state outputs) and the calls that go to Python (a get of outputs that depend on inputs, a
+ * set before initialisation, an unknown value reference), FMU state, reset, logging, a step
+ * that fails.  It checks statuses and values, frees both instances and returns from main: the
+ * process exits normally, through the C exit handlers, as ecos does.  It prints
+ * "fmi_host: ok" and a summary last; a failed check prints itself and exits 1.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -113,7 +112,7 @@ static fmi2ValueReference *value_references(const char *text, size_t *n)
     return vr;
 }
 
-/* A URI path: spaces as %20 (what the loader and pythonfmu read back) */
+/* A URI path: spaces as %20 (what the loader reads back) */
 static void file_uri(char *out, size_t size, const char *dir, const char *leaf)
 {
     size_t n = (size_t)snprintf(out, size, "file://");
@@ -362,14 +361,15 @@ int main(int argc, char **argv)
     CHECK(plant.free_state(p, &state) == fmi2OK, "fmi2FreeFMUstate");
 
     /* An unknown value reference (beyond the value cache's) goes to Python, which logs an
-     * error and gives NaN; fmi2GetStatus is forwarded (whatever pythonfmu answers) */
+     * error and gives NaN; fmi2GetStatus is not offered: fmi2Discard */
     fmi2ValueReference unknown[] = {plant.outputs[0], 100000};
     saved[1] = 0;
     plant.get_real(p, unknown, 2, saved);
     CHECK(isnan(saved[1]) && log.worst == fmi2Error && strstr(log.last, "100000"),
           "an unknown value reference: %g, %s", saved[1], log.last);
     fmi2Status kind = fmi2OK;
-    plant.get_status(p, fmi2DoStepStatus, &kind);
+    CHECK(plant.get_status(p, fmi2DoStepStatus, &kind) == fmi2Discard && kind == fmi2OK,
+          "fmi2GetStatus");
     log.worst = fmi2OK;
 
     k = run(&plant, p, &controller, c, k, quarter, h, 1, x, outputs);

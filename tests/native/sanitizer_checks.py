@@ -15,14 +15,12 @@ pytest collects it.  A missing tool (cc, its sanitizer runtimes, valgrind) fails
   - with the loader built by loader.py's compile_loader with AddressSanitizer, UBSan and
     LeakSanitizer added (the host too).  PYTHONMALLOC=malloc: Python's objects, the value
     cache's arrays among them, are then malloc's, which ASan guards (a ctypes array of up to
-    16 bytes sits inside its object, unguarded).  Leaks of Python and pythonfmu's library are
-    suppressed (lsan.supp: Python is never finalised), the loader's are not.  ASan cannot see
-    pythonfmu's own (uninstrumented) writes, so
-  - with the loader as shipped, under valgrind: that sees every access, every use of an
-    uninitialised value and the process's exit, where pythonfmu 0.7 releases its interpreter
-    state twice unless the loader's containment holds (docs/fmi-notes.md; without it valgrind
-    reports an invalid read in finalizePythonInterpreter); valgrind.supp names the false
-    reports it leaves out.
+    16 bytes sits inside its object, unguarded).  Leaks of Python are suppressed (lsan.supp:
+    Python is never finalised), the loader's are not.  ASan cannot see libpython's own
+    (uninstrumented) accesses, so
+  - with the loader as shipped, under valgrind, for the ordinary FMUs and for the standalone
+    ones (their own libpython): that sees every access, every use of an uninitialised value
+    and the process's exit; valgrind.supp names the false reports it leaves out.
 * A canary: a heap overflow, a signed overflow and a leak, each must be reported.
 """
 import ctypes
@@ -168,9 +166,8 @@ def test_the_loader_under_asan_ubsan_and_lsan(dist, tmp_path):
     folders = extract(dist, tmp_path / "fmus with space")
     for model, folder in folders.items():
         binary = folder / "binaries" / "linux64"
-        real = (binary / f"{model}_pythonfmu.so").read_bytes()
         (binary / f"{model}.so").write_bytes(
-            build_fmu.native_loader.compile_loader(model, real, extra_flags=SANITIZE))
+            build_fmu.native_loader.compile_loader(model, extra_flags=SANITIZE))
     host = compile_c(tmp_path / "fmi_host", *SANITIZE, HERE / "fmi_host.c", "-ldl", "-lpthread",
                      "-lm")
     for log in ("0", "1"):      # T3NWR_FMU_LOG=1: the loader's own logger and stderr echo too
