@@ -137,9 +137,9 @@ def build_one(script, out_dir, digest, standalone=False):
         raw = FmuBuilder.build_FMU(SRC / script, dest=tmp,
                                    project_files=[SRC / name for name in SHARED],
                                    canGetAndSetFMUstate=True,
-                                   # pythonfmu 0.7's fmi2DeSerializeFMUstate corrupts the
-                                   # host's heap (docs/fmi-notes.md): do not advertise it
-                                   canSerializeFMUstate=False)
+                                   # the loader serialises a state by the slave's
+                                   # _fmu_state_to_bytes (JSON): docs/fmi-notes.md
+                                   canSerializeFMUstate=True)
         target = Path(out_dir) / raw.name
         # written beside the target and moved into place: a process that reads the FMU, or
         # builds it at the same time, never sees a half-written file

@@ -37,8 +37,8 @@ def extract_once(path):
 
 def remove_extracted():
     """Remove the folders this process extracted FMUs into.  A library loaded from one stays
-    mapped (Linux keeps a removed file's pages), so this runs at the very end of a process:
-    at interpreter exit, or from run_and_exit before the process ends without it."""
+    mapped (Linux keeps a removed file's pages), so this runs at the very end of a process,
+    at interpreter exit."""
     for folder in _EXTRACTED.values():
         shutil.rmtree(folder, ignore_errors=True)
     _EXTRACTED.clear()

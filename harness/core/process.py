@@ -1,18 +1,14 @@
 """How the harness's commands end their process."""
-import os
 import sys
 import traceback
-
-from harness.core.fmu import remove_extracted
 
 
 def run_and_exit(main):
     """Run a command's ``main()`` and end the process with its exit code.
 
-    The process ends by ``os._exit``, without the C exit handlers: there pythonfmu 0.7's
-    native layer releases its interpreter state twice, a write to freed heap memory that can
-    abort a process that loaded one of its FMUs (docs/fmi-notes.md, "Hosts").  Python's own
-    clean-up is skipped too, so ``main()`` closes its files and pools itself.
+    An exception is reported the way Python reports it, an interrupt as "interrupted" with
+    code 130, a message returned or raised with SystemExit on stderr with code 1.  The
+    process then exits normally, through Python's and the C exit handlers.
 
     Parameters
     ----------
@@ -32,7 +28,4 @@ def run_and_exit(main):
     if isinstance(code, str):
         print(code, file=sys.stderr)
         code = 1
-    remove_extracted()          # os._exit runs no atexit handler
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code or 0)
+    sys.exit(code or 0)

@@ -1,5 +1,5 @@
-"""harness/core/process.py: run_and_exit ends a command's process with main()'s exit code, by
-os._exit, after flushing what main() printed.  Each case runs in a child process."""
+"""harness/core/process.py: run_and_exit ends a command's process with main()'s exit code,
+through the exit handlers, with what main() printed.  Each case runs in a child process."""
 import subprocess
 import sys
 import textwrap
@@ -39,11 +39,11 @@ def test_exit_code_and_message(body):
     code, said = CASES[body]
     r = run(body)
     assert r.returncode == code, r.stderr
-    assert r.stdout == "printed by main"            # flushed before os._exit
+    assert r.stdout == "printed by main"
     if said is not None:
         assert said in r.stderr
-    # os._exit: nothing after it runs, nor Python's exit handlers
-    assert "after run_and_exit" not in r.stderr and "atexit ran" not in r.stderr
+    # the process ends there, through Python's exit handlers
+    assert "after run_and_exit" not in r.stderr and "atexit ran" in r.stderr
 
 
 def test_an_unexpected_exception_prints_its_traceback():

@@ -10,6 +10,7 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 from fmpy import extract, instantiate_fmu, read_model_description
 from fmpy.fmi1 import FMICallException
 
@@ -117,6 +118,38 @@ def case_rollback(dist):
     p.free()
     return {"controller_same": first == again, "restored_twice_same": first == twice,
             "changed": first[0] != first[-1], "plant_same": x_first == x_again}
+
+
+def case_serialised_state(dist, model):
+    """A state serialised to bytes by one instance, read back by a fresh one: both then step
+    the same to the bit.  Inputs: a fixed pseudo-random sequence."""
+    logs = []
+    a, b = Fmu(dist / f"{model}.fmu", "a", logs), Fmu(dist / f"{model}.fmu", "b", logs)
+    a.init()
+    b.init()
+    inputs = [v.name for v in a.md.modelVariables if v.causality == "input"]
+    outputs = [v.name for v in a.md.modelVariables if v.causality == "output"]
+    values = np.random.default_rng(7).uniform(-0.5, 0.5, size=(300, len(inputs)))
+
+    def run(instance, start, stop):
+        for k in range(start, stop):
+            for name, value in zip(inputs, values[k]):
+                instance.set(name, value)
+            assert instance.step(k * 1e-3, 1e-3) == 0
+        return instance.get(*outputs)
+
+    run(a, 0, 200)
+    state = a.s.getFMUstate()
+    serial = a.s.serializeFMUstate(state)
+    a.s.freeFMUstate(state)
+    copy = b.s.deSerializeFMUstate(serial)
+    b.s.setFMUstate(copy)
+    b.s.freeFMUstate(copy)
+    first, second = run(a, 200, 300), run(b, 200, 300)
+    a.free()
+    b.free()
+    return {"first": first, "second": second, "bytes": len(serial),
+            "errors": [m for m in logs if m["status"] > 1]}
 
 
 def case_reset(dist):
@@ -374,7 +407,7 @@ def run_ops(f, ops, outputs=(), seen=None):
     """Apply ops to an instance; return each op's status (0 ok, else the fmpy status), and
     how many OK steps left a non-finite output among `outputs`.  The values of each "get"
     (or "getsome": the same) go into `seen` as text, so that NaN compares."""
-    statuses, saved, nonfinite = [], None, 0
+    statuses, saved, nonfinite, restores = [], None, 0, 0
     for op in ops:
         kind = op[0]
         try:
@@ -396,10 +429,12 @@ def run_ops(f, ops, outputs=(), seen=None):
                 f.s.reset()
             elif kind == "terminate":
                 f.s.terminate()
-            elif kind == "save":
-                saved = f.s.getFMUstate()
+            elif kind == "save":        # the state, and its copy through bytes
+                state = f.s.getFMUstate()
+                saved = [state, f.s.deSerializeFMUstate(f.s.serializeFMUstate(state))]
             elif kind == "restore" and saved is not None:
-                f.s.setFMUstate(saved)
+                restores += 1           # from the state and from its copy, in turns
+                f.s.setFMUstate(saved[restores % 2])
             statuses.append(0)
         except FMICallException as exc:
             statuses.append(exc.status)
@@ -641,7 +676,7 @@ def case_bad_resources(dist, model):
 
 CASES = {"beside_stock": case_beside_stock, "sensor_actuator": case_sensor_actuator,
          "instances": case_instances, "sequences": case_sequences, "rollback": case_rollback,
-         "reset": case_reset, "two_instances": case_two_instances,
+         "reset": case_reset, "serialised_state": case_serialised_state, "two_instances": case_two_instances,
          "bad_inputs": case_bad_inputs, "initial_outputs": case_initial_outputs,
          "loop": case_loop, "robot_loop": case_robot_loop,
          "robot_rollback": case_robot_rollback, "libcosim_ssp": case_libcosim_ssp,
@@ -651,8 +686,4 @@ CASES = {"beside_stock": case_beside_stock, "sensor_actuator": case_sensor_actua
 if __name__ == "__main__":
     case, dist, *rest = sys.argv[1:]
     print(json.dumps(CASES[case](Path(dist), *rest)), flush=True)
-    # Leave without the C exit handlers: pythonfmu 0.7's native layer releases its
-    # interpreter state twice there, a write to freed heap memory that aborted this host now
-    # and then ('corrupted double-linked list', docs/fmi-notes.md).  A host of FMUs built
-    # with it has to do the same, or see that abort after its work is done.
-    os._exit(0)
+    # and the process exits normally: the tests check that it does, with status 0

@@ -5,6 +5,7 @@ import subprocess
 import sys
 import zipfile
 
+import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
@@ -51,7 +52,7 @@ def test_model_description_follows_the_interface(dist, model, io):
     de = md.defaultExperiment
     assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, 20.0, 1e-3)
     assert md.coSimulation.canGetAndSetFMUstate
-    assert not md.coSimulation.canSerializeFMUstate     # see docs/fmi-notes.md
+    assert md.coSimulation.canSerializeFMUstate
     assert model.endswith("Controller") == (model == "T3Controller")
 
 
@@ -69,6 +70,19 @@ def test_rolled_back_step_is_bit_identical(dist):
     r = run_child("rollback", dist)
     assert r["changed"], "the test steps must move the controller"
     assert r["controller_same"] and r["restored_twice_same"] and r["plant_same"]
+
+
+@pytest.mark.parametrize("model", sorted(build_fmu.FMUS.values()))
+def test_a_serialised_state_carries_an_instance_over_to_another(dist, model):
+    """fmi2SerializeFMUstate in one instance, fmi2DeSerializeFMUstate in a fresh one: the two
+    go on the same, to the bit (the MPC to its solver's tolerance: its warm start is not
+    part of the state, docs/fmi-notes.md)."""
+    r = run_child("serialised_state", dist, model)
+    assert r["errors"] == [] and r["bytes"] > 0
+    if model == "MPCController":
+        np.testing.assert_allclose(r["second"], r["first"], rtol=0, atol=1e-5)
+    else:
+        assert r["second"] == r["first"]
 
 
 def test_reset_instance_behaves_like_a_fresh_one(dist):

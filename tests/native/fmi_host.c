@@ -80,6 +80,9 @@ typedef struct {
     fmi2Status (*get_state)(fmi2Component, fmi2FMUstate *);
     fmi2Status (*set_state)(fmi2Component, fmi2FMUstate);
     fmi2Status (*free_state)(fmi2Component, fmi2FMUstate *);
+    fmi2Status (*state_size)(fmi2Component, fmi2FMUstate, size_t *);
+    fmi2Status (*serialize)(fmi2Component, fmi2FMUstate, char[], size_t);
+    fmi2Status (*deserialize)(fmi2Component, const char[], size_t, fmi2FMUstate *);
     fmi2Status (*get_status)(fmi2Component, fmi2StatusKind, fmi2Status *);
     fmi2Status (*do_step)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
     const char *guid;
@@ -154,6 +157,9 @@ static void load(Fmu *fmu, const char *name, char **arg)
     RESOLVE(get_state, fmi2GetFMUstate);
     RESOLVE(set_state, fmi2SetFMUstate);
     RESOLVE(free_state, fmi2FreeFMUstate);
+    RESOLVE(state_size, fmi2SerializedFMUstateSize);
+    RESOLVE(serialize, fmi2SerializeFMUstate);
+    RESOLVE(deserialize, fmi2DeSerializeFMUstate);
     RESOLVE(get_status, fmi2GetStatus);
     RESOLVE(do_step, fmi2DoStep);
 #undef RESOLVE
@@ -337,16 +343,24 @@ int main(int argc, char **argv)
     k = run(&plant, p, &controller, c, k, quarter, h, 0, x, outputs);
 
     /* FMU state: saved, two steps made, restored: the plant's outputs are back (its slots go
-     * stale: those gets reach Python), and the same two steps give the same outputs; then
-     * restored again, for the loop to go on */
-    fmi2FMUstate state = NULL;
+     * stale: those gets reach Python), and the same two steps give the same outputs; once
+     * more from the state serialised to bytes and read back; then restored again, for the
+     * loop to go on */
+    fmi2FMUstate state = NULL, copy = NULL;
     CHECK(plant.get_state(p, &state) == fmi2OK && state, "fmi2GetFMUstate");
+    size_t size = 0;
+    CHECK(plant.state_size(p, state, &size) == fmi2OK && size > 0, "fmi2SerializedFMUstateSize");
+    char *bytes = malloc(size);
+    CHECK(bytes && plant.serialize(p, state, bytes, size) == fmi2OK, "fmi2SerializeFMUstate");
+    CHECK(plant.serialize(p, state, bytes, size - 1) == fmi2Error, "a buffer too small");
+    CHECK(plant.deserialize(p, bytes, size, &copy) == fmi2OK && copy, "fmi2DeSerializeFMUstate");
+    free(bytes);
     get(&plant, p, plant.outputs, plant.n_outputs, saved);
     double *u = outputs;        /* the controller's u of the last step, unchanged */
-    double after[2][16];
-    for (int pass = 0; pass < 2; pass++) {
+    double after[3][16];
+    for (int pass = 0; pass < 3; pass++) {
         if (pass) {
-            CHECK(plant.set_state(p, state) == fmi2OK, "fmi2SetFMUstate");
+            CHECK(plant.set_state(p, pass == 1 ? state : copy) == fmi2OK, "fmi2SetFMUstate");
             get(&plant, p, plant.outputs, plant.n_outputs, x);
             CHECK(memcmp(x, saved, plant.n_outputs * sizeof *x) == 0, "outputs restored");
         }
@@ -355,8 +369,10 @@ int main(int argc, char **argv)
             CHECK(plant.do_step(p, (double)(k + i) * h, h, 1) == fmi2OK, "plant step");
         }
         get(&plant, p, plant.outputs, plant.n_outputs, after[pass]);
+        CHECK(memcmp(after[0], after[pass], plant.n_outputs * sizeof(double)) == 0,
+              "the same steps");
     }
-    CHECK(memcmp(after[0], after[1], plant.n_outputs * sizeof(double)) == 0, "the same steps");
+    CHECK(plant.free_state(p, &copy) == fmi2OK && !copy, "fmi2FreeFMUstate");
     CHECK(plant.set_state(p, state) == fmi2OK, "fmi2SetFMUstate");      /* back at t = k h */
     CHECK(plant.free_state(p, &state) == fmi2OK, "fmi2FreeFMUstate");
 

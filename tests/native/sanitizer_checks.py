@@ -29,14 +29,18 @@ import os
 import re
 import shutil
 import subprocess
+import sys
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
+
+import pytest
 
 import build_fmu
 from harness.core import stepping
 
 HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
 STRICT = ("-O2", "-Wall", "-Wextra", "-Werror")
 SANITIZE = ("-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
             "-fno-omit-frame-pointer")
@@ -179,11 +183,27 @@ def test_the_loader_under_asan_ubsan_and_lsan(dist, tmp_path):
             assert "t3nwr-fmu plant-nan" in stderr, stderr[-3000:]
 
 
-def test_the_loader_as_shipped_under_valgrind(dist, tmp_path):
-    folders = extract(dist, tmp_path / "fmus with space")
+@pytest.fixture(scope="module")
+def standalone(tmp_path_factory):
+    """The standalone NWRPlant and T3Controller (their own libpython and packages)."""
+    out = tmp_path_factory.mktemp("standalone")
+    r = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--standalone", "--model",
+                        "NWRPlant", "--model", "T3Controller", "--out", str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return out
+
+
+@pytest.mark.parametrize("kind", ["ordinary", "standalone"])
+def test_the_loader_as_shipped_under_valgrind(kind, request, tmp_path):
+    """The host has no Python: the ordinary FMUs load the build's libpython, the standalone
+    ones their own."""
+    fmus = request.getfixturevalue("dist" if kind == "ordinary" else "standalone")
+    folders = extract(fmus, tmp_path / "fmus with space")
     host = compile_c(tmp_path / "fmi_host", "-g", HERE / "fmi_host.c", "-ldl", "-lpthread", "-lm")
     r, stderr = run([tool("valgrind"), "-q", "--error-exitcode=99",
                      f"--suppressions={HERE / 'valgrind.supp'}", host, STEPS // 2,
                      *host_arguments(folders)], {**os.environ, "PYTHONMALLOC": "malloc"})
     assert_clean(r, stderr)
     assert_host_ran(r, STEPS // 2)
+    assert "not found" not in stderr        # the standalone runtime needs no interpreter
