@@ -34,6 +34,19 @@ def dist(tmp_path_factory):
     return out
 
 
+@pytest.fixture(scope="session")
+def standalone(tmp_path_factory):
+    """The standalone NWRPlant, T3Controller and MPCController (scipy and osqp inside), built
+    once per session by the entry point a user calls."""
+    out = tmp_path_factory.mktemp("standalone")
+    r = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--standalone", "--model",
+                        "NWRPlant", "--model", "T3Controller", "--model", "MPCController",
+                        "--out", str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return out
+
+
 def run_child(case, dist, *args, timeout=300, env=None):
     """Run tests/fmus/fmu_child.py CASE in a child process (env: variables to add to its
     environment); the host must exit cleanly."""

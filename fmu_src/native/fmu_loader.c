@@ -303,6 +303,7 @@ typedef struct {
     fmi2CallbackFunctions host;         /* what the host gave */
     int host_logging;                   /* the host's loggingOn, or its last fmi2SetDebugLogging */
     int statuses_shown;
+    char last_error[4096];              /* the last error-level message, for a refused instance */
     char **strings;                     /* the last fmi2GetString's values, ours until the next */
     size_t n_strings;
     char name[200];
@@ -330,9 +331,10 @@ static const char *status_name(fmi2Status status)
 }
 
 /* One log message: to stderr when T3NWR_FMU_LOG asks, to the host when it logs. */
-static void tell(const Instance *instance, fmi2Status status, const char *category,
-                 const char *text)
+static void tell(Instance *instance, fmi2Status status, const char *category, const char *text)
 {
+    if (status >= fmi2Error)
+        snprintf(instance->last_error, sizeof instance->last_error, "%s", text);
     if (echo_to_stderr())
         fprintf(stderr, "t3nwr-fmu %s [%s] %s\n", instance->name, status_name(status), text);
     if (instance->host.logger && instance->host_logging)
@@ -351,7 +353,7 @@ static void text_of(PyObject *object, char *out, size_t size)
 }
 
 /* Pass the messages in the slave's log queue to tell() and empty it.  With the GIL. */
-static void drain_log(const Instance *instance)
+static void drain_log(Instance *instance)
 {
     ssize_t n = instance->log_queue ? py.PySequence_Size(instance->log_queue) : 0;
     for (ssize_t i = 0; i < n; i++) {
@@ -377,7 +379,7 @@ static void drain_log(const Instance *instance)
 
 /* The Python exception now raised, as a log message at error level (worded by fmi_bridge);
  * the error is cleared.  With the GIL. */
-static void report_exception(const Instance *instance, const char *call)
+static void report_exception(Instance *instance, const char *call)
 {
     PyObject *kind = NULL, *value = NULL, *trace = NULL;
     py.PyErr_Fetch(&kind, &value, &trace);
@@ -680,7 +682,10 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         if (instance->bridge) py.Py_DecRef(instance->bridge);
     }
     py.PyGILState_Release(gil);
-    if (!made) {
+    if (!made) {        /* why, on stderr and to the host's logger, whether it logs or not */
+        if (!instance->host_logging) refuse_instance(instanceName, functions, instance->last_error);
+        else if (!echo_to_stderr()) fprintf(stderr, "t3nwr FMU loader: %s: %s\n",
+                                            instance->name, instance->last_error);
         free_instance(instance);
         return NULL;
     }

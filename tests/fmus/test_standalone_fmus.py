@@ -33,19 +33,6 @@ def native_helpers():
 helpers = native_helpers()
 
 
-@pytest.fixture(scope="session")
-def standalone(tmp_path_factory):
-    """The standalone NWRPlant, T3Controller and MPCController (scipy and osqp inside), built
-    by the entry point a user calls."""
-    out = tmp_path_factory.mktemp("standalone")
-    r = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--standalone", "--model",
-                        "NWRPlant", "--model", "T3Controller", "--model", "MPCController",
-                        "--out", str(out)],
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stdout + r.stderr
-    return out
-
-
 def python_installations():
     """The folders and files of every Python on this machine: the running interpreter's
     prefixes (a venv's and its base), pyenv's versions, the system's."""

@@ -29,7 +29,6 @@ import os
 import re
 import shutil
 import subprocess
-import sys
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -40,7 +39,6 @@ import build_fmu
 from harness.core import stepping
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
 STRICT = ("-O2", "-Wall", "-Wextra", "-Werror")
 SANITIZE = ("-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
             "-fno-omit-frame-pointer")
@@ -181,17 +179,6 @@ def test_the_loader_under_asan_ubsan_and_lsan(dist, tmp_path):
         assert_host_ran(r, STEPS)
         if log == "1":
             assert "t3nwr-fmu plant-nan" in stderr, stderr[-3000:]
-
-
-@pytest.fixture(scope="module")
-def standalone(tmp_path_factory):
-    """The standalone NWRPlant and T3Controller (their own libpython and packages)."""
-    out = tmp_path_factory.mktemp("standalone")
-    r = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--standalone", "--model",
-                        "NWRPlant", "--model", "T3Controller", "--out", str(out)],
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stdout + r.stderr
-    return out
 
 
 @pytest.mark.parametrize("kind", ["ordinary", "standalone"])
