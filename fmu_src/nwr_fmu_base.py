@@ -2,9 +2,10 @@
 
 * Variables registered with a unit and a description; build_fmu.py writes the units into
   modelDescription.xml, which pythonfmu does not.
-* Errors never escape into the FMI layer: under pythonfmu 0.7 an exception becomes fmi2Fatal,
-  so a bad parameter, input or step is logged at error level and do_step returns False
-  (fmi2Discard) until the cause is fixed or the instance is reset (docs/interface.md).
+* Errors never escape into the FMI layer: an exception there ends the call with fmi2Error
+  (fmi2Fatal under pythonfmu's own binary), so a bad parameter, input or step is logged at
+  error level and do_step returns False (fmi2Discard) until the cause is fixed or the
+  instance is reset (docs/interface.md).
 * Under our loader, sets of inputs and gets of current outputs are answered in C from a value
   cache that the class keeps true (value_cache.py).
 * FMU state covers every registered variable and the numpy arrays named in STATE_ARRAYS, as
@@ -23,11 +24,12 @@ from pythonfmu.enums import Fmi2Status
 from t3nwr.paper import STEP, STOP
 from value_cache import INPUT, OUTPUT, ValueCache, loader_of
 
-# pythonfmu 0.7's fmi2Instantiate releases one reference to the slave module's globals that it
-# does not own, once per process (docs/fmi-notes.md).  Unpaid, that frees the globals one
-# release too early: at the second instantiation when no function holds them, or at
-# interpreter exit, where the last holder then releases freed memory.  Each slave class
-# takes, when it is defined, one reference that is never released, to pay for it.
+# pythonfmu 0.7's fmi2Instantiate (its win64 binary; our Linux loader does not) releases one
+# reference to the slave module's globals that it does not own, once per process
+# (docs/fmi-notes.md).  Unpaid, that frees the globals one release too early: at the second
+# instantiation when no function holds them, or at interpreter exit, where the last holder
+# then releases freed memory.  Each slave class takes, when it is defined, one reference that
+# is never released, to pay for it.
 def _pay_for_released_globals(module_globals):
     ctypes.pythonapi.Py_IncRef(ctypes.py_object(module_globals))
 
@@ -133,7 +135,7 @@ class NWRSlave(Fmi2Slave):
     def _fixed_setter(self, name):
         """Fixed parameters change before exitInitializationMode only.  A later set is not
         applied: it is logged and the instance discards steps until the parameter is set back
-        to the value in use, or reset (an exception here would be fmi2Fatal)."""
+        to the value in use, or reset (an exception here would fail the call)."""
         def setter(value):
             if not self.initialised:
                 setattr(self, name, value)
@@ -215,7 +217,7 @@ class NWRSlave(Fmi2Slave):
                     problem = self.advance(current_time, step_size)
             else:
                 problem = self.advance(current_time, step_size)
-        except Exception as exc:        # noqa: BLE001 -- any escape would be fmi2Fatal
+        except Exception as exc:        # noqa: BLE001 -- any escape would fail the call
             problem = f"step failed: {type(exc).__name__}: {exc}"
         if problem:
             self.log_error(f"step from t = {current_time:.6g} s with h = {step_size:.6g} s "

@@ -84,7 +84,7 @@ class SampledController(NWRSlave):
         try:            # the outputs before the first step; bad inputs make them NaN
             with np.errstate(all="ignore"):
                 held = self.control(law, self.time, z, sample)
-        except Exception:       # noqa: BLE001 -- an escape here would be fmi2Fatal
+        except Exception:       # noqa: BLE001 -- an escape here would fail the call
             held = np.full(len(self.held_names), np.nan)
         self.law, self.z, self.held, self.sample = law, z, held, sample
         return ""

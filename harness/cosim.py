@@ -76,7 +76,7 @@ class Progress:
 
 def catch_ctrl_c():
     """From now on Ctrl-C only appends to the returned list, which the run reads between
-    steps: a KeyboardInterrupt raised inside an FMU's Python code would be fmi2Fatal."""
+    steps: a KeyboardInterrupt raised inside an FMU's Python code would fail its call."""
     flag = []
     signal.signal(signal.SIGINT, lambda *_: flag.append(True))
     return flag

@@ -406,23 +406,29 @@ static void report_exception(Instance *instance, const char *call)
     if (trace) py.Py_DecRef(trace);
 }
 
-/* Call a callable with arguments built from format (NULL: none); the result, or NULL with the
- * exception reported as the error of `call`.  The log queue is drained either way.  With the
- * GIL. */
-static PyObject *call_object(Instance *instance, const char *call, PyObject *callable,
-                             const char *format, ...)
+/* Call a callable with arguments built from format and list (format NULL: none); the result,
+ * or NULL with the exception reported as the error of `call`.  The log queue is drained
+ * either way.  With the GIL. */
+static PyObject *call_with(Instance *instance, const char *call, PyObject *callable,
+                           const char *format, va_list list)
 {
-    PyObject *args = NULL, *result = NULL;
-    if (format) {
-        va_list list;
-        va_start(list, format);
-        args = py.Py_VaBuildValue(format, list);
-        va_end(list);
-    }
-    if (callable && (!format || args)) result = py.PyObject_CallObject(callable, args);
+    PyObject *args = format ? py.Py_VaBuildValue(format, list) : NULL;
+    PyObject *result = (callable && (!format || args)) ? py.PyObject_CallObject(callable, args)
+                                                       : NULL;
     if (args) py.Py_DecRef(args);
     if (!result) report_exception(instance, call);
     drain_log(instance);
+    return result;
+}
+
+/* call_with, the arguments given here. */
+static PyObject *call_object(Instance *instance, const char *call, PyObject *callable,
+                             const char *format, ...)
+{
+    va_list list;
+    va_start(list, format);
+    PyObject *result = call_with(instance, call, callable, format, list);
+    va_end(list);
     return result;
 }
 
@@ -442,24 +448,17 @@ static PyObject *cached_method(Instance *instance, const char *call, int which)
     return instance->method[which];
 }
 
-/* Call the slave's method `name` (see call_object); a new reference or NULL. */
+/* Call the slave's method `name` (see call_with); a new reference or NULL. */
 static PyObject *call_method(Instance *instance, const char *call, const char *name,
                              const char *format, ...)
 {
     PyObject *method = slave_method(instance, call, name);
     if (!method) return NULL;
-    PyObject *args = NULL, *result = NULL;
-    if (format) {
-        va_list list;
-        va_start(list, format);
-        args = py.Py_VaBuildValue(format, list);
-        va_end(list);
-    }
-    if (!format || args) result = py.PyObject_CallObject(method, args);
-    if (args) py.Py_DecRef(args);
+    va_list list;
+    va_start(list, format);
+    PyObject *result = call_with(instance, call, method, format, list);
+    va_end(list);
     py.Py_DecRef(method);
-    if (!result) report_exception(instance, call);
-    drain_log(instance);
     return result;
 }
 
@@ -1166,32 +1165,15 @@ EXPORT fmi2Status fmi2CancelStep(fmi2Component c)
     return not_offered(c, "fmi2CancelStep", fmi2Error);
 }
 
-EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
-{
-    (void)s, (void)value;
-    return not_offered(c, "fmi2GetStatus", fmi2Discard);
-}
-
-EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
-{
-    (void)s, (void)value;
-    return not_offered(c, "fmi2GetRealStatus", fmi2Discard);
-}
-
-EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
-{
-    (void)s, (void)value;
-    return not_offered(c, "fmi2GetIntegerStatus", fmi2Discard);
-}
-
-EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
-{
-    (void)s, (void)value;
-    return not_offered(c, "fmi2GetBooleanStatus", fmi2Discard);
-}
-
-EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
-{
-    (void)s, (void)value;
-    return not_offered(c, "fmi2GetStringStatus", fmi2Discard);
-}
+/* The status queries: there is never a pending step to ask about. */
+#define STATUS_QUERY(name, type)                                                      \
+    EXPORT fmi2Status name(fmi2Component c, const fmi2StatusKind s, type *value)      \
+    {                                                                                 \
+        (void)s, (void)value;                                                         \
+        return not_offered(c, #name, fmi2Discard);                                    \
+    }
+STATUS_QUERY(fmi2GetStatus, fmi2Status)
+STATUS_QUERY(fmi2GetRealStatus, fmi2Real)
+STATUS_QUERY(fmi2GetIntegerStatus, fmi2Integer)
+STATUS_QUERY(fmi2GetBooleanStatus, fmi2Boolean)
+STATUS_QUERY(fmi2GetStringStatus, fmi2String)

@@ -128,7 +128,7 @@ class Master:
         the wall time of the stepping loop without on_row; a CosimError stops the run after
         everything up to the last completed step has been passed to on_row.  should_stop()
         is asked between steps (every CHUNK steps once the loop runs in C; a Ctrl-C flag: a
-        KeyboardInterrupt raised inside an FMU's Python code would make it fmi2Fatal); when it
+        KeyboardInterrupt raised inside an FMU's Python code would fail its call); when it
         says yes, run returns early with self.interrupted set.
 
         Iterations 1 and 2 are recorded; when they made the same FMI calls, the iterations
