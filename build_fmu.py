@@ -67,7 +67,7 @@ def source_hash():
     digest = hashlib.sha256()
     files = [SRC / name for name in FMUS] + [Path(__file__).resolve()]
     files += sorted((SRC / "t3nwr").rglob("*.py")) + [SRC / name for name in SHARED[1:]]
-    files += sorted((SRC / "native").glob("*.[cp]*"))
+    files += sorted((SRC / "native").glob("*.[chp]*"))
     for path in files:
         digest.update(path.relative_to(ROOT).as_posix().encode())
         digest.update(path.read_bytes())

@@ -4,27 +4,14 @@
  * description, its resources, its Fmi2Slave API); this file takes the place of pythonfmu's
  * export library, and calls the slave class's methods (do_step, get_real, ...) through
  * Python's stable C API.  It needs nothing of libpython at link time, so the one binary runs
- * in any Python host from 3.10 on, and in a host without Python.  On the first FMI call it
- *
- *   1. uses the Python that is already in the process (found by dlsym(RTLD_DEFAULT)), or else
- *      dlopens a libpython with RTLD_GLOBAL: $T3NWR_LIBPYTHON, a standalone FMU's own runtime
- *      (BUNDLED_RUNTIME), or the build's;
- *   2. if nobody has initialised that Python yet, initialises it: a standalone runtime with its
- *      home in the FMU, isolated from the host's environment; otherwise as the build-time
- *      interpreter (or $T3NWR_PYTHON), whose program name makes Python find its pyvenv.cfg, so
- *      that a venv's site-packages (numpy, scipy, osqp) are on sys.path.  Without signal
- *      handlers (the host keeps its own) and with unbuffered stdio (we never finalise, so
- *      nothing may stay buffered).  Then it releases the GIL; each call takes it, from
- *      whichever thread calls;
- *   3. looks up the C API functions it uses (PYTHON_API below, all in the stable ABI).
- *
- * Python is never finalised here: numpy cannot be re-initialised in one process, and a host may
- * unload and reload the FMU.  The library is linked -z nodelete: Python objects hold pointers
+ * in any Python host from 3.10 on, and in a host without Python.  python_runtime.c finds the
+ * Python in the process, or loads and starts one (the build's, or a standalone FMU's own), on
+ * the first fmi2Instantiate.  The library is linked -z nodelete: Python objects hold pointers
  * into it (the value cache's functions), so it stays loaded once loaded.
  *
- * fmi_bridge.py (beside this file; in the FMU's resources) is the Python half: it imports the FMU's script and
- * makes the slave (with a clear message when the host's Python lacks a package), and words the
- * log message of an exception that escaped the slave.  Such an exception makes the call return
+ * fmi_bridge.py (beside this file; in the FMU's resources) is the Python half: it imports the
+ * FMU's script and makes the slave (with a clear message when the host's Python lacks a
+ * package), and words the log message of an exception that escaped the slave.  Such an exception makes the call return
  * fmi2Error; our slaves let none escape (docs/fmi-behaviour.md).
  *
  * Log messages: the slave appends them to its log queue (pythonfmu's Fmi2Slave.log); after
@@ -44,13 +31,9 @@
  * without a current slot, goes to Python; after each step the class writes the outputs'
  * slots.  Python finds this loader's instance through t3nwr_instance_being_made() while its
  * constructor runs, inside fmi2Instantiate or fmi2Reset.
- *
- * Build facts come from loader.py (called by build_fmu.py) as macros: LIBPYTHON,
- * LIBPYTHON_SONAME, PYTHON_EXECUTABLE, PYTHON_VERSION, BUNDLED_RUNTIME.
+
  */
 #define _GNU_SOURCE
-#include <dlfcn.h>
-#include <pthread.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -58,11 +41,8 @@
 #include <string.h>
 #include <sys/types.h>
 #include <unistd.h>
-#include <wchar.h>
 
-#ifndef BUNDLED_RUNTIME
-#define BUNDLED_RUNTIME ""      /* an ordinary build: no runtime of its own */
-#endif
+#include "python_runtime.h"
 
 #define EXPORT __attribute__((visibility("default")))
 
@@ -89,192 +69,6 @@ typedef struct {
     void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
     fmi2ComponentEnvironment componentEnvironment;
 } fmi2CallbackFunctions;
-
-/* ---- Python's C API, looked up at run time (stable ABI functions only: no macros) ---- */
-typedef struct PyObjectOpaque PyObject;
-#define PYTHON_API(X)                                                                   \
-    X(void, Py_IncRef, (PyObject *))                                                    \
-    X(void, Py_DecRef, (PyObject *))                                                    \
-    X(int, PyGILState_Ensure, (void))                                                   \
-    X(void, PyGILState_Release, (int))                                                  \
-    X(PyObject *, PyImport_ImportModule, (const char *))                                \
-    X(PyObject *, PyObject_GetAttrString, (PyObject *, const char *))                   \
-    X(PyObject *, PyObject_CallObject, (PyObject *, PyObject *))                        \
-    X(PyObject *, Py_BuildValue, (const char *, ...))                                   \
-    X(PyObject *, Py_VaBuildValue, (const char *, va_list))                             \
-    X(PyObject *, PyList_New, (ssize_t))                                                \
-    X(int, PyList_SetItem, (PyObject *, ssize_t, PyObject *))                           \
-    X(int, PyList_SetSlice, (PyObject *, ssize_t, ssize_t, PyObject *))                 \
-    X(ssize_t, PySequence_Size, (PyObject *))                                           \
-    X(PyObject *, PySequence_GetItem, (PyObject *, ssize_t))                            \
-    X(PyObject *, PyLong_FromUnsignedLong, (unsigned long))                             \
-    X(long, PyLong_AsLong, (PyObject *))                                                \
-    X(double, PyFloat_AsDouble, (PyObject *))                                           \
-    X(int, PyObject_IsTrue, (PyObject *))                                               \
-    X(const char *, PyUnicode_AsUTF8AndSize, (PyObject *, ssize_t *))                   \
-    X(PyObject *, PyBytes_FromStringAndSize, (const char *, ssize_t))                   \
-    X(int, PyBytes_AsStringAndSize, (PyObject *, char **, ssize_t *))                   \
-    X(PyObject *, PyErr_Occurred, (void))                                               \
-    X(void, PyErr_Fetch, (PyObject **, PyObject **, PyObject **))                       \
-    X(void, PyErr_NormalizeException, (PyObject **, PyObject **, PyObject **))          \
-    X(void, PyErr_Clear, (void))                                                        \
-    X(PyObject *, PyObject_Str, (PyObject *))                                           \
-    X(int, PySequence_Contains, (PyObject *, PyObject *))                               \
-    X(PyObject *, PyUnicode_FromString, (const char *))                                 \
-    X(PyObject *, PyFloat_FromDouble, (double))                                         \
-    X(PyObject *, PyLong_FromLong, (long))                                              \
-    X(PyObject *, PyBool_FromLong, (long))
-
-static struct {
-#define DECLARE(type, name, params) type (*name) params;
-    PYTHON_API(DECLARE)
-#undef DECLARE
-} py;
-
-/* ---- loading ---- */
-static pthread_once_t load_once = PTHREAD_ONCE_INIT;
-static int python_ready;            /* 1 once Python runs and py is filled */
-static char load_error[2048];       /* why loading failed, for the host's log and stderr */
-
-static void fail(const char *format, ...)
-{
-    va_list args;
-    va_start(args, format);
-    vsnprintf(load_error, sizeof load_error, format, args);
-    va_end(args);
-}
-
-/* The folder this loader was loaded from, with a trailing '/'. */
-static int own_folder(char *out, size_t size)
-{
-    Dl_info info;
-    if (!dladdr((void *)&own_folder, &info) || !info.dli_fname) return 0;
-    const char *slash = strrchr(info.dli_fname, '/');
-    size_t length = slash ? (size_t)(slash - info.dli_fname + 1) : 0;
-    if (length + 1 > size) return 0;
-    memcpy(out, info.dli_fname, length);
-    out[length] = '\0';
-    return 1;
-}
-
-static char bundled_home[4096];     /* the standalone runtime's folder, once it is loaded */
-
-/* A standalone FMU's own runtime: dlopen its libpython, remember its home; 0 if it has none
- * or it does not load (the reason is in load_error). */
-static int load_bundled_python(void)
-{
-    char home[4096], library[4096 + 64 + sizeof LIBPYTHON_SONAME];
-    if (!*BUNDLED_RUNTIME || !own_folder(home, sizeof home - sizeof BUNDLED_RUNTIME)) return 0;
-    strcat(home, BUNDLED_RUNTIME);
-    if (!realpath(home, bundled_home)) {
-        fail("this standalone FMU's Python runtime %s is missing", home);
-        return 0;
-    }
-    snprintf(library, sizeof library, "%s/lib/%s", bundled_home, LIBPYTHON_SONAME);
-    if (dlopen(library, RTLD_NOW | RTLD_GLOBAL)) return 1;
-    fail("cannot load this standalone FMU's Python runtime %s: %s", library, dlerror());
-    bundled_home[0] = '\0';
-    return 0;
-}
-
-/* Make libpython's symbols global: the process's own if it has them, else a dlopened one. */
-static int find_python(void)
-{
-    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized")) return 1;     /* a Python host, or done before */
-    const char *override = getenv("T3NWR_LIBPYTHON");
-    if (override && *override) {
-        if (dlopen(override, RTLD_NOW | RTLD_GLOBAL)) return 1;
-        fail("cannot load the Python runtime named by T3NWR_LIBPYTHON (%s): %s", override, dlerror());
-        return 0;
-    }
-    if (*BUNDLED_RUNTIME) return load_bundled_python();
-    if (!*LIBPYTHON) {
-        fail("this FMU was built by a Python %s without a shared libpython (static build, "
-             "Py_ENABLE_SHARED=0), and the host process has no Python: set T3NWR_LIBPYTHON to "
-             "the path of a libpython%s shared library", PYTHON_VERSION, PYTHON_VERSION);
-        return 0;
-    }
-    if (dlopen(LIBPYTHON, RTLD_NOW | RTLD_GLOBAL)) return 1;
-    char first[512];
-    snprintf(first, sizeof first, "%s", dlerror());
-    if (dlopen(LIBPYTHON_SONAME, RTLD_NOW | RTLD_GLOBAL)) return 1;     /* the system's search path */
-    fail("cannot load the Python %s runtime: %s; nor %s from the library search path: %s. "
-         "Install Python %s with its shared library, or take the standalone FMU "
-         "(build_fmu.py --standalone), or set T3NWR_LIBPYTHON to its path",
-         PYTHON_VERSION, first, LIBPYTHON_SONAME, dlerror(), PYTHON_VERSION);
-    return 0;
-}
-
-/* Initialise the Python now in the process if nobody has (see the top). */
-static int start_python(void)
-{
-    int (*is_initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
-    if (!is_initialized) { fail("the Python runtime has no Py_IsInitialized"); return 0; }
-    if (is_initialized()) return 1;     /* the host's interpreter (or another FMU's): use it */
-
-    void (*initialize)(int) = (void (*)(int))dlsym(RTLD_DEFAULT, "Py_InitializeEx");
-    void *(*save_thread)(void) = (void *(*)(void))dlsym(RTLD_DEFAULT, "PyEval_SaveThread");
-    wchar_t *(*decode)(const char *, size_t *) =
-        (wchar_t *(*)(const char *, size_t *))dlsym(RTLD_DEFAULT, "Py_DecodeLocale");
-    void (*set_program_name)(const wchar_t *) =
-        (void (*)(const wchar_t *))dlsym(RTLD_DEFAULT, "Py_SetProgramName");
-    int *unbuffered = (int *)dlsym(RTLD_DEFAULT, "Py_UnbufferedStdioFlag");
-    if (!initialize || !save_thread || !decode) {
-        fail("the Python runtime lacks Py_InitializeEx, PyEval_SaveThread or Py_DecodeLocale");
-        return 0;
-    }
-    const char *executable = getenv("T3NWR_PYTHON");
-    if (!executable || !*executable) executable = PYTHON_EXECUTABLE;
-    void (*set_home)(const wchar_t *) =
-        (void (*)(const wchar_t *))dlsym(RTLD_DEFAULT, "Py_SetPythonHome");
-    int *ignore_environment = (int *)dlsym(RTLD_DEFAULT, "Py_IgnoreEnvironmentFlag");
-    int *no_user_site = (int *)dlsym(RTLD_DEFAULT, "Py_NoUserSiteDirectory");
-    if (*bundled_home) {
-        /* the standalone runtime: its home is its prefix, and nothing of the host's
-         * environment reaches it.  Kept for the life of the process. */
-        wchar_t *home = decode(bundled_home, NULL);
-        if (!set_home || !home) { fail("cannot set the standalone runtime's home"); return 0; }
-        set_home(home);
-        if (ignore_environment) *ignore_environment = 1;
-        if (no_user_site) *no_user_site = 1;
-    } else if (set_program_name && access(executable, X_OK) == 0) {
-        /* The program name decides sys.executable, sys.prefix and so site-packages: the
-         * interpreter's pyvenv.cfg is found beside it.  Kept for the life of the process. */
-        wchar_t *name = decode(executable, NULL);
-        if (name) set_program_name(name);
-    } else {
-        fprintf(stderr, "t3nwr FMU loader warning: Python interpreter %s not found; the embedded Python "
-                "uses its default paths (set T3NWR_PYTHON)\n", executable);
-    }
-    if (unbuffered) *unbuffered = 1;
-    initialize(0);          /* 0: no signal handlers, the host keeps its own */
-    save_thread();          /* release the GIL: each call takes it, from any thread */
-    return 1;
-}
-
-static int find_python_api(void)
-{
-#define LOOK_UP(type, name, params)                                                      \
-    if (!(py.name = (type (*) params)dlsym(RTLD_DEFAULT, #name))) {                     \
-        fail("the Python runtime in this process lacks %s (this FMU needs Python 3.10 or "  \
-             "newer)", #name);                                                          \
-        return 0;                                                                       \
-    }
-    PYTHON_API(LOOK_UP)
-#undef LOOK_UP
-    return 1;
-}
-
-static void load(void)
-{
-    python_ready = find_python() && start_python() && find_python_api();
-}
-
-static int loaded(void)
-{
-    pthread_once(&load_once, load);
-    return python_ready;
-}
 
 /* ---- instances ---- */
 enum { CACHED_INPUT = 1, CACHED_OUTPUT = 2 };   /* a slot's kind */
@@ -653,8 +447,8 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
                         "(fmi2CoSimulation); it has no model exchange interface");
         return NULL;
     }
-    if (!loaded()) {
-        refuse_instance(instanceName, functions, load_error);
+    if (!python_runtime_ready()) {
+        refuse_instance(instanceName, functions, python_runtime_error());
         return NULL;
     }
     if (!resources_folder(resourceLocation, folder, sizeof folder, why, sizeof why)) {
@@ -694,7 +488,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
 EXPORT void fmi2FreeInstance(fmi2Component c)
 {
     Instance *instance = c;
-    if (!instance || !python_ready) return;
+    if (!instance || !python_runtime_ready()) return;
     int gil = py.PyGILState_Ensure();
     drop_slave(instance);
     if (instance->bridge) py.Py_DecRef(instance->bridge);

@@ -1,8 +1,8 @@
-"""Build the native loader (fmu_loader.c) that becomes each FMU's Linux binary.
+"""Build the native loader (fmu_loader.c, python_runtime.c): each FMU's Linux binary.
 
 The loader, compiled with `cc` for this model, takes the place of pythonfmu's export library
 as binaries/linux64/<model>.so: it is our FMI layer over the slave class, and finds or loads
-the Python runtime (see fmu_loader.c).  Used by build_fmu.py.
+the Python runtime (python_runtime.c).  Used by build_fmu.py.
 """
 import shutil
 import subprocess
@@ -12,6 +12,8 @@ import tempfile
 from pathlib import Path
 
 SOURCE = Path(__file__).resolve().parent / "fmu_loader.c"
+# the Python runtime it finds or starts (python_runtime.h declares it)
+RUNTIME_SOURCE = SOURCE.with_name("python_runtime.c")
 # the loader's Python half, which goes into the FMU's resources beside the slave's script
 BRIDGE = Path(__file__).resolve().parent / "fmi_bridge.py"
 
@@ -68,7 +70,7 @@ def compile_loader(model, runtime=None, extra_flags=(), standalone=False):
         header.write_text("".join(f"#define {k} {v}\n" for k, v in config.items()))
         out = Path(tmp) / f"{model}.so"
         cmd = [cc, *CFLAGS, *extra_flags, "-include", str(header), "-o", str(out), str(SOURCE),
-               "-ldl", "-lpthread"]
+               str(RUNTIME_SOURCE), "-ldl", "-lpthread"]
         result = subprocess.run(cmd, capture_output=True, text=True)
         if result.returncode != 0:
             raise RuntimeError(f"compiling the FMU loader failed ({' '.join(cmd)}):\n"

@@ -6,7 +6,7 @@ It goes into the FMU as resources/python/, laid out as a Python installation:
     resources/python/lib/python3.X/                       its standard library, trimmed
     resources/python/lib/python3.X/site-packages/         what the FMU's code imports
 
-The loader (fmu_loader.c, BUNDLED_RUNTIME) loads that libpython in a host with no Python and
+The loader (python_runtime.c, BUNDLED_RUNTIME) loads that libpython in a host with no Python and
 starts it with its home there.  The standard library goes without what an FMU never imports
 (tests, IDLE, Tk, turtle, ensurepip, lib2to3, the pydoc data, the build's config folder).
 The packages are those that importing the FMU's script loads, found by importing it in a child
