@@ -588,7 +588,7 @@ def case_libcosim_ssp(dist, ssp, steps):
     ok = execution.step(int(steps))
     values = {f"{name}.{var}": observer.last_real_values(slaves[name], [refs[name][var]])[0]
               for name, var in (("plant", "x1"), ("controller", "u1"), ("controller", "x1d"))}
-    # the execution is not destroyed: that would unload pythonfmu's native layer
+    # the execution is left to the end of the process
     shutil.rmtree(tmp, ignore_errors=True)
     return {"ok": ok, "slaves": sorted(slaves), "time": execution.status().current_time * 1e-9,
             "values": values}

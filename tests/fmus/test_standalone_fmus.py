@@ -180,9 +180,11 @@ def test_ecos_runs_the_paper_s_ssp_of_standalone_fmus_where_no_python_is(standal
     assert rmse == pytest.approx([0.1115, 0.0376, 0.0432], abs=2e-4), rmse
 
 
-def test_in_a_python_host_the_standalone_fmus_run_as_the_ordinary_ones(standalone, dist,
-                                                                      tmp_path):
-    """Our harness (fmpy, this interpreter): the host's Python serves; same rows, to the bit."""
+@pytest.mark.parametrize("engine", ["fmpy", "libcosim"])
+def test_in_a_python_host_the_standalone_fmus_run_as_the_ordinary_ones(engine, standalone,
+                                                                      dist, tmp_path):
+    """Our masters and libcosim (libcosimpy), both in this interpreter: the host's Python
+    serves; same rows, to the bit."""
     paper = (ROOT / "harness" / "configs" / "paper.toml").read_text()
     results = {}
     for name, folder in (("standalone", standalone), ("ordinary", dist)):
@@ -190,8 +192,9 @@ def test_in_a_python_host_the_standalone_fmus_run_as_the_ordinary_ones(standalon
         config.write_text(paper.replace('"NWRPlant.fmu"', f'"{folder / "NWRPlant.fmu"}"')
                           .replace('"T3Controller.fmu"', f'"{folder / "T3Controller.fmu"}"'))
         r = subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), "--config",
-                            str(config), "--stop", "0.5", "--no-plots", "--out",
-                            str(tmp_path / name)], capture_output=True, text=True, timeout=300)
+                            str(config), "--engine", engine, "--stop", "0.5", "--no-plots",
+                            "--out", str(tmp_path / name)],
+                           capture_output=True, text=True, timeout=300)
         assert r.returncode == 0, r.stderr
         results[name] = (tmp_path / name / "results.csv").read_bytes()
     assert results["standalone"] == results["ordinary"]
