@@ -2,7 +2,8 @@
 (command: harness/bench.py).
 
 1. The floor: fmi2DoStep, fmi2GetReal and fmi2SetReal of three Reals on a do-nothing pythonfmu
-   FMU (harness/benchmark/noop_fmu.py), called the way our master calls them.
+   FMU (harness/benchmark/noop_fmu.py), called the way our master calls them, with pythonfmu's
+   binary and with ours (the loader, fmu_src/native/).
 2. The controller's step: T3Controller.fmu's fmi2DoStep against that floor, and the same step
    of the algorithm package (t3nwr) called directly in Python, on the same inputs; and
    T3UnicycleController.fmu's fmi2DoStep beside T3Controller.fmu's, timed in turns; and the
@@ -81,6 +82,20 @@ def build_noop(folder):
     from pythonfmu import FmuBuilder
 
     return FmuBuilder.build_FMU(NOOP_SCRIPT, dest=folder)
+
+
+def with_our_binary(fmu, folder):
+    """A copy of a pythonfmu FMU in `folder` with our Linux binary (the loader, as build_fmu.py
+    puts it in) in place of pythonfmu's."""
+    with zipfile.ZipFile(fmu) as src:
+        files = {name: src.read(name) for name in src.namelist()}
+    files = build_fmu.native_loader.replace_linux_binary(files, Path(fmu).stem)
+    path = Path(folder) / "ours" / Path(fmu).name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as dst:
+        for name, data in files.items():
+            dst.writestr(name, data)
+    return path
 
 
 def initialised(name, path):
@@ -427,7 +442,10 @@ def measure(repeats=3, quick=False):
     ensure_built()
     out = {"machine": machine(), "stop": stop, "step": step, "repeats": repeats}
     with tempfile.TemporaryDirectory() as tmp:
-        out["floor"] = median_of(repeats, lambda: floor(build_noop(tmp), 20000))
+        noop = build_noop(tmp)
+        ours = with_our_binary(noop, tmp)
+        out["floor"] = median_of(repeats, lambda: floor(noop, 20000))
+        out["floor_ours"] = median_of(repeats, lambda: floor(ours, 20000))
     runs = paper_case(stop, step, repeats)
     (columns, rows), direct_rows = runs["gauss-seidel"][0][1], runs["direct"][0][1]
     same_order = [DirectLoop.COLUMNS.index(c) for c in columns]
@@ -461,10 +479,12 @@ def table(b):
              f"{b['machine']['python']}, numpy {b['machine']['numpy']}; medians of "
              f"{b['repeats']} runs",
              "",
-             f"{'FMI call floor (do-nothing pythonfmu FMU)':52s} {'us':>9s}",
-             f"{'  fmi2DoStep':52s} {b['floor']['do_step_us']:9.2f}",
-             f"{'  fmi2GetReal, 3 Reals':52s} {b['floor']['get_real_us']:9.2f}",
-             f"{'  fmi2SetReal, 3 Reals':52s} {b['floor']['set_real_us']:9.2f}",
+             f"{'FMI call floor (do-nothing pythonfmu FMU), us':42s} {'pythonfmu':>9s} "
+             f"{'ours':>9s}",
+             *(f"{'  ' + label:42s} {b['floor'][key]:9.2f} {b['floor_ours'][key]:9.2f}"
+               for label, key in (("fmi2DoStep", "do_step_us"),
+                                  ("fmi2GetReal, 3 Reals", "get_real_us"),
+                                  ("fmi2SetReal, 3 Reals", "set_real_us"))),
              "",
              f"{'controller step (27 rules)':52s} {'us':>9s} {'x floor':>9s}",
              f"{'  T3Controller fmi2DoStep, in the 20 s run':52s} "

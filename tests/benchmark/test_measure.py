@@ -33,6 +33,7 @@ def test_quick_bench_writes_every_figure(tmp_path):
     assert all(r["controller_step_us"] > 0 for r in b["sets"].values())
     assert len(b["steps"]["10000"]["rss_mib"]) >= 10
     assert b["controller"]["direct_step_us"] > 0 and b["floor"]["get_real_us"] > 0
+    assert all(b["floor_ours"][k] > 0 for k in ("do_step_us", "get_real_us", "set_real_us"))
     robot = b["robot_controller"]
     assert robot["robot_step_us"] > 0 and robot["paper_step_us"] > 0 and robot["ratio"] > 0
     alone, ordinary = b["standalone"]["standalone"], b["standalone"]["ordinary"]
