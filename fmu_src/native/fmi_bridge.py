@@ -60,12 +60,17 @@ def import_script(module_name, resources):
     again: the host's own packages still come first."""
     import importlib
 
+    before = set(sys.modules)
     try:
         return importlib.import_module(module_name)
     except ModuleNotFoundError:
         site = bundled_site_packages(resources)
         if site is None or site in sys.path:
             raise
+        # what the failed import left half-loaded goes, so the retry loads it anew, with the
+        # FMU's packages beside the host's
+        for name in set(sys.modules) - before:
+            del sys.modules[name]
         sys.path.append(site)
         return importlib.import_module(module_name)
 

@@ -34,6 +34,7 @@
 
  */
 #define _GNU_SOURCE
+#include <pthread.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -111,10 +112,20 @@ typedef struct {                        /* an FMU state: the slave's _get_fmu_st
 
 #define STATUSES_SHOWN 5
 
-static int echo_to_stderr(void)
+/* T3NWR_FMU_LOG, read once: getenv may race with a host that changes its environment. */
+static pthread_once_t echo_once = PTHREAD_ONCE_INIT;
+static int echo;
+
+static void read_echo(void)
 {
     const char *flag = getenv("T3NWR_FMU_LOG");
-    return flag && *flag && strcmp(flag, "0") != 0;
+    echo = flag && *flag && strcmp(flag, "0") != 0;
+}
+
+static int echo_to_stderr(void)
+{
+    pthread_once(&echo_once, read_echo);
+    return echo;
 }
 
 static const char *status_name(fmi2Status status)
@@ -146,20 +157,30 @@ static void text_of(PyObject *object, char *out, size_t size)
     if (text) py.Py_DecRef(text);
 }
 
+/* An attribute of object (a new reference), or NULL with no exception left set. */
+static PyObject *attribute(PyObject *object, const char *name)
+{
+    PyObject *value = object ? py.PyObject_GetAttrString(object, name) : NULL;
+    if (!value) py.PyErr_Clear();
+    return value;
+}
+
 /* Pass the messages in the slave's log queue to tell() and empty it.  With the GIL. */
 static void drain_log(Instance *instance)
 {
     ssize_t n = instance->log_queue ? py.PySequence_Size(instance->log_queue) : 0;
+    if (n < 0) py.PyErr_Clear();
     for (ssize_t i = 0; i < n; i++) {
         PyObject *message = py.PySequence_GetItem(instance->log_queue, i);
-        PyObject *status = message ? py.PyObject_GetAttrString(message, "status") : NULL;
-        PyObject *category = message ? py.PyObject_GetAttrString(message, "category") : NULL;
-        PyObject *msg = message ? py.PyObject_GetAttrString(message, "msg") : NULL;
+        if (!message) py.PyErr_Clear();
+        PyObject *status = attribute(message, "status");
+        PyObject *category = attribute(message, "category");
+        PyObject *msg = attribute(message, "msg");
         long level = status ? py.PyLong_AsLong(status) : fmi2Error;
+        if (level == -1) py.PyErr_Clear();
         char text[8192], kind[64];
         text_of(msg, text, sizeof text);
         text_of(category, kind, sizeof kind);
-        py.PyErr_Clear();
         tell(instance, (level >= fmi2OK && level <= fmi2Pending) ? (fmi2Status)level : fmi2Error,
              kind, text);
         if (message) py.Py_DecRef(message);
@@ -168,7 +189,6 @@ static void drain_log(Instance *instance)
         if (msg) py.Py_DecRef(msg);
     }
     if (n > 0 && py.PyList_SetSlice(instance->log_queue, 0, n, NULL) != 0) py.PyErr_Clear();
-    if (n < 0) py.PyErr_Clear();
 }
 
 /* The Python exception now raised, as a log message at error level (worded by fmi_bridge);
@@ -188,6 +208,7 @@ static void report_exception(Instance *instance, const char *call)
         if (describe) py.Py_DecRef(describe);
         if (args) py.Py_DecRef(args);
     }
+    if (!description) py.PyErr_Clear();     /* the bridge failed: its own error goes */
     char text[8192], message[8400];
     text_of(description ? description : value ? value : kind, text, sizeof text);
     py.PyErr_Clear();
@@ -229,6 +250,13 @@ static PyObject *call_object(Instance *instance, const char *call, PyObject *cal
 /* A method of the slave (a new reference), or NULL with the exception reported. */
 static PyObject *slave_method(Instance *instance, const char *call, const char *name)
 {
+    if (!instance->slave) {         /* a failed fmi2Reset left none: only reset or free help */
+        char text[300];
+        snprintf(text, sizeof text, "%s: this instance has no model (its last fmi2Reset "
+                 "failed): reset it again or free it", call);
+        tell(instance, fmi2Error, "logStatusError", text);
+        return NULL;
+    }
     PyObject *method = py.PyObject_GetAttrString(instance->slave, name);
     if (!method) report_exception(instance, call);
     return method;
@@ -273,8 +301,8 @@ static __thread void *being_made;      /* the Instance whose Python class is bei
 /* Make the slave (fmi2Instantiate, fmi2Reset): fmi_bridge.make_slave.  With the GIL. */
 static int make_slave(Instance *instance, const char *call)
 {
-    drop_slave(instance);
     instance->cache.n_refs = 0;         /* the old slave's arrays go with it */
+    drop_slave(instance);
     PyObject *make = py.PyObject_GetAttrString(instance->bridge, "make_slave");
     if (!make) { report_exception(instance, call); return 0; }
     being_made = instance;
@@ -388,9 +416,11 @@ static int resources_folder(fmi2String location, char *out, size_t size, char *w
     else if (strncmp(c, "file://", 7) == 0) c += 7;
     else if (strncmp(c, "file:", 5) == 0) c += 5;
     size_t n = 0;
+    int nul = 0;                        /* a %00: no path holds one */
     for (; *c && n + 1 < size; c++) {
         int high, low;
         if (c[0] == '%' && (high = hex_digit(c[1])) >= 0 && (low = hex_digit(c[2])) >= 0) {
+            nul |= high == 0 && low == 0;
             out[n++] = (char)(high * 16 + low);
             c += 2;
         } else {
@@ -398,6 +428,7 @@ static int resources_folder(fmi2String location, char *out, size_t size, char *w
         }
     }
     out[n] = '\0';
+    if (nul) n = 0;
     while (n > 1 && out[n - 1] == '/') out[--n] = '\0';
     char file[4096 + 32];
     snprintf(file, sizeof file, "%s/slavemodule.txt", out);
@@ -416,8 +447,8 @@ static void refuse_instance(const char *name, const fmi2CallbackFunctions *funct
 {
     fprintf(stderr, "t3nwr FMU loader: %s: %s\n", name ? name : "?", why);
     if (functions && functions->logger)
-        functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
-                          "%s", why);
+        functions->logger(functions->componentEnvironment, name ? name : "", fmi2Error,
+                          "logStatusError", "%s", why);
 }
 
 static void free_strings(Instance *instance)
@@ -616,6 +647,7 @@ static int read_value(Instance *instance, Kind kind, PyObject *item, void *out, 
         char *copy = text ? strdup(text) : NULL;
         if (copy) instance->strings[instance->n_strings++] = copy;
         ((fmi2String *)out)[i] = copy ? copy : "";
+        if (text && !copy) return 0;    /* out of memory */
         break;
     }
     }
@@ -664,7 +696,12 @@ static fmi2Status get_values(fmi2Component c, const char *call, Kind kind,
     int gil = py.PyGILState_Ensure();
     if (kind == STRING) {
         free_strings(instance);
-        instance->strings = calloc(n ? n : 1, sizeof *instance->strings);
+        if (!(instance->strings = calloc(n ? n : 1, sizeof *instance->strings))) {
+            py.PyGILState_Release(gil);
+            tell(instance, fmi2Error, "logStatusError", "fmi2GetString: out of memory");
+            fill_harmless(kind, out, n);
+            return fmi2Error;
+        }
     }
     fmi2Status status = fmi2Error;
     PyObject *list = reference_list(instance, call, vr, n);
@@ -887,13 +924,13 @@ EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi
     fmi2Status status = fmi2Error;
     if (serial && py.PyBytes_AsStringAndSize(serial, &data, &length) != 0) {
         report_exception(instance, "fmi2SerializeFMUstate");
-    } else if (serial && (size_t)length != size) {
+    } else if (serial && (size_t)length > size) {
         char text[200];
         snprintf(text, sizeof text, "fmi2SerializeFMUstate: the state takes %zd bytes, the "
                  "buffer has %zu (ask fmi2SerializedFMUstateSize)", length, size);
         tell(instance, fmi2Error, "logStatusError", text);
     } else if (serial) {
-        memcpy(bytes, data, size);
+        memcpy(bytes, data, (size_t)length);
         status = fmi2OK;
     }
     if (serial) py.Py_DecRef(serial);
@@ -959,15 +996,17 @@ EXPORT fmi2Status fmi2CancelStep(fmi2Component c)
     return not_offered(c, "fmi2CancelStep", fmi2Error);
 }
 
-/* The status queries: there is never a pending step to ask about. */
-#define STATUS_QUERY(name, type)                                                      \
+/* The status queries: there is never a pending step to ask about.  *value gets a defined
+ * value all the same (no status, not terminated, time 0, ""), for masters that read it. */
+#define STATUS_QUERY(name, type, none)                                                \
     EXPORT fmi2Status name(fmi2Component c, const fmi2StatusKind s, type *value)      \
     {                                                                                 \
-        (void)s, (void)value;                                                         \
+        (void)s;                                                                      \
+        if (value) *value = none;                                                     \
         return not_offered(c, #name, fmi2Discard);                                    \
     }
-STATUS_QUERY(fmi2GetStatus, fmi2Status)
-STATUS_QUERY(fmi2GetRealStatus, fmi2Real)
-STATUS_QUERY(fmi2GetIntegerStatus, fmi2Integer)
-STATUS_QUERY(fmi2GetBooleanStatus, fmi2Boolean)
-STATUS_QUERY(fmi2GetStringStatus, fmi2String)
+STATUS_QUERY(fmi2GetStatus, fmi2Status, fmi2OK)
+STATUS_QUERY(fmi2GetRealStatus, fmi2Real, 0.0)
+STATUS_QUERY(fmi2GetIntegerStatus, fmi2Integer, 0)
+STATUS_QUERY(fmi2GetBooleanStatus, fmi2Boolean, 0)
+STATUS_QUERY(fmi2GetStringStatus, fmi2String, "")

@@ -21,14 +21,16 @@ BRIDGE = Path(__file__).resolve().parent / "fmi_bridge.py"
 def python_runtime():
     """What the loader records of the Python that runs this build: its interpreter (not
     resolved: a venv's bin/python is what makes its pyvenv.cfg count), its shared libpython
-    ('' for a static build), that library's soname and the version."""
+    ('' for a static build), that library's soname, the version and the standard library's
+    folder."""
     version = sysconfig.get_python_version()
     soname = sysconfig.get_config_var("INSTSONAME") or ""
     libdir = sysconfig.get_config_var("LIBDIR") or ""
     shared = bool(sysconfig.get_config_var("Py_ENABLE_SHARED")) and ".so" in soname
     libpython = str(Path(libdir) / soname) if shared and Path(libdir, soname).is_file() else ""
     return {"executable": sys.executable, "libpython": libpython,
-            "soname": soname if shared else "", "version": version}
+            "soname": soname if shared else "", "version": version,
+            "stdlib": sysconfig.get_paths()["stdlib"]}
 
 
 def c_string(text):
@@ -64,6 +66,7 @@ def compile_loader(model, runtime=None, extra_flags=(), standalone=False):
               "LIBPYTHON_SONAME": c_string(runtime["soname"]),
               "PYTHON_EXECUTABLE": c_string(runtime["executable"]),
               "PYTHON_VERSION": c_string(runtime["version"]),
+              "PYTHON_STDLIB": c_string(runtime.get("stdlib", "")),
               "BUNDLED_RUNTIME": c_string(BUNDLED_RUNTIME if standalone else "")}
     with tempfile.TemporaryDirectory(prefix="t3nwr_loader_") as tmp:
         header = Path(tmp) / "loader_config.h"

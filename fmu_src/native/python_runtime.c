@@ -18,7 +18,7 @@
  * unload and reload the FMU.
  *
  * Build facts come from loader.py as macros: LIBPYTHON, LIBPYTHON_SONAME, PYTHON_EXECUTABLE,
- * PYTHON_VERSION, BUNDLED_RUNTIME.
+ * PYTHON_VERSION, PYTHON_STDLIB, BUNDLED_RUNTIME.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -112,6 +112,19 @@ static int find_python(void)
     return 0;
 }
 
+/* Py_InitializeEx ends the process (Py_FatalError) when it finds no standard library: look
+ * for it first where it is known to be; 0 with why if it is not there. */
+static int stdlib_found(const char *folder)
+{
+    char path[4400];
+    snprintf(path, sizeof path, "%s/encodings/__init__.py", folder);
+    if (access(path, R_OK) == 0) return 1;
+    fail("Python's standard library is not at %s (no encodings package), so Python cannot "
+         "start: reinstall the Python that built this FMU, set T3NWR_PYTHON to a Python %s, "
+         "or take the standalone FMU (build_fmu.py --standalone)", folder, PYTHON_VERSION);
+    return 0;
+}
+
 /* Initialise the Python now in the process if nobody has (see the top). */
 static int start_python(void)
 {
@@ -131,6 +144,9 @@ static int start_python(void)
         return 0;
     }
     const char *executable = getenv("T3NWR_PYTHON");
+    const char *chosen_library = getenv("T3NWR_LIBPYTHON");
+    /* a Python the user chose: its standard library is where it is, not where we know */
+    int overridden = (executable && *executable) || (chosen_library && *chosen_library);
     if (!executable || !*executable) executable = PYTHON_EXECUTABLE;
     void (*set_home)(const wchar_t *) =
         (void (*)(const wchar_t *))dlsym(RTLD_DEFAULT, "Py_SetPythonHome");
@@ -139,11 +155,16 @@ static int start_python(void)
     if (*bundled_home) {
         /* the standalone runtime: its home is its prefix, and nothing of the host's
          * environment reaches it.  Kept for the life of the process. */
+        char stdlib[4200];
+        snprintf(stdlib, sizeof stdlib, "%s/lib/python%s", bundled_home, PYTHON_VERSION);
+        if (!stdlib_found(stdlib)) return 0;
         wchar_t *home = decode(bundled_home, NULL);
         if (!set_home || !home) { fail("cannot set the standalone runtime's home"); return 0; }
         set_home(home);
         if (ignore_environment) *ignore_environment = 1;
         if (no_user_site) *no_user_site = 1;
+    } else if (!overridden && *PYTHON_STDLIB && !stdlib_found(PYTHON_STDLIB)) {
+        return 0;
     } else if (set_program_name && access(executable, X_OK) == 0) {
         /* The program name decides sys.executable, sys.prefix and so site-packages: the
          * interpreter's pyvenv.cfg is found beside it.  Kept for the life of the process. */
@@ -172,9 +193,23 @@ static int find_python_api(void)
     return 1;
 }
 
+/* The Python in the process is 3.10 or newer (the stable ABI functions the loader calls, and
+ * pythonfmu's Python code, need it): 0 with why if not. */
+static int version_supported(void)
+{
+    const char *(*get_version)(void) = (const char *(*)(void))dlsym(RTLD_DEFAULT, "Py_GetVersion");
+    int major = 0, minor = 0;
+    if (get_version && sscanf(get_version(), "%d.%d", &major, &minor) == 2
+        && (major > 3 || (major == 3 && minor >= 10)))
+        return 1;
+    fail("the Python in this process is %d.%d; this FMU needs Python 3.10 or newer",
+         major, minor);
+    return 0;
+}
+
 static void load(void)
 {
-    python_ready = find_python() && start_python() && find_python_api();
+    python_ready = find_python() && version_supported() && start_python() && find_python_api();
 }
 
 int python_runtime_ready(void)

@@ -563,6 +563,27 @@ def case_beside_stock(dist, stock_fmu, order):
         f.free()
     return out
 
+def case_failing_slave(dist, fmu):
+    """A slave whose do_step raises and whose second construction raises (Fragile in
+    tests/fmus/test_native_host.py): each call's status, and the messages logged."""
+    logs = []
+    f = Fmu(Path(fmu), "fragile", logs)
+    f.init()
+
+    def status(call, *args):
+        try:
+            call(*args)
+            return 0
+        except FMICallException as exc:
+            return exc.status
+
+    statuses = {"step": status(f.s.doStep, 0.0, 1e-3),
+                "reset": status(f.s.reset),
+                "step after": status(f.s.doStep, 0.0, 1e-3),
+                "get after": status(f.s.getReal, [f.vr["y"]]),
+                "reset again": status(f.s.reset)}
+    f.s.freeInstance()
+    return {"statuses": statuses, "messages": [m["message"] for m in logs]}
 
 
 def case_libcosim_ssp(dist, ssp, steps):
@@ -674,7 +695,7 @@ def case_bad_resources(dist, model):
     return out
 
 
-CASES = {"beside_stock": case_beside_stock, "sensor_actuator": case_sensor_actuator,
+CASES = {"beside_stock": case_beside_stock, "failing_slave": case_failing_slave, "sensor_actuator": case_sensor_actuator,
          "instances": case_instances, "sequences": case_sequences, "rollback": case_rollback,
          "reset": case_reset, "serialised_state": case_serialised_state, "two_instances": case_two_instances,
          "bad_inputs": case_bad_inputs, "initial_outputs": case_initial_outputs,

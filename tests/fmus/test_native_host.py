@@ -43,6 +43,26 @@ PROBE = textwrap.dedent('''
             return True
 ''')
 
+# A slave that fails: its step raises, and so does every construction after the first.
+FRAGILE = textwrap.dedent('''
+    from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+    class Fragile(Fmi2Slave):
+        made = 0
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            Fragile.made += 1
+            if Fragile.made > 1:
+                raise RuntimeError("the second one breaks")
+            self.y = 1.0
+            self.register_variable(Real("y", causality=Fmi2Causality.output))
+
+        def do_step(self, current_time, step_size):
+            return 1 / 0
+''')
+
 # A non-Python host in a few lines: dlopen a library and say what happened.
 DLOPEN = textwrap.dedent('''
     #include <dlfcn.h>
@@ -73,18 +93,23 @@ def write_fmu(path, files):
     return path
 
 
+def with_our_binary(script, model, folder):
+    """The FMU `pythonfmu build` makes of script (in folder), with our loader in place of its
+    Linux binary, as build_fmu.py puts it in: (stock FMU, ours)."""
+    (folder / f"{model.lower()}.py").write_text(script)
+    r = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", f"{model.lower()}.py",
+                        "-d", "."], cwd=folder, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    stock = folder / f"{model}.fmu"
+    ours = build_fmu.native_loader.replace_linux_binary(fmu_files(stock), model)
+    return stock, write_fmu(folder / f"{model}Loader.fmu", ours)
+
+
 @pytest.fixture(scope="module")
 def probes(tmp_path_factory):
     """(stock Probe.fmu from `pythonfmu build`, the same FMU with our loader as build_fmu.py
     puts it in)."""
-    folder = tmp_path_factory.mktemp("probe")
-    (folder / "probe.py").write_text(PROBE)
-    r = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", "probe.py", "-d", "."],
-                       cwd=folder, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stdout + r.stderr
-    stock = folder / "Probe.fmu"
-    ours = build_fmu.native_loader.replace_linux_binary(fmu_files(stock), "Probe")
-    return stock, write_fmu(folder / "ProbeLoader.fmu", ours)
+    return with_our_binary(PROBE, "Probe", tmp_path_factory.mktemp("probe"))
 
 
 def run_ecos(ecos, fmu, folder, stop=0.01, env=None):
@@ -173,3 +198,17 @@ def test_our_fmu_beside_a_stock_one_in_a_python_host(dist, probes, order):
     assert all(s == [0, 0] for s in out["statuses"]), out["statuses"]
     assert out["y"] == pytest.approx(1.02) and all(np.isfinite(out["u"]))
     assert out["prefix"] == out["host_prefix"]
+
+
+def test_an_exception_in_the_slave_is_an_error_status_with_its_message(dist, tmp_path):
+    """An exception escaping the slave ends its call with fmi2Error and a message that says
+    what and where; a reset whose construction fails leaves an instance that refuses calls
+    with a message, until it is reset again or freed, and the host goes on."""
+    _, fragile = with_our_binary(FRAGILE, "Fragile", tmp_path)
+    out = run_child("failing_slave", dist, fragile)
+    assert out["statuses"] == {"step": 3, "reset": 3, "step after": 3, "get after": 3,
+                               "reset again": 3}
+    text = "\n".join(out["messages"])
+    assert "ZeroDivisionError: division by zero" in text and "fragile.py" in text, text
+    assert "RuntimeError: the second one breaks" in text, text
+    assert "has no model (its last fmi2Reset failed)" in text, text
