@@ -43,6 +43,30 @@ PROBE = textwrap.dedent('''
             return True
 ''')
 
+# A process that looks like a Python 3.9 host to the loader: a library with the two symbols
+# it reads first, loaded RTLD_GLOBAL, then the FMU's binary and fmi2Instantiate.
+OLD_PYTHON = textwrap.dedent('''
+    int Py_IsInitialized(void) { return 1; }
+    const char *Py_GetVersion(void) { return "3.9.18 (main) [GCC 12.2.0]"; }
+''')
+OLD_PYTHON_HOST = textwrap.dedent('''
+    #include <dlfcn.h>
+    #include <stdio.h>
+    typedef void *(*instantiate_fn)(const char *, int, const char *, const char *, const void *,
+                                    int, int);
+    int main(int argc, char **argv) {
+        (void)argc;
+        if (!dlopen(argv[1], RTLD_NOW | RTLD_GLOBAL)) return 2;
+        void *fmu = dlopen(argv[2], RTLD_NOW | RTLD_LOCAL);
+        instantiate_fn instantiate = fmu ? (instantiate_fn)dlsym(fmu, "fmi2Instantiate") : NULL;
+        if (!instantiate) return 3;
+        void *callbacks[5] = {0};
+        void *instance = instantiate("old", 1, "", argv[3], callbacks, 0, 0);
+        printf("%s\\n", instance ? "instantiated" : "refused");
+        return 0;
+    }
+''')
+
 # A slave that fails: its step raises, and so does every construction after the first.
 FRAGILE = textwrap.dedent('''
     from pythonfmu import Fmi2Causality, Fmi2Slave, Real
@@ -212,3 +236,21 @@ def test_an_exception_in_the_slave_is_an_error_status_with_its_message(dist, tmp
     assert "ZeroDivisionError: division by zero" in text and "fragile.py" in text, text
     assert "RuntimeError: the second one breaks" in text, text
     assert "has no model (its last fmi2Reset failed)" in text, text
+
+
+def test_a_python_older_than_3_10_in_the_process_is_refused_with_its_version(probes, tmp_path):
+    """The loader reads the version of the Python it finds before it calls anything else."""
+    (tmp_path / "python39.c").write_text(OLD_PYTHON)
+    (tmp_path / "host.c").write_text(OLD_PYTHON_HOST)
+    subprocess.run(["cc", "-shared", "-fPIC", "-o", str(tmp_path / "libpython39.so"),
+                    str(tmp_path / "python39.c")], check=True)
+    subprocess.run(["cc", "-o", str(tmp_path / "host"), str(tmp_path / "host.c"), "-ldl"],
+                   check=True)
+    with zipfile.ZipFile(probes[1]) as fmu:
+        fmu.extractall(tmp_path / "probe")
+    r = subprocess.run([str(tmp_path / "host"), str(tmp_path / "libpython39.so"),
+                        str(tmp_path / "probe/binaries/linux64/Probe.so"),
+                        (tmp_path / "probe/resources").as_uri()],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stdout.strip() == "refused", (r.returncode, r.stdout)
+    assert "the Python in this process is 3.9; this FMU needs Python 3.10 or newer" in r.stderr

@@ -5,7 +5,7 @@ calls only Python's stable C API.  Each version (pyenv's 3.10, 3.12 and 3.13 bes
 gets a venv with fmpy and numpy from the package index, and runs the paper's loop through plain
 fmpy (tests/fmus/fmu_child.py) on the ordinary and the standalone FMUs: the same numbers, to the
 bit, as here.  A Python without numpy (``python -S``: no site-packages) gets a refused instance
-and a message that says what is missing and what to do, a Python 3.9 one that says the version; a standalone FMU in such a host of its
+and a message that says what is missing and what to do; a standalone FMU in such a host of its
 own runtime's version takes its own packages.  A Python version that is missing fails the test
 with what to install; it never skips.
 """
@@ -20,7 +20,7 @@ import pytest
 from conftest import FMU_CHILD, ROOT, run_child
 
 PYENV = Path.home() / ".pyenv" / "versions"
-OTHER_VERSIONS = ("3.10", "3.12", "3.13")      # and 3.9, which is refused
+OTHER_VERSIONS = ("3.10", "3.12", "3.13")
 STDLIB_HOST = ROOT / "tests" / "fmus" / "stdlib_host.py"
 LOOP = ("loop", "controller-first", "12")       # fmu_child's case: 12 s of the paper's loop
 
@@ -114,10 +114,3 @@ def test_a_standalone_fmu_in_a_python_of_another_version_without_numpy_says_so(s
     carried = f"Python {sys.version_info.major}.{sys.version_info.minor}"
     assert "imports numpy" in stderr and f"carries {carried}" in stderr, stderr
 
-
-def test_a_python_older_than_3_10_is_refused_with_the_reason(dist, tmp_path):
-    folder = extracted(dist, "T3Controller", tmp_path / "ordinary")
-    out, stderr = stdlib_host(interpreter("3.9"), folder, "-S")
-    assert not out["instantiated"]
-    assert "the Python in this process is 3.9; this FMU needs Python 3.10 or newer" in stderr, (
-        stderr)
