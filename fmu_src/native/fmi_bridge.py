@@ -13,6 +13,7 @@ Python, and live here:
 
 Only the standard library is imported here: this module must load where numpy does not.
 """
+import importlib
 import sys
 import traceback
 from pathlib import Path
@@ -58,8 +59,6 @@ def import_script(module_name, resources):
     """Import the FMU's script.  Where a package is missing and the FMU carries a runtime of
     this Python's version, its site-packages join the end of sys.path and the import is tried
     again: the host's own packages still come first."""
-    import importlib
-
     before = set(sys.modules)
     try:
         return importlib.import_module(module_name)
