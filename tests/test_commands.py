@@ -29,6 +29,11 @@ COMMANDS = {
         (["--bogus"], "unrecognized arguments: --bogus"),
         (["--stop", "soon"], "argument --stop: invalid float value: 'soon'"),
         (["--out", "x"], "unrecognized arguments: --out")]),
+    "montecarlo.py": (("--samples", "--seed", "--out", "--controller", "--scheduler",
+                       "--workers", "--resume", "--stop"), [
+        (["--samples", "0"], "--samples must be at least 1"),
+        (["--stop", "2"], "the following arguments are required: --samples"),
+        (["--samples", "2", "--controller", "PID"], "argument --controller: invalid choice")]),
     "reference_family.py": (("--out", "--workers", "--controller", "--part", "--start",
                              "--stop"), [
         (["--bogus"], "unrecognized arguments: --bogus"),

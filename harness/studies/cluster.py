@@ -1,0 +1,151 @@
+"""Studies on Dask (``dask.distributed``): the same study on a laptop and on a cluster, and
+nothing lost when a worker dies.
+
+* :func:`open_client` connects to a running ``dask scheduler`` (``--scheduler ADDRESS``), or
+  starts a local cluster of one single-threaded worker process per core.
+* :class:`CaseLog` writes each case's result the moment it arrives, one row per case in
+  ``cases.csv`` (flushed), so a study stopped at any point keeps what it finished; ``--resume``
+  runs only the cases not in it.  At the end the rows also go to ``cases.parquet``
+  (pyarrow), their parameters and results as columns.
+* :func:`run_cases` submits the cases not yet logged and logs each as it completes.  A worker
+  that dies (SIGKILL, a segfault in an FMU) loses no case: the scheduler runs its cases
+  again elsewhere.  A case that kills its worker twice is logged as ``crashed`` with its
+  parameters, and the study goes on.  That needs the scheduler's ``allowed-failures`` at 1 and
+  its ``worker-saturation`` at 1.0 (SCHEDULER_CONFIG); a scheduler started by hand takes them
+  from ``DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=1`` and
+  ``DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION=1.0``.
+
+The FMUs reach the workers as a path they share (one machine, or a shared file system); each
+worker process extracts an FMU once (harness.core.fmu) and frees its instances after each
+case.
+"""
+import contextlib
+import csv
+import json
+import os
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+
+import dask
+import pyarrow as pa
+import pyarrow.parquet as pq
+from distributed import Client, LocalCluster, as_completed
+from distributed.scheduler import KilledWorker
+from tqdm import tqdm
+
+# a case that kills the worker running it is run once more, then logged as crashed
+ALLOWED_FAILURES = 1
+# a worker holds only the case it runs (none queued behind it), so a worker that dies takes
+# only that case's count of failures up, not its neighbours'
+WORKER_SATURATION = 1.0
+SCHEDULER_CONFIG = {"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+                    "distributed.scheduler.worker-saturation": WORKER_SATURATION}
+FIELDS = ("key", "status", "message", "params", "result")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run of a study: a key unique in the study, and the parameters its function takes
+    (JSON-serialisable)."""
+
+    key: str
+    params: dict
+
+
+@contextlib.contextmanager
+def open_client(scheduler=None, workers=None):
+    """A Dask client: of the scheduler at `scheduler` (an address such as
+    ``tcp://10.0.0.5:8786``), or of a local cluster of `workers` processes (default: one per
+    core) with one thread each, closed on leaving."""
+    if scheduler:
+        with Client(scheduler) as client:
+            yield client
+        return
+    with dask.config.set(SCHEDULER_CONFIG):
+        with LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                          processes=True, dashboard_address=None) as cluster, \
+                Client(cluster) as client:
+            yield client
+
+
+class CaseLog:
+    """The results of a study's cases in `folder`: ``cases.csv``, one row per case, appended
+    as each arrives.  Rows already there (a study resumed) count as done."""
+
+    def __init__(self, folder):
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.path = self.folder / "cases.csv"
+        self.rows = self._read() if self.path.exists() else []
+        self.done = {row["key"] for row in self.rows}
+        new = not self.path.exists()
+        self._file = open(self.path, "a", newline="")
+        self._writer = csv.DictWriter(self._file, FIELDS)
+        if new:
+            self._writer.writeheader()
+            self._file.flush()
+
+    def _read(self):
+        with open(self.path, newline="") as f:
+            return [{**row, "params": json.loads(row["params"]),
+                     "result": json.loads(row["result"])} for row in csv.DictReader(f)]
+
+    def write(self, case, status, message="", result=None):
+        """Log one case (once: a key already logged is an error)."""
+        if case.key in self.done:
+            raise ValueError(f"case {case.key!r} is logged already")
+        row = {"key": case.key, "status": status, "message": message, "params": case.params,
+               "result": result or {}}
+        self._writer.writerow({**row, "params": json.dumps(case.params),
+                               "result": json.dumps(row["result"])})
+        self._file.flush()
+        os.fsync(self._file.fileno())
+        self.rows.append(row)
+        self.done.add(case.key)
+
+    def close(self):
+        self._file.close()
+
+    def write_parquet(self):
+        """``cases.parquet``: a column per field, per parameter and per result value."""
+        records = [{"key": r["key"], "status": r["status"], "message": r["message"],
+                    **{f"param.{k}": _cell(v) for k, v in r["params"].items()},
+                    **{f"result.{k}": _cell(v) for k, v in r["result"].items()}}
+                   for r in self.rows]
+        names = sorted({name for record in records for name in record})
+        table = pa.table({name: [record.get(name) for record in records] for name in names})
+        pq.write_table(table, self.folder / "cases.parquet")
+        return self.folder / "cases.parquet"
+
+
+def _cell(value):
+    """A value as one Parquet cell: numbers and text as they are, anything else as JSON."""
+    return value if isinstance(value, (int, float, str, bool, type(None))) else json.dumps(value)
+
+
+def run_cases(client, function, cases, log, progress=True):
+    """Run function(case.params) -> result dict for each case not in `log`, on the client's
+    workers, logging each as it completes: ``ok``, ``failed`` (the function raised: its
+    message) or ``crashed`` (it killed its worker twice).  Returns the log's rows."""
+    todo = [case for case in cases if case.key not in log.done]
+    run = uuid.uuid4().hex[:8]          # task keys unique across studies on one scheduler
+    futures = {client.submit(function, case.params, key=f"{case.key}-{run}", pure=False): case
+               for case in todo}
+    counts = {"failed": 0, "crashed": 0}
+    bar = tqdm(total=len(cases), initial=len(cases) - len(todo), unit="case",
+               disable=not progress)
+    for future in as_completed(futures):
+        case = futures.pop(future)
+        try:
+            log.write(case, "ok", result=future.result())
+        except KilledWorker:
+            counts["crashed"] += 1
+            log.write(case, "crashed", "the case killed its worker process twice")
+        except Exception as exc:        # noqa: BLE001 -- the case's own failure, logged
+            counts["failed"] += 1
+            log.write(case, "failed", f"{type(exc).__name__}: {exc}")
+        bar.update()
+        bar.set_postfix(running=len(futures), **counts)
+    bar.close()
+    return log.rows

@@ -1,0 +1,183 @@
+"""harness/studies/cluster.py: studies on a real Dask cluster.
+
+The tests start a scheduler and two workers on 127.0.0.1 with the `dask scheduler` and
+`dask worker` commands (each worker under its nanny, which restarts it when it dies), run
+cases on them, and check that nothing is lost: a worker SIGKILLed while it runs a case loses
+no case, and a case that segfaults its worker is tried twice, logged as crashed, and the rest
+finish.  The Monte Carlo cases must equal, to the bit, the same cases run here, serially.
+"""
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+from distributed import Client
+
+from conftest import ROOT
+from harness.studies import montecarlo
+from harness.studies.cluster import (ALLOWED_FAILURES, WORKER_SATURATION, Case, CaseLog,
+                                     run_cases)
+
+HERE = Path(__file__).resolve().parent
+DASK = Path(sys.executable).with_name("dask")
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    """(client, scheduler address) of a scheduler and two workers started here."""
+    folder = tmp_path_factory.mktemp("dask")
+    assert DASK.exists(), f"{DASK} is missing: `pip install -e .` installs dask"
+    env = {**os.environ, "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": str(ALLOWED_FAILURES),
+           "DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION": str(WORKER_SATURATION),
+           "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
+    scheduler_file = folder / "scheduler.json"
+    logs = [open(folder / f"{name}.log", "w") for name in ("scheduler", "worker1", "worker2")]
+    processes = [subprocess.Popen([str(DASK), "scheduler", "--host", "127.0.0.1", "--port", "0",
+                                   "--no-dashboard", "--scheduler-file", str(scheduler_file)],
+                                  stdout=logs[0], stderr=subprocess.STDOUT, env=env)]
+    for log in logs[1:]:
+        processes.append(subprocess.Popen(
+            [str(DASK), "worker", "--scheduler-file", str(scheduler_file), "--nthreads", "1",
+             "--host", "127.0.0.1", "--no-dashboard"],
+            stdout=log, stderr=subprocess.STDOUT, env=env, cwd=folder))
+    try:
+        client = Client(scheduler_file=str(scheduler_file), timeout=120)
+        client.wait_for_workers(2, timeout=120)
+        yield client
+        client.close()
+    finally:
+        for process in processes:
+            process.send_signal(signal.SIGTERM)
+        for process in processes:
+            try:
+                process.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                process.kill()
+        for log in logs:
+            log.close()
+
+
+def comparable(result):
+    """A case's result without its wall time (the only figure that differs between runs)."""
+    return {k: v for k, v in result.items() if k != "wall_s"}
+
+
+def kill_a_busy_worker(client, killed):
+    """SIGKILL the process of the first worker seen running a case; its address goes into
+    `killed`."""
+    while True:
+        busy = [address for address, keys in client.processing().items() if keys]
+        if busy:
+            pids = client.run(os.getpid, workers=busy[:1])
+            os.kill(pids[busy[0]], signal.SIGKILL)
+            killed.append(busy[0])
+            return
+        time.sleep(0.05)
+
+
+def test_a_worker_killed_mid_study_loses_no_case(cluster, tmp_path):
+    cases = montecarlo.cases(6, 11, ["T3Controller"], stop=2.0)
+    log = CaseLog(tmp_path / "study")
+    killed = []
+    killer = threading.Thread(target=kill_a_busy_worker, args=(cluster, killed), daemon=True)
+    killer.start()
+    rows = run_cases(cluster, montecarlo.run_draw, cases, log, progress=False)
+    log.close()
+    killer.join(timeout=60)
+    assert killed, "no worker was seen running a case"
+    assert sorted(r["key"] for r in rows) == sorted(c.key for c in cases)
+    assert all(r["status"] == "ok" for r in rows), [r["message"] for r in rows]
+    with open(log.path, newline="") as f:                   # each case once in the file
+        assert sorted(row["key"] for row in csv.DictReader(f)) == sorted(c.key for c in cases)
+    serial = {c.key: comparable(montecarlo.run_draw(c.params)) for c in cases}
+    assert {r["key"]: comparable(r["result"]) for r in rows} == serial
+
+
+def test_a_case_that_segfaults_its_worker_is_crashed_and_the_rest_finish(cluster, tmp_path):
+    attempts = tmp_path / "attempts.txt"
+    cases = [Case(f"c{i}", {"x": i, "crash": i == 2, "attempts": str(attempts)})
+             for i in range(5)]
+    log = CaseLog(tmp_path / "study")
+    from crashing_case import run          # on the workers' PYTHONPATH too
+    rows = {r["key"]: r for r in run_cases(cluster, run, cases, log, progress=False)}
+    log.close()
+    assert {k for k, r in rows.items() if r["status"] != "ok"} == {"c2"}
+    assert rows["c2"]["status"] == "crashed" and rows["c2"]["params"]["crash"]
+    assert attempts.read_text().count("attempt") == ALLOWED_FAILURES + 1
+    assert {k: r["result"] for k, r in rows.items() if k != "c2"} == {
+        f"c{i}": {"twice": 2 * i} for i in (0, 1, 3, 4)}
+    cluster.wait_for_workers(2, timeout=120)        # the nannies brought them back
+
+
+def test_a_resumed_log_runs_only_the_missing_cases(cluster, tmp_path):
+    from crashing_case import run
+    cases = [Case(f"c{i}", {"x": i}) for i in range(4)]
+    first = CaseLog(tmp_path / "study")
+    run_cases(cluster, run, cases[:2], first, progress=False)
+    first.close()
+    again = CaseLog(tmp_path / "study")
+    assert again.done == {"c0", "c1"}
+    rows = run_cases(cluster, run, cases, again, progress=False)
+    again.close()
+    assert [r["key"] for r in rows] == ["c0", "c1", "c2", "c3"] or \
+        sorted(r["key"] for r in rows) == ["c0", "c1", "c2", "c3"]
+    table = pq.read_table(again.write_parquet()).to_pydict()
+    assert sorted(table["key"]) == ["c0", "c1", "c2", "c3"]
+    assert sorted(table["result.twice"]) == [0, 2, 4, 6]
+
+
+def test_a_case_is_logged_once(tmp_path):
+    log = CaseLog(tmp_path)
+    log.write(Case("a", {"x": 1}), "ok", result={"y": 2})
+    with pytest.raises(ValueError, match="logged already"):
+        log.write(Case("a", {"x": 1}), "ok")
+    log.close()
+    assert CaseLog(tmp_path).rows[0]["result"] == {"y": 2}
+
+
+def test_the_draws_follow_the_documented_distributions():
+    draws = [dict(((fmu, k), v) for fmu, k, v in montecarlo.draw(s)) for s in range(400)]
+    f = [d[("plant", "f_linear")] for d in draws]
+    assert -1.3 <= min(f) and max(f) <= -0.7
+    noise = [d[("sensor", "noise_std")] for d in draws]
+    assert 0 <= min(noise) and max(noise) <= 0.01
+    sine = [d[("plant", "sine_frequency")] for d in draws]
+    assert 0.2 <= min(sine) and max(sine) <= 1.2
+    assert montecarlo.draw(5) == montecarlo.draw(5) != montecarlo.draw(6)
+
+
+def test_wilson_interval():
+    low, high = montecarlo.wilson(18, 20)
+    assert low == pytest.approx(0.699, abs=1e-3) and high == pytest.approx(0.972, abs=1e-3)
+    assert montecarlo.wilson(0, 10)[0] == 0.0
+    assert montecarlo.wilson(10, 10)[1] == pytest.approx(1.0, abs=1e-12)
+    assert montecarlo.wilson(0, 10)[1] == pytest.approx(0.2775, abs=1e-4)
+
+
+def test_the_command_writes_every_file_and_resumes(tmp_path):
+    """harness/montecarlo.py on a local cluster of two: the files; then --resume runs nothing
+    new, and the same --out without it is refused."""
+    out = tmp_path / "mc"
+    command = [sys.executable, str(ROOT / "harness" / "montecarlo.py"), "--samples", "2",
+               "--controller", "T3Controller", "--stop", "2", "--workers", "2", "--out",
+               str(out), "--no-progress"]
+    r = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    summary = json.loads((out / "summary.json").read_text())["controllers"]["T3Controller"]
+    assert summary["cases"] == 2 and 0 <= summary["successes"] <= 2
+    low, high = summary["success_rate_95"]
+    assert low <= summary["success_rate"] <= high
+    assert (out / "montecarlo_ecdf.png").stat().st_size > 0
+    assert pq.read_table(out / "cases.parquet").num_rows == 2
+    before = (out / "cases.csv").read_text()
+    r = subprocess.run(command + ["--resume"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0 and (out / "cases.csv").read_text() == before, r.stderr
+    r = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2 and "pass --resume" in r.stderr
