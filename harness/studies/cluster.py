@@ -128,6 +128,10 @@ def run_cases(client, function, cases, log, progress=True):
     """Run function(case.params) -> result dict for each case not in `log`, on the client's
     workers, logging each as it completes: ``ok``, ``failed`` (the function raised: its
     message) or ``crashed`` (it killed its worker twice).  Returns the log's rows."""
+    keys = [case.key for case in cases]
+    if len(set(keys)) != len(keys):
+        raise ValueError("the cases' keys are not unique: "
+                         f"{sorted({k for k in keys if keys.count(k) > 1})}")
     todo = [case for case in cases if case.key not in log.done]
     run = uuid.uuid4().hex[:8]          # task keys unique across studies on one scheduler
     futures = {client.submit(function, case.params, key=f"{case.key}-{run}", pure=False): case

@@ -142,6 +142,14 @@ def test_a_case_is_logged_once(tmp_path):
     assert CaseLog(tmp_path).rows[0]["result"] == {"y": 2}
 
 
+def test_cases_with_the_same_key_are_refused_before_any_runs(tmp_path):
+    log = CaseLog(tmp_path)
+    with pytest.raises(ValueError, match=r"not unique: \['a'\]"):
+        run_cases(None, print, [Case("a", {}), Case("b", {}), Case("a", {})], log)
+    log.close()
+    assert log.rows == []
+
+
 def test_the_draws_follow_the_documented_distributions():
     draws = [dict(((fmu, k), v) for fmu, k, v in montecarlo.draw(s)) for s in range(400)]
     f = [d[("plant", "f_linear")] for d in draws]
