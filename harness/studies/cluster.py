@@ -7,7 +7,8 @@ nothing lost when a worker dies.
   ``cases.csv`` (flushed), so a study stopped at any point keeps what it finished; ``--resume``
   runs only the cases not in it.  At the end the rows also go to ``cases.parquet``
   (pyarrow), their parameters and results as columns.
-* :func:`run_cases` submits the cases not yet logged and logs each as it completes.  A worker
+* :func:`run_cases` submits the cases not yet logged, as many at a time as the workers have
+  threads, and logs each as it completes.  A worker
   that dies (SIGKILL, a segfault in an FMU) loses no case: the scheduler runs its cases
   again elsewhere.  A case that kills its worker twice is logged as ``crashed`` with its
   parameters, and the study goes on.  That needs the scheduler's ``allowed-failures`` at 1 and
@@ -127,20 +128,34 @@ def _cell(value):
 def run_cases(client, function, cases, log, progress=True):
     """Run function(case.params) -> result dict for each case not in `log`, on the client's
     workers, logging each as it completes: ``ok``, ``failed`` (the function raised: its
-    message) or ``crashed`` (it killed its worker twice).  Returns the log's rows."""
+    message) or ``crashed`` (it killed its worker twice).  Returns the log's rows.
+
+    At most as many cases are in flight as the workers have threads: a worker then holds only
+    the case it runs, and a worker that dies counts against that case, not against cases
+    queued behind it (the scheduler's count of failures is per case)."""
     keys = [case.key for case in cases]
     if len(set(keys)) != len(keys):
         raise ValueError("the cases' keys are not unique: "
                          f"{sorted({k for k in keys if keys.count(k) > 1})}")
     todo = [case for case in cases if case.key not in log.done]
     run = uuid.uuid4().hex[:8]          # task keys unique across studies on one scheduler
-    futures = {client.submit(function, case.params, key=f"{case.key}-{run}", pure=False): case
-               for case in todo}
     counts = {"failed": 0, "crashed": 0}
     bar = tqdm(total=len(cases), initial=len(cases) - len(todo), unit="case",
                disable=not progress)
-    for future in as_completed(futures):
-        case = futures.pop(future)
+    waiting, running = list(reversed(todo)), {}
+    finished = as_completed()
+
+    def submit_while_room():
+        room = max(1, sum(client.nthreads().values()))
+        while waiting and len(running) < room:
+            case = waiting.pop()
+            future = client.submit(function, case.params, key=f"{case.key}-{run}", pure=False)
+            running[future] = case
+            finished.add(future)
+
+    submit_while_room()
+    for future in finished:
+        case = running.pop(future)
         try:
             log.write(case, "ok", result=future.result())
         except KilledWorker:
@@ -150,6 +165,7 @@ def run_cases(client, function, cases, log, progress=True):
             counts["failed"] += 1
             log.write(case, "failed", f"{type(exc).__name__}: {exc}")
         bar.update()
-        bar.set_postfix(running=len(futures), **counts)
+        bar.set_postfix(running=len(running), **counts)
+        submit_while_room()
     bar.close()
     return log.rows
