@@ -36,11 +36,8 @@ def make_slave(resources, instance_name, visible):
 
 
 def slave_class(resources):
-    """The class of the FMU's script that derives from pythonfmu's Fmi2Slave, the script
-    imported with the resources folder first on sys.path."""
-    resources = str(resources)
-    if resources not in sys.path:
-        sys.path.insert(0, resources)
+    """The class of the FMU's script that derives from pythonfmu's Fmi2Slave (the loader has
+    put the resources folder first on sys.path, to import this module)."""
     module_name = (Path(resources) / "slavemodule.txt").read_text().strip()
     try:
         module = import_script(module_name, resources)

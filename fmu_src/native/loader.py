@@ -9,6 +9,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
+import zipfile
 from pathlib import Path
 
 SOURCE = Path(__file__).resolve().parent / "fmu_loader.c"
@@ -92,3 +93,16 @@ def replace_linux_binary(files, model, runtime=None, standalone=False):
     files[binary] = compile_loader(model, runtime, standalone=standalone)
     files[f"resources/{BRIDGE.name}"] = BRIDGE.read_bytes()
     return files
+
+
+def with_loader(fmu, out):
+    """Write to `out` a copy of the pythonfmu FMU file `fmu` with the loader in place of its
+    Linux binary (replace_linux_binary); returns out."""
+    with zipfile.ZipFile(fmu) as src:
+        files = {name: src.read(name) for name in src.namelist()}
+    files = replace_linux_binary(files, Path(fmu).stem)
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
+        for name, data in files.items():
+            dst.writestr(name, data)
+    return Path(out)

@@ -87,15 +87,7 @@ def build_noop(folder):
 def with_our_binary(fmu, folder):
     """A copy of a pythonfmu FMU in `folder` with our Linux binary (the loader, as build_fmu.py
     puts it in) in place of pythonfmu's."""
-    with zipfile.ZipFile(fmu) as src:
-        files = {name: src.read(name) for name in src.namelist()}
-    files = build_fmu.native_loader.replace_linux_binary(files, Path(fmu).stem)
-    path = Path(folder) / "ours" / Path(fmu).name
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as dst:
-        for name, data in files.items():
-            dst.writestr(name, data)
-    return path
+    return build_fmu.native_loader.with_loader(fmu, Path(folder) / "ours" / Path(fmu).name)
 
 
 def initialised(name, path):

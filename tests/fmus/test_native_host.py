@@ -125,8 +125,7 @@ def with_our_binary(script, model, folder):
                         "-d", "."], cwd=folder, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     stock = folder / f"{model}.fmu"
-    ours = build_fmu.native_loader.replace_linux_binary(fmu_files(stock), model)
-    return stock, write_fmu(folder / f"{model}Loader.fmu", ours)
+    return stock, build_fmu.native_loader.with_loader(stock, folder / "ours" / f"{model}.fmu")
 
 
 @pytest.fixture(scope="module")
