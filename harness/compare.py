@@ -2,20 +2,25 @@
 scenario, and the same table on harder cases (harness/studies/compare.py).
 
     python harness/compare.py [--out DIR] [--master gauss-seidel|jacobi] [--repeats R]
-                              [--stop S] [--no-cases]
-        writes DIR/compare.json, DIR/compare.csv, DIR/compare_errors.png
+                              [--stop S] [--no-cases] [--scheduler ADDRESS | --workers N]
+                              [--resume]
+        writes DIR/compare.json, DIR/compare.csv, DIR/compare_errors.png, and the harder
+        cases as they end, DIR/compare_cases.csv (and .parquet)
 
 Execution time is measured the same way for every controller: the paper case is run R times
 (default 3), one run at a time, each in a fresh process; the table gives the median wall time
 of the stepping loop and the median of the controller FMU's mean fmi2DoStep.  The harder cases
-run two at a time and are not timed.
+are not timed: they run on a Dask cluster (harness/studies/cluster.py), the scheduler at
+ADDRESS or a local one of N workers (default: one per core).
 """
 import argparse
 
 from harness.core.master import MASTERS
 from harness.core.process import run_and_exit
-from harness.studies import compare
+from harness.studies import cluster, compare
 from harness.studies.catalog import controllers, ensure_built
+
+LOG = "compare_cases"
 
 
 def main(argv=None):
@@ -26,16 +31,19 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3, help="timed runs of the paper case")
     ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
     ap.add_argument("--no-cases", action="store_true", help="the paper case only")
+    cluster.add_arguments(ap, LOG)
     args = ap.parse_args(argv)
     if args.repeats < 1:
         ap.error("--repeats must be at least 1")
+    where = cluster.cluster_of(ap, args, args.out, LOG)
     ensure_built()
     names = controllers()
     rows = compare.run_paper(names, args.stop, args.master, args.repeats)
     print(f"Paper scenario, {args.stop:g} s at 1 ms, {args.master}; timings: median of "
           f"{args.repeats} runs, one at a time")
     print(compare.paper_table(rows))
-    cases = [] if args.no_cases else compare.run_cases(names, args.stop, args.master)
+    cases = [] if args.no_cases else compare.run_cases(names, args.stop, args.master,
+                                                             where, args.out)
     if cases:
         print("\nHarder cases (same controllers, same defaults)")
         print(compare.cases_table(cases))

@@ -1,25 +1,29 @@
 """Every controller FMU on a family of references it was not tuned for, where the x3
 channel's gain passes zero (harness/studies/reference_family.py).
 
-    python harness/reference_family.py [--out DIR] [--workers N] [--controller MODEL ...]
+    python harness/reference_family.py [--out DIR] [--controller MODEL ...]
                                        [--part start|sine ...] [--start X ...] [--stop S]
-        writes DIR/reference_family.json and DIR/reference_family.png
+                                       [--scheduler ADDRESS | --workers N] [--resume]
+        writes DIR/reference_family.json, DIR/reference_family.png and the runs as they end,
+        DIR/reference_family_cases.csv (and .parquet)
 
-Each member runs 20 s at 1 ms under our master, N at a time (default 2).  The exit code is 1
+Each member runs 20 s at 1 ms under our master, on a Dask cluster (harness/studies/cluster.py):
+the scheduler at ADDRESS, or a local one of N workers (default: one per core).  The exit code is 1
 when the proposed controller misses a target on a member it ran (docs/results.md).
 """
 import argparse
 
 from harness.core.process import run_and_exit
-from harness.studies import reference_family as family
+from harness.studies import cluster, reference_family as family
 from harness.studies.catalog import controllers, ensure_built
+
+LOG = "reference_family_cases"
 
 
 def main(argv=None):
     """Run the family, print its table, write its files; returns the exit code."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out", help="output folder (default out/)")
-    ap.add_argument("--workers", type=int, default=2, help="runs at a time (default 2)")
     ap.add_argument("--controller", action="append", choices=controllers(),
                     help="a controller to run (repeatable; default: all)")
     ap.add_argument("--part", action="append", choices=("start", "sine"),
@@ -27,16 +31,16 @@ def main(argv=None):
     ap.add_argument("--start", action="append", type=float,
                     help="only the start members with this x1d(0) (repeatable)")
     ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
+    cluster.add_arguments(ap, LOG)
     args = ap.parse_args(argv)
-    if args.workers < 1:
-        ap.error("--workers must be at least 1")
+    where = cluster.cluster_of(ap, args, args.out, LOG)
     parts = set(args.part or ("start", "sine"))
     members = [m for m in family.members()
                if ("sine" if m.sine_amplitude else "start") in parts
                and (args.start is None or m.sine_amplitude or m.x1d_start in args.start)]
     ensure_built()
     rows = family.run(args.controller or controllers(), members, args.stop,
-                      workers=args.workers)
+                      cluster=where, folder=args.out)
     print(family.table(rows))
     verdicts = family.verdicts(rows)
     missed = [name for name, v in verdicts.items() if not v["ok"]]

@@ -1,8 +1,13 @@
 """The proposed controller against Kanayama's on a differential-drive robot: three
 trajectories, four conditions, two communication steps (harness/studies/robot.py).
 
-    python harness/robot.py [--out DIR] [--workers N] [--step H ...] [--tune]
-        writes DIR/robot.json and prints the tables
+    python harness/robot.py [--out DIR] [--step H ...] [--tune]
+                            [--scheduler ADDRESS | --workers N] [--resume]
+        writes DIR/robot.json, and the runs as they end, DIR/robot_cases.csv (and .parquet);
+        prints the tables
+
+The runs go to a Dask cluster (harness/studies/cluster.py): the scheduler at ADDRESS, or a
+local one of N workers (default: one per core).
 
 --tune runs the tuning procedure instead (nine candidates per controller on the three
 trajectories under slip and skid) and exits 1 when a controller's defaults are not its
@@ -17,7 +22,7 @@ from t3nwr.kanayama import KanayamaParams
 from t3nwr.unicycle import TwistLimits, robot_params
 
 from harness.core.process import run_and_exit
-from harness.studies import robot as study
+from harness.studies import cluster, robot as study
 from harness.studies.catalog import ensure_built
 
 # the issue's targets after 10 s: {shape: {condition: position [m]}}; heading on the circle
@@ -25,6 +30,7 @@ TARGETS = {"circle": {"nominal": 0.02, "slip and skid": 0.05},
            "figure8": {"nominal": 0.05, "slip and skid": 0.1},
            "lane": {"nominal": 0.05, "slip and skid": 0.1}}
 HEADING_TARGET = ("circle", "nominal", 0.02)
+LOG = "robot_cases"
 
 
 def defaults():
@@ -81,17 +87,16 @@ def main(argv=None):
     """Run the comparison (or the tuning), print, write; returns the exit code."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out", help="output folder (default out/)")
-    ap.add_argument("--workers", type=int, default=2, help="runs at a time (default 2)")
     ap.add_argument("--step", type=float, action="append",
                     help="a communication step [s] (repeatable; default 0.01 and 0.001)")
     ap.add_argument("--stop", type=float, default=study.STOP, help="stop time [s] (40)")
     ap.add_argument("--tune", action="store_true", help="run the tuning procedure instead")
+    cluster.add_arguments(ap, f"{LOG} (with --tune {study.TUNE_LOG})")
     args = ap.parse_args(argv)
-    if args.workers < 1:
-        ap.error("--workers must be at least 1")
+    where = cluster.cluster_of(ap, args, args.out, study.TUNE_LOG if args.tune else LOG)
     ensure_built()
     if args.tune:
-        rows = study.tune(args.workers, args.stop)
+        rows = study.tune(where, args.stop, args.out)
         best = study.winners(rows)
         agree = study.defaults_are_winners(best, defaults())
         for controller, ok in agree.items():
@@ -101,7 +106,7 @@ def main(argv=None):
         print(f"wrote {study.write({'tuning': rows}, args.out)}")
         return 0 if all(agree.values()) else 1
     steps = tuple(args.step or study.STEPS)
-    rows = study.compare(steps, args.stop, args.workers)
+    rows = study.compare(steps, args.stop, where, args.out)
     for step in steps:
         print(f"\ncommunication step {step} s: late (after 10 s) max position error [m], "
               "heading error [rad], peak |omega| [rad/s]\n" + study.table(rows, step))

@@ -1,13 +1,20 @@
 """Every controller FMU of the project under noise, quantisation, delay, saturation, rate limit,
 lag, stronger disturbances and perturbed plants, in one grid (harness/studies/robustness.py).
 
-    python harness/robustness.py [--out DIR] [--stop S]
-        writes DIR/robustness.json, DIR/robustness.csv, DIR/robustness.png
+    python harness/robustness.py [--out DIR] [--stop S] [--scheduler ADDRESS | --workers N]
+                                 [--resume]
+        writes DIR/robustness.json, DIR/robustness.csv, DIR/robustness.png, and the runs as
+        they end, DIR/robustness_cases.csv (and .parquet)
+
+The runs go to a Dask cluster (harness/studies/cluster.py): the scheduler at ADDRESS, or a
+local one of N workers (default: one per core).
 """
 import argparse
 
 from harness.core.process import run_and_exit
-from harness.studies import robustness
+from harness.studies import cluster, robustness
+
+LOG = "robustness_cases"
 
 
 def main(argv=None):
@@ -15,8 +22,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out", help="output folder (default out/)")
     ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
+    cluster.add_arguments(ap, LOG)
     args = ap.parse_args(argv)
-    rows = robustness.run_grid(args.stop)
+    where = cluster.cluster_of(ap, args, args.out, LOG)
+    rows = robustness.run_grid(args.stop, where, args.out)
     print(robustness.table(rows))
     paths = robustness.write(rows, args.out)
     print("wrote " + ", ".join(str(p) for p in paths))

@@ -3,7 +3,7 @@ child process that drives FMUs through plain fmpy (`run_child`), FMU files that 
 description only (`fake_fmu`), for the tests of what reads one and runs none, a Ctrl-C of
 a cosim.py run at a point it cannot have passed (`interrupt_through_fifo`), cosim.py runs and
 their result files (`run_cosim`, `read_results`, `read_metrics`), and an exported SSP package
-of the paper's system (`exported`).
+of the paper's system (`exported`), and a real Dask cluster on 127.0.0.1 (`cluster`).
 
 The harness and build_fmu are installed (pip install -e .): nothing is put on sys.path here.
 """
@@ -19,9 +19,13 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from distributed import Client
+
+from harness.studies.cluster import ALLOWED_FAILURES, FMU_FOLDER_VARIABLE, WORKER_SATURATION
 
 ROOT = Path(__file__).resolve().parents[1]
 FMU_CHILD = ROOT / "tests" / "fmus" / "fmu_child.py"
+DASK = Path(sys.executable).with_name("dask")
 
 
 @pytest.fixture(scope="session")
@@ -184,3 +188,41 @@ def exported(tmp_path_factory):
 def read_metrics(out):
     """OUT/metrics.json."""
     return json.loads((Path(out) / "metrics.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory, dist):
+    """A client of a scheduler and two workers started here with the `dask scheduler` and
+    `dask worker` commands (each worker under its nanny, which restarts it when it dies); the
+    workers take the session's FMUs and import the modules of tests/studies."""
+    folder = tmp_path_factory.mktemp("dask")
+    assert DASK.exists(), f"{DASK} is missing: `pip install -e .` installs dask"
+    env = {**os.environ, "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": str(ALLOWED_FAILURES),
+           "DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION": str(WORKER_SATURATION),
+           FMU_FOLDER_VARIABLE: str(dist),
+           "PYTHONPATH": os.pathsep.join([str(ROOT / "tests" / "studies"), os.environ.get("PYTHONPATH", "")])}
+    scheduler_file = folder / "scheduler.json"
+    logs = [open(folder / f"{name}.log", "w") for name in ("scheduler", "worker1", "worker2")]
+    processes = [subprocess.Popen([str(DASK), "scheduler", "--host", "127.0.0.1", "--port", "0",
+                                   "--no-dashboard", "--scheduler-file", str(scheduler_file)],
+                                  stdout=logs[0], stderr=subprocess.STDOUT, env=env)]
+    for log in logs[1:]:
+        processes.append(subprocess.Popen(
+            [str(DASK), "worker", "--scheduler-file", str(scheduler_file), "--nthreads", "1",
+             "--host", "127.0.0.1", "--no-dashboard"],
+            stdout=log, stderr=subprocess.STDOUT, env=env, cwd=folder))
+    try:
+        client = Client(scheduler_file=str(scheduler_file), timeout=120)
+        client.wait_for_workers(2, timeout=120)
+        yield client
+        client.close()
+    finally:
+        for process in processes:
+            process.send_signal(signal.SIGTERM)
+        for process in processes:
+            try:
+                process.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                process.kill()
+        for log in logs:
+            log.close()

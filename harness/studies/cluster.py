@@ -16,14 +16,22 @@ nothing lost when a worker dies.
   from ``DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=1`` and
   ``DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION=1.0``.
 
-The FMUs reach the workers as a path they share (one machine, or a shared file system); each
-worker process extracts an FMU once (harness.core.fmu) and frees its instances after each
-case.
+The FMUs reach the workers as files.  A local cluster's workers take them from dist/, the path
+they share with the study.  A scheduler's workers get them sent, once per worker
+(:class:`ShippedFmus`, a worker plugin that writes them into the worker's own directory), so
+the workers need the package installed and nothing else of the study's machine.  Each worker
+process extracts an FMU once (harness.core.fmu) and frees its instances after each case.
+
+:func:`run_study` is what each study's command calls: its cases, logged in its output folder,
+on the cluster its :class:`Cluster` names (:func:`add_arguments` gives every command the same
+options).
 """
 import contextlib
 import csv
+import hashlib
 import json
 import os
+import tempfile
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,9 +39,11 @@ from pathlib import Path
 import dask
 import pyarrow as pa
 import pyarrow.parquet as pq
-from distributed import Client, LocalCluster, as_completed
+from distributed import Client, LocalCluster, WorkerPlugin, as_completed
 from distributed.scheduler import KilledWorker
 from tqdm import tqdm
+
+from harness.core.config import DIST
 
 # a case that kills the worker running it is run once more, then logged as crashed
 ALLOWED_FAILURES = 1
@@ -43,6 +53,9 @@ WORKER_SATURATION = 1.0
 SCHEDULER_CONFIG = {"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
                     "distributed.scheduler.worker-saturation": WORKER_SATURATION}
 FIELDS = ("key", "status", "message", "params", "result")
+# the folder a process takes the project's FMUs from, when not dist/ (set on a worker that
+# was sent them)
+FMU_FOLDER_VARIABLE = "T3NWR_FMU_FOLDER"
 
 
 @dataclass(frozen=True)
@@ -54,13 +67,77 @@ class Case:
     params: dict
 
 
+@dataclass(frozen=True)
+class Cluster:
+    """Where a study's cases run.
+
+    Parameters
+    ----------
+    scheduler : str or None
+        Address of a running ``dask scheduler`` (``tcp://10.0.0.5:8786``); None starts a local
+        cluster.
+    workers : int or None
+        The local cluster's worker processes (default: one per core).
+    progress : bool
+        Show the progress bar.
+    """
+
+    scheduler: str | None = None
+    workers: int | None = None
+    progress: bool = True
+
+
+def fmu_folder():
+    """The folder this process takes the project's FMUs from: the one a study sent them to
+    (on a scheduler's worker, :class:`ShippedFmus`), else dist/."""
+    return Path(os.environ.get(FMU_FOLDER_VARIABLE) or DIST)
+
+
+class ShippedFmus(WorkerPlugin):
+    """The project's FMU files, sent with the plugin to every worker of a scheduler (those
+    that join later too) and written, once per worker, into the worker's local directory,
+    in a folder named by their digest (a study with other builds of the FMUs gets another).
+
+    Parameters
+    ----------
+    files : dict
+        {file name: its bytes}.
+    """
+
+    name = "t3nwr-fmus"
+
+    def __init__(self, files):
+        self.files = dict(files)
+        digest = hashlib.sha256()
+        for name in sorted(self.files):
+            digest.update(name.encode() + b"\0" + self.files[name])
+        self.digest = digest.hexdigest()[:16]
+
+    @classmethod
+    def of_folder(cls, folder):
+        """The FMUs (``*.fmu``) of `folder`."""
+        return cls({path.name: path.read_bytes() for path in sorted(Path(folder).glob("*.fmu"))})
+
+    def setup(self, worker):
+        folder = Path(worker.local_directory) / "fmus" / self.digest
+        if not folder.is_dir():
+            folder.parent.mkdir(parents=True, exist_ok=True)
+            part = Path(tempfile.mkdtemp(dir=folder.parent))
+            for name, data in self.files.items():
+                (part / name).write_bytes(data)
+            part.rename(folder)
+        os.environ[FMU_FOLDER_VARIABLE] = str(folder)
+
+
 @contextlib.contextmanager
-def open_client(scheduler=None, workers=None):
+def open_client(scheduler=None, workers=None, fmus=None):
     """A Dask client: of the scheduler at `scheduler` (an address such as
     ``tcp://10.0.0.5:8786``), or of a local cluster of `workers` processes (default: one per
-    core) with one thread each, closed on leaving."""
+    core) with one thread each, closed on leaving.  A scheduler's workers are sent the FMUs
+    of the folder `fmus` (default: the one this process takes them from)."""
     if scheduler:
         with Client(scheduler) as client:
+            client.register_plugin(ShippedFmus.of_folder(fmus or fmu_folder()))
             yield client
         return
     with dask.config.set(SCHEDULER_CONFIG):
@@ -71,13 +148,14 @@ def open_client(scheduler=None, workers=None):
 
 
 class CaseLog:
-    """The results of a study's cases in `folder`: ``cases.csv``, one row per case, appended
+    """The results of a study's cases in `folder`: ``<name>.csv``, one row per case, appended
     as each arrives.  Rows already there (a study resumed) count as done."""
 
-    def __init__(self, folder):
+    def __init__(self, folder, name="cases"):
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
-        self.path = self.folder / "cases.csv"
+        self.name = name
+        self.path = self.folder / f"{name}.csv"
         self.rows = self._read() if self.path.exists() else []
         self.done = {row["key"] for row in self.rows}
         new = not self.path.exists()
@@ -116,8 +194,9 @@ class CaseLog:
                    for r in self.rows]
         names = sorted({name for record in records for name in record})
         table = pa.table({name: [record.get(name) for record in records] for name in names})
-        pq.write_table(table, self.folder / "cases.parquet")
-        return self.folder / "cases.parquet"
+        path = self.folder / f"{self.name}.parquet"
+        pq.write_table(table, path)
+        return path
 
 
 def _cell(value):
@@ -137,6 +216,11 @@ def run_cases(client, function, cases, log, progress=True):
     if len(set(keys)) != len(keys):
         raise ValueError("the cases' keys are not unique: "
                          f"{sorted({k for k in keys if keys.count(k) > 1})}")
+    logged = {row["key"]: row["params"] for row in log.rows}
+    for case in cases:
+        if case.key in logged and logged[case.key] != json.loads(json.dumps(case.params)):
+            raise ValueError(f"case {case.key!r} is in {log.path} with other parameters: "
+                             "that log is of another study; take another folder")
     todo = [case for case in cases if case.key not in log.done]
     run = uuid.uuid4().hex[:8]          # task keys unique across studies on one scheduler
     counts = {"failed": 0, "crashed": 0}
@@ -169,3 +253,58 @@ def run_cases(client, function, cases, log, progress=True):
         submit_while_room()
     bar.close()
     return log.rows
+
+
+def add_arguments(ap, name="cases"):
+    """The options every study's command takes: --scheduler, --workers, --resume and
+    --no-progress (`name`: the study's log, DIR/<name>.csv)."""
+    where = ap.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="address of a running dask scheduler (default: a local cluster)")
+    where.add_argument("--workers", type=int,
+                       help="worker processes of the local cluster (default: one per core)")
+    ap.add_argument("--resume", action="store_true",
+                    help=f"keep DIR/{name}.csv and run only the cases not in it")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def cluster_of(ap, args, out, name="cases"):
+    """The Cluster of parsed arguments; refuses (ap.error) a bad --workers, and an existing
+    log in `out` without --resume."""
+    if args.workers is not None and args.workers < 1:
+        ap.error("--workers must be at least 1")
+    log = Path(out) / f"{name}.csv"
+    if log.exists() and not args.resume:
+        ap.error(f"{log} exists: pass --resume to go on with it, or another --out")
+    return Cluster(args.scheduler, args.workers, progress=not args.no_progress)
+
+
+def run_study(function, cases, cluster=Cluster(), folder=None, name="cases"):
+    """Run function(case.params) for each case on the cluster, logging each in
+    ``folder/<name>.csv`` (and, at the end, ``<name>.parquet``); cases already in the log are
+    not run again.  Without a folder, the log is a temporary one.
+
+    Returns
+    -------
+    list of dict
+        The log's row of each case, in the order of `cases` (:func:`outcome` reads one).
+    """
+    with contextlib.ExitStack() as stack:
+        if folder is None:
+            folder = stack.enter_context(tempfile.TemporaryDirectory(prefix="study-"))
+        log = CaseLog(folder, name)
+        try:
+            with open_client(cluster.scheduler, cluster.workers) as client:
+                run_cases(client, function, cases, log, cluster.progress)
+        finally:
+            log.close()
+        log.write_parquet()
+        rows = {row["key"]: row for row in log.rows}
+        return [rows[case.key] for case in cases]
+
+
+def outcome(row):
+    """A logged case as its study reads it: the result, or the parameters and why none."""
+    if row["status"] == "ok":
+        return row["result"]
+    return {**row["params"], "ended": f"{row['status']}: {row['message']}", "tracks": False}

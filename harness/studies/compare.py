@@ -4,9 +4,10 @@ harness/compare.py).
 
 RMSE is of the true tracking errors (plant state minus reference) over every communication
 point (20 s at 1 ms).  Execution time is measured the same way for every controller: the
-paper case is run R times (default 3), one run at a time, each in a fresh process, and the
-table gives the median wall time of the stepping loop and the median over runs of the
-controller FMU's mean fmi2DoStep time.  The harder cases run two at a time and are not timed.
+paper case is run R times (default 3), one run at a time, each in a fresh process of this
+machine, and the table gives the median wall time of the stepping loop and the median over
+runs of the controller FMU's mean fmi2DoStep time.  The harder cases run on the study's Dask
+cluster (harness/studies/cluster.py) and are not timed.
 """
 import csv
 import json
@@ -18,7 +19,8 @@ from pathlib import Path
 import numpy as np
 from t3nwr.paper import TABLE2
 
-from harness.studies.runs import pool, run_case
+from harness.studies.cluster import Cluster, outcome, run_study
+from harness.studies.runs import case, pool, run_case
 
 PAPER_ROW = {"T3Controller": "proposed", "T3FLCController": "T3-FLC [40]",
              "SMCController": "SMC [7]", "MPCController": "predictive [39]"}
@@ -39,8 +41,8 @@ def run_paper(names, stop, master, repeats):
     rows = []
     with pool(1) as one:
         for name in names:
-            runs = [one.submit(run_case, (name, "paper", {}, stop, master, i == 0)).result()
-                    for i in range(repeats)]
+            runs = [one.submit(run_case, case(name, "paper", {}, stop, master, i == 0).params
+                               ).result() for i in range(repeats)]
             row = runs[0]
             if row["ended"] == "completed":
                 done = [r for r in runs if r["ended"] == "completed"]
@@ -52,12 +54,13 @@ def run_paper(names, stop, master, repeats):
     return rows
 
 
-def run_cases(names, stop, master):
-    """The harder cases of every controller, two at a time."""
-    jobs = [(name, case, settings, stop, master, False)
-            for case, settings in CASES.items() for name in names]
-    with pool(2) as two:
-        return list(two.map(run_case, jobs))
+def run_cases(names, stop, master, cluster=Cluster(), folder=None):
+    """The harder cases of every controller, on the cluster, logged in
+    folder/compare_cases.csv."""
+    cases = [case(name, label, settings, stop, master)
+             for label, settings in CASES.items() for name in names]
+    return [outcome(row) for row in run_study(run_case, cases, cluster, folder,
+                                              "compare_cases")]
 
 
 def fmt(row, key):

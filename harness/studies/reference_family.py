@@ -19,8 +19,10 @@ from dataclasses import dataclass
 import json
 from pathlib import Path
 
-from harness.studies.runs import pool, run_case
 from t3nwr.paper import PLANT_X0, REFERENCE_X0
+
+from harness.studies.cluster import Cluster, outcome, run_study
+from harness.studies.runs import case, run_case
 
 OFFSET = tuple(x - xd for x, xd in zip(PLANT_X0, REFERENCE_X0))      # (0.5, 0.5, 0.5)
 STARTS = tuple(round(-3.0 + 0.1 * i, 1) for i in range(61))
@@ -76,12 +78,13 @@ def members():
     return starts + sines
 
 
-def run(names, family, stop=20.0, master="gauss-seidel", workers=2):
-    """Every controller on every member, `workers` at a time; one row per run (with the
-    member's fields beside run_case's)."""
-    jobs = [(name, m.name, m.settings(), stop, master, False) for m in family for name in names]
-    with pool(workers) as p:
-        rows = list(p.map(run_case, jobs))
+def run(names, family, stop=20.0, master="gauss-seidel", cluster=Cluster(), folder=None):
+    """Every controller on every member, on the cluster (logged in
+    folder/reference_family_cases.csv); one row per run (with the member's fields beside
+    run_case's)."""
+    cases = [case(name, m.name, m.settings(), stop, master) for m in family for name in names]
+    rows = [outcome(row) for row in run_study(run_case, cases, cluster, folder,
+                                              "reference_family_cases")]
     by_name = {m.name: m for m in family}
     for row in rows:
         m = by_name[row["case"]]

@@ -26,7 +26,7 @@ each run on the three trajectories under slip and skid at 0.01 s; a candidate is
 when every run completes with a late position error below 0.1 m, and the admissible one with
 the smallest sum over the trajectories of RMSE(position) [m] + RMSE(heading) [rad] wins.
 """
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 import itertools
 import json
 import math
@@ -39,9 +39,9 @@ from harness.core.config import CONFIGS, load_config
 from harness.core.errors import CosimError
 from harness.engines.master import simulate_system
 from harness.core.system import split_name
+from harness.studies import cluster
 from harness.studies.catalog import controller_instance, with_controller
 from harness.studies.robot_figures import late_robot_metrics, wheel_limit
-from harness.studies.runs import pool
 
 SHAPES = ("circle", "figure8", "lane")
 CONTROLLERS = ("T3UnicycleController", "KanayamaController")
@@ -63,6 +63,7 @@ FIRST_CUT = {"T3UnicycleController": {"learning_rate": 12.5, "phi_filter_time": 
              "KanayamaController": {"x_gain": 10.0, "y_gain": 64.0}}
 SPREAD = (0.4, 1.0, 2.5)
 ADMISSIBLE = 0.1        # m: the late position error of every tuning run stays below
+TUNE_LOG = "robot_tune_cases"   # the tuning's log, beside the comparison's robot_cases
 
 
 def cases(steps=STEPS, shapes=SHAPES, conditions=tuple(CONDITIONS)):
@@ -97,10 +98,19 @@ class Case:
     stop: float = STOP
 
 
+    def key(self):
+        """The case's name in a study's log."""
+        settings = ",".join(f"{k}={v!r}" for k, v in sorted(self.settings.items()))
+        return f"{self.controller}/{self.shape}/{self.step!r}/{self.stop!r}/{settings}"
+
+
 def run_case(case):
-    """A Case's row of robot metrics; runs in a worker process."""
-    system = with_controller(load_config(CONFIGS / f"diffdrive_{case.shape}.toml"),
-                             case.controller)
+    """A Case's row of robot metrics (a Case, or its fields as a dict); runs on a worker."""
+    if isinstance(case, dict):
+        case = Case(**case)
+    fmus = cluster.fmu_folder()
+    system = with_controller(load_config(CONFIGS / f"diffdrive_{case.shape}.toml", fmus),
+                             case.controller, fmus)
     values = {split_name(k, "setting"): float(v) for k, v in case.settings.items()}
     row = {"controller": case.controller, "shape": case.shape, "settings": case.settings,
            "step": case.step}
@@ -121,10 +131,11 @@ def run_case(case):
     return row
 
 
-def run(jobs, workers=2):
-    """The rows of the jobs, on a process pool of `workers`."""
-    with pool(workers) as executor:
-        return list(executor.map(run_case, jobs))
+def run(jobs, where=cluster.Cluster(), folder=None, name="robot_cases"):
+    """The rows of the jobs (Cases), on the cluster `where`, logged in folder/<name>.csv."""
+    cases = [cluster.Case(job.key(), asdict(job)) for job in jobs]
+    rows = cluster.run_study(run_case, cases, where, folder, name)
+    return [cluster.outcome(row) for row in rows]
 
 
 def comparison_jobs(steps=STEPS, stop=STOP):
@@ -133,10 +144,10 @@ def comparison_jobs(steps=STEPS, stop=STOP):
             for controller, shape, condition, step in cases(steps)]
 
 
-def compare(steps=STEPS, stop=STOP, workers=2):
+def compare(steps=STEPS, stop=STOP, where=cluster.Cluster(), folder=None):
     """Every case of the comparison: its rows, each with its condition."""
     jobs = comparison_jobs(steps, stop)
-    rows = run([job for job, _ in jobs], workers)
+    rows = run([job for job, _ in jobs], where, folder)
     for row, (_, condition) in zip(rows, jobs, strict=True):
         row["condition"] = condition
     return rows
@@ -153,7 +164,7 @@ def grid(controller):
         yield gains
 
 
-def tune(workers=2, stop=STOP):
+def tune(where=cluster.Cluster(), stop=STOP, folder=None):
     """The tuning's rows: per controller and candidate, the three trajectories' runs."""
     jobs, keys = [], []
     slip = CONDITIONS["slip and skid"]
@@ -163,7 +174,7 @@ def tune(workers=2, stop=STOP):
                 settings = {**slip, **{f"controller.{k}": v for k, v in gains.items()}}
                 jobs.append(Case(controller, shape, settings, 0.01, stop))
                 keys.append((controller, gains))
-    rows = run(jobs, workers)
+    rows = run(jobs, where, folder, TUNE_LOG)
     for row, (controller, gains) in zip(rows, keys, strict=True):
         row["gains"] = gains
     return rows

@@ -18,8 +18,9 @@ from harness.core.errors import CosimError
 from harness.engines.master import simulate_system
 from harness.studies.catalog import (SENSOR_ACTUATOR_CONFIG as CONFIG, controllers,
                                      ensure_built, with_controller)
+from harness.core.system import split_name
+from harness.studies.cluster import Case, Cluster, fmu_folder, outcome, run_study
 from harness.studies.metrics import late, tracking_summary
-from harness.studies.runs import pool
 
 BOUND = 0.1
 
@@ -50,11 +51,19 @@ CONDITIONS = {
 }
 
 
-def run_case(job):
-    """(controller, condition, settings, stop) -> summary dict; runs in a worker process."""
-    controller, condition, settings, stop = job
-    system = load_config(CONFIG)
-    with_controller(system, controller)
+def case(controller, condition, settings, stop):
+    """The Case of a controller under a condition ({(fmu, variable): value} settings)."""
+    return Case(f"{controller}/{condition}", {
+        "controller": controller, "condition": condition, "stop": stop,
+        "settings": {f"{fmu}.{var}": value for (fmu, var), value in settings.items()}})
+
+
+def run_case(params):
+    """A case's summary dict (Case.params of :func:`case`); runs on a worker."""
+    controller, condition, stop = params["controller"], params["condition"], params["stop"]
+    settings = {split_name(k, "setting"): float(v) for k, v in params["settings"].items()}
+    fmus = fmu_folder()
+    system = with_controller(load_config(CONFIG, fmus), controller, fmus)
     row = {"controller": controller, "condition": condition}
     try:
         t, cols, wall = simulate_system(system, "gauss-seidel", stop, 1e-3, settings)
@@ -79,16 +88,21 @@ def resolve(settings, nominal):
     return out
 
 
-def run_grid(stop=20.0):
+def run_grid(stop=20.0, cluster=Cluster(), folder=None):
     """Every controller's nominal run first (the saturation rows need its peaks), then all
-    other runs, the two workers kept busy throughout; rows in controller, condition order."""
+    other runs, on the cluster (logged in folder/robustness_cases.csv); rows in controller,
+    condition order."""
     ensure_built()
     names = controllers()
-    with pool(2) as workers:
-        nominal = dict(zip(names, workers.map(run_case, [(c, "nominal", {}, stop) for c in names])))
-        jobs = [(c, name, resolve(s, nominal[c]), stop)
-                for c in names for name, s in CONDITIONS.items() if name != "nominal"]
-        rows = dict(zip(((c, name) for c, name, _, _ in jobs), workers.map(run_case, jobs)))
+
+    def run(cases):
+        return [outcome(row) for row in run_study(run_case, cases, cluster, folder,
+                                                  "robustness_cases")]
+
+    nominal = dict(zip(names, run([case(c, "nominal", {}, stop) for c in names])))
+    cases = [case(c, name, resolve(s, nominal[c]), stop) for c in names
+             for name, s in CONDITIONS.items() if name != "nominal"]
+    rows = {(r["controller"], r["condition"]): r for r in run(cases)}
     return [row for c in names for row in [nominal[c]] + [rows[(c, name)] for name in CONDITIONS
                                                            if name != "nominal"]]
 

@@ -19,7 +19,8 @@ from t3nwr.control import ControllerParams
 from t3nwr.mpc import MPCParams
 
 from harness.studies.catalog import ensure_built
-from harness.studies.runs import BOUND, pool, run_case
+from harness.studies.cluster import Cluster, outcome, run_study
+from harness.studies.runs import BOUND, case, run_case
 
 SPREAD = (0.4, 1.0, 2.5)
 # controller -> (its parameter dataclass, {gain: first-cut value})
@@ -51,17 +52,18 @@ def defaults(controller):
     return {name: params[name] for name in FIRST_CUT[controller][1]}
 
 
-def tune(stop=20.0):
-    """Every controller's grid, run two at a time: its runs, its best, its defaults."""
+def tune(stop=20.0, cluster=Cluster(), folder=None):
+    """Every controller's grid, on the cluster (logged in folder/tune_cases.csv): its runs,
+    its best, its defaults."""
     ensure_built()
-    jobs, candidates = [], []
+    cases, candidates = [], []
     for controller in FIRST_CUT:
         for gains in grid(controller):
             settings = {("controller", k): v for k, v in gains.items()}
-            jobs.append((controller, "paper", settings, stop, "gauss-seidel", False))
+            label = ",".join(f"{k}={v!r}" for k, v in gains.items())
+            cases.append(case(controller, f"paper/{label}", settings, stop))
             candidates.append((controller, gains))
-    with pool(2) as two:
-        rows = list(two.map(run_case, jobs))
+    rows = [outcome(row) for row in run_study(run_case, cases, cluster, folder, "tune_cases")]
     results = {}
     for (controller, gains), row in zip(candidates, rows):
         results.setdefault(controller, []).append(

@@ -3,8 +3,9 @@
 The tests start a scheduler and two workers on 127.0.0.1 with the `dask scheduler` and
 `dask worker` commands (each worker under its nanny, which restarts it when it dies), run
 cases on them, and check that nothing is lost: a worker SIGKILLed while it runs a case loses
-no case, and a case that segfaults its worker is tried twice, logged as crashed, and the rest
-finish.  The Monte Carlo cases must equal, to the bit, the same cases run here, serially.
+no case, and a case whose FMU (tests/studies/crashing_fmu.py, with our binary) segfaults its
+worker is tried twice, logged as crashed, and the rest finish.  The Monte Carlo cases must
+equal, to the bit, the same cases run here, serially.
 """
 import csv
 import json
@@ -18,50 +19,14 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
-from distributed import Client
+from fmpy.validation import validate_fmu
+from pythonfmu import FmuBuilder
 
+import build_fmu
 from conftest import ROOT
 from harness.studies import montecarlo
-from harness.studies.cluster import (ALLOWED_FAILURES, WORKER_SATURATION, Case, CaseLog,
-                                     run_cases)
-
-HERE = Path(__file__).resolve().parent
-DASK = Path(sys.executable).with_name("dask")
-
-
-@pytest.fixture(scope="module")
-def cluster(tmp_path_factory):
-    """(client, scheduler address) of a scheduler and two workers started here."""
-    folder = tmp_path_factory.mktemp("dask")
-    assert DASK.exists(), f"{DASK} is missing: `pip install -e .` installs dask"
-    env = {**os.environ, "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": str(ALLOWED_FAILURES),
-           "DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION": str(WORKER_SATURATION),
-           "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")])}
-    scheduler_file = folder / "scheduler.json"
-    logs = [open(folder / f"{name}.log", "w") for name in ("scheduler", "worker1", "worker2")]
-    processes = [subprocess.Popen([str(DASK), "scheduler", "--host", "127.0.0.1", "--port", "0",
-                                   "--no-dashboard", "--scheduler-file", str(scheduler_file)],
-                                  stdout=logs[0], stderr=subprocess.STDOUT, env=env)]
-    for log in logs[1:]:
-        processes.append(subprocess.Popen(
-            [str(DASK), "worker", "--scheduler-file", str(scheduler_file), "--nthreads", "1",
-             "--host", "127.0.0.1", "--no-dashboard"],
-            stdout=log, stderr=subprocess.STDOUT, env=env, cwd=folder))
-    try:
-        client = Client(scheduler_file=str(scheduler_file), timeout=120)
-        client.wait_for_workers(2, timeout=120)
-        yield client
-        client.close()
-    finally:
-        for process in processes:
-            process.send_signal(signal.SIGTERM)
-        for process in processes:
-            try:
-                process.wait(timeout=60)
-            except subprocess.TimeoutExpired:
-                process.kill()
-        for log in logs:
-            log.close()
+from harness.studies.cluster import (ALLOWED_FAILURES, FMU_FOLDER_VARIABLE, Case, CaseLog,
+                                     Cluster, ShippedFmus, run_cases, run_study)
 
 
 def comparable(result):
@@ -82,7 +47,8 @@ def kill_a_busy_worker(client, killed):
         time.sleep(0.05)
 
 
-def test_a_worker_killed_mid_study_loses_no_case(cluster, tmp_path):
+def test_a_worker_killed_mid_study_loses_no_case(cluster, tmp_path, dist, monkeypatch):
+    monkeypatch.setenv(FMU_FOLDER_VARIABLE, str(dist))      # the workers' FMUs, here too
     cases = montecarlo.cases(6, 11, ["T3Controller"], stop=2.0)
     log = CaseLog(tmp_path / "study")
     killed = []
@@ -100,19 +66,42 @@ def test_a_worker_killed_mid_study_loses_no_case(cluster, tmp_path):
     assert {r["key"]: comparable(r["result"]) for r in rows} == serial
 
 
-def test_a_case_that_segfaults_its_worker_is_crashed_and_the_rest_finish(cluster, tmp_path):
-    attempts = tmp_path / "attempts.txt"
-    cases = [Case(f"c{i}", {"x": i, "crash": i == 2, "attempts": str(attempts)})
+@pytest.fixture(scope="module")
+def crashing_fmu(tmp_path_factory):
+    """CrashingFmu (tests/studies/crashing_fmu.py), built by pythonfmu with the project's own
+    Linux binary, the loader, in place of pythonfmu's (as build_fmu.py puts it in); fmpy finds
+    no problem in it."""
+    folder = tmp_path_factory.mktemp("crashing_fmu")
+    stock = Path(FmuBuilder.build_FMU(Path(__file__).with_name("crashing_fmu.py"), dest=folder))
+    ours = build_fmu.native_loader.with_loader(stock, folder / "ours" / stock.name)
+    assert validate_fmu(str(ours)) == []
+    return ours
+
+
+def test_a_case_whose_fmu_segfaults_its_worker_is_crashed_and_the_rest_finish(
+        cluster, tmp_path, crashing_fmu):
+    """Five cases run CrashingFmu with fmpy on the workers, y = gain * t**2 to t = 1; c2's FMU
+    segfaults in its step at t = 0.5, which kills the worker process: that case is tried
+    ALLOWED_FAILURES + 1 times and logged as crashed with its parameters, the others end with
+    the formula's values, and the nannies bring the workers back."""
+    from crashing_case import run_fmu          # on the workers' PYTHONPATH too
+    stop, step = 1.0, 0.01
+    cases = [Case(f"c{i}", {"fmu": str(crashing_fmu), "gain": i + 1.0, "crash": i == 2,
+                            "crash_time": 0.5, "attempts": str(tmp_path / f"c{i}.attempts"),
+                            "stop": stop, "step": step})
              for i in range(5)]
     log = CaseLog(tmp_path / "study")
-    from crashing_case import run          # on the workers' PYTHONPATH too
-    rows = {r["key"]: r for r in run_cases(cluster, run, cases, log, progress=False)}
+    run_cases(cluster, run_fmu, cases, log, progress=False)
     log.close()
-    assert {k for k, r in rows.items() if r["status"] != "ok"} == {"c2"}
-    assert rows["c2"]["status"] == "crashed" and rows["c2"]["params"]["crash"]
-    assert attempts.read_text().count("attempt") == ALLOWED_FAILURES + 1
+    rows = {r["key"]: r for r in CaseLog(tmp_path / "study").rows}     # as cases.csv has them
+    assert {k: r["status"] for k, r in rows.items()} == {
+        "c0": "ok", "c1": "ok", "c2": "crashed", "c3": "ok", "c4": "ok"}, rows
+    assert rows["c2"]["params"] == cases[2].params and rows["c2"]["result"] == {}
+    attempts = (tmp_path / "c2.attempts").read_text().splitlines()
+    assert attempts == ["attempt"] * (ALLOWED_FAILURES + 1)
     assert {k: r["result"] for k, r in rows.items() if k != "c2"} == {
-        f"c{i}": {"twice": 2 * i} for i in (0, 1, 3, 4)}
+        f"c{i}": {"time": pytest.approx(stop), "y": pytest.approx((i + 1.0) * stop ** 2),
+                  "rows": round(stop / step) + 1} for i in (0, 1, 3, 4)}
     cluster.wait_for_workers(2, timeout=120)        # the nannies brought them back
 
 
@@ -189,3 +178,24 @@ def test_the_command_writes_every_file_and_resumes(tmp_path):
     assert r.returncode == 0 and (out / "cases.csv").read_text() == before, r.stderr
     r = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert r.returncode == 2 and "pass --resume" in r.stderr
+
+
+def test_a_scheduler_s_workers_are_sent_the_fmus_and_run_from_their_copy(
+        cluster, tmp_path, dist, monkeypatch):
+    """A study on a scheduler sends its workers the FMUs; the cases then run on each worker's
+    own copy, with the results of a local cluster that shares the folder."""
+    monkeypatch.setenv(FMU_FOLDER_VARIABLE, str(dist))      # what is sent, and shared locally
+    cases = montecarlo.cases(3, 3, ["SMCController"], stop=0.5)
+    shared = run_study(montecarlo.run_draw, cases, Cluster(workers=1, progress=False),
+                       tmp_path / "shared")
+    sent = run_study(montecarlo.run_draw, cases,
+                     Cluster(cluster.scheduler.address, progress=False), tmp_path / "sent")
+    digest = ShippedFmus.of_folder(dist).digest
+    ran = 0
+    from worker_probe import extracted_fmus        # on the workers' PYTHONPATH too
+    for paths, local in cluster.run(extracted_fmus).values():
+        mine = [p for p in paths if Path(p).name == "SMCController.fmu"]
+        ran += bool(mine)
+        assert mine in ([], [str(Path(local) / "fmus" / digest / "SMCController.fmu")]), paths
+    assert ran >= 1
+    assert [comparable(r["result"]) for r in sent] == [comparable(r["result"]) for r in shared]

@@ -70,9 +70,8 @@ def test_write_gives_json_csv_and_the_error_plot(tmp_path):
 def test_run_paper_takes_the_medians_of_the_timings(monkeypatch):
     timings = iter([3.0, 1.0, 2.0])
 
-    def fake_run_case(job):
-        name, case, settings, stop, master, keep = job
-        return {**paper_row(name, wall=next(timings)), "keep": keep}
+    def fake_run_case(params):
+        return {**paper_row(params["controller"], wall=next(timings)), "keep": params["keep"]}
 
     class Inline:
         """The pool, run in this process."""

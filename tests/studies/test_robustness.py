@@ -110,7 +110,8 @@ def test_run_case_reports_a_failed_run_as_not_tracking(monkeypatch):
         raise CosimError("FMU plant: fmi2DoStep returned discard at t = 1 s")
 
     monkeypatch.setattr(robustness, "simulate_system", failing)
-    got = robustness.run_case(("SMCController", "disturbance x4", {}, 20.0))
+    got = robustness.run_case(
+        robustness.case("SMCController", "disturbance x4", {}, 20.0).params)
     assert got == {"controller": "SMCController", "condition": "disturbance x4",
                    "ended": "error: FMU plant: fmi2DoStep returned discard at t = 1 s",
                    "tracks": False}
@@ -132,8 +133,8 @@ def test_run_case_measures_the_true_error_and_the_peaks(monkeypatch):
         return t, cols, 1.5
 
     monkeypatch.setattr(robustness, "simulate_system", fake)
-    got = robustness.run_case(("SMCController", "sensor delay 1 ms",
-                               {("sensor", "delay"): 1e-3}, 20.0))
+    got = robustness.run_case(robustness.case("SMCController", "sensor delay 1 ms",
+                                              {("sensor", "delay"): 1e-3}, 20.0).params)
     assert seen["fmus"]["controller"].name == "SMCController.fmu"
     assert seen["master"] == "gauss-seidel"
     assert got["ended"] == "completed" and got["late_max_abs_e"] == pytest.approx(0.05)

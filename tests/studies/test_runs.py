@@ -5,21 +5,19 @@ import os
 
 import pytest
 
-from harness.core.config import load_config
-from harness.studies import catalog, runs
+from harness.studies import runs
+from harness.studies.cluster import FMU_FOLDER_VARIABLE
 
 
 @pytest.fixture
 def on_dist(dist, monkeypatch):
     """run_case on the session's FMUs instead of dist/."""
-    monkeypatch.setattr(runs, "load_config", lambda: load_config(dist=dist))
-    monkeypatch.setattr(runs, "with_controller",
-                        lambda system, model: catalog.with_controller(system, model, dist))
+    monkeypatch.setenv(FMU_FOLDER_VARIABLE, str(dist))
     return dist
 
 
 def test_a_case_gives_the_summary_and_every_tenth_point(on_dist):
-    row = runs.run_case(("SMCController", "paper", {}, 0.05, "jacobi", True))
+    row = runs.run_case(runs.case("SMCController", "paper", {}, 0.05, "jacobi", True).params)
     assert (row["controller"], row["case"], row["master"], row["ended"]) == (
         "SMCController", "paper", "jacobi", "completed")
     assert set(row["rmse"]) == {"x1e", "x2e", "x3e"}
@@ -29,13 +27,13 @@ def test_a_case_gives_the_summary_and_every_tenth_point(on_dist):
     trajectory = row["trajectory"]
     assert trajectory["time"] == pytest.approx([0.0, 0.01, 0.02, 0.03, 0.04, 0.05])
     assert len(trajectory["e"]) == 3 and all(len(e) == 6 for e in trajectory["e"])
-    assert "trajectory" not in runs.run_case(("SMCController", "paper", {}, 0.01, "jacobi",
-                                              False))
+    assert "trajectory" not in runs.run_case(
+        runs.case("SMCController", "paper", {}, 0.01, "jacobi").params)
 
 
 def test_a_case_that_fails_is_a_row_that_does_not_track(on_dist):
-    row = runs.run_case(("T3Controller", "bad k", {("controller", "k"): -1.0}, 0.01,
-                         "gauss-seidel", False))
+    row = runs.run_case(runs.case("T3Controller", "bad k", {("controller", "k"): -1.0},
+                                   0.01).params)
     assert row["ended"].startswith("error: FMU controller: fmi2DoStep returned discard")
     assert row["tracks"] is False and "rmse" not in row
 
