@@ -1,61 +1,95 @@
 """Monte Carlo robustness of every controller FMU on random plants, on Dask
-(harness/studies/montecarlo.py).
+(harness/studies/montecarlo.py; with --robot, of the robot's controllers on random robots,
+harness/studies/robot_montecarlo.py).
 
-    python harness/montecarlo.py --samples N [--seed S] [--out DIR] [--controller MODEL ...]
-                                 [--scheduler ADDRESS | --workers N] [--resume] [--stop S]
+    python harness/montecarlo.py [--robot] --samples N [--seed S] [--out DIR]
+                                 [--controller MODEL ...] [--scheduler ADDRESS | --workers N]
+                                 [--resume] [--stop S] [--no-progress]
         writes DIR/cases.csv (each case as it finishes), DIR/cases.parquet,
         DIR/summary.json and DIR/montecarlo_ecdf.png
 
 Without --scheduler the cases run on a local Dask cluster, one worker process per core (or
 --workers N).  --resume keeps DIR/cases.csv and runs only the cases not in it (the same
---samples, --seed and --stop make the same cases).
+--samples, --seed and --stop make the same cases).  --robot runs the robot's controllers
+(T3UnicycleController, KanayamaController) for 40 s at 0.01 s, into out/robot_montecarlo
+unless --out says otherwise.
 """
 import argparse
 import json
 from pathlib import Path
 
 from harness.core.process import run_and_exit
-from harness.studies import montecarlo
+from harness.studies import cluster, montecarlo, robot_montecarlo
 from harness.studies.catalog import controllers, ensure_built
-from harness.studies.cluster import CaseLog, open_client, run_cases
+
+CHAINED_STOP = 20.0
+CHAINED_OUT = "out/montecarlo"
+ROBOT_OUT = "out/robot_montecarlo"
+
+
+def parse(argv=None):
+    """The parsed options, with --stop, --out and --controller filled in for the study
+    chosen; refuses (exit 2) a bad one."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robot", action="store_true",
+                    help="the robot's controllers on random robots and trajectories")
+    ap.add_argument("--samples", type=int, required=True, help="random plants to draw")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
+    ap.add_argument("--out", help=f"output folder (default {CHAINED_OUT}, "
+                                  f"{ROBOT_OUT} with --robot)")
+    ap.add_argument("--controller", action="append", metavar="MODEL",
+                    choices=controllers() + controllers(robot=True),
+                    help="a controller to run (repeatable; default: all of the study's): "
+                         f"{', '.join(controllers())}; with --robot "
+                         f"{', '.join(controllers(robot=True))}")
+    ap.add_argument("--stop", type=float,
+                    help=f"stop time [s] (default {CHAINED_STOP:g}, "
+                         f"{robot_montecarlo.STOP:g} with --robot)")
+    cluster.add_arguments(ap)
+    args = ap.parse_args(argv)
+    if args.samples < 1:
+        ap.error("--samples must be at least 1")
+    names = controllers(robot=args.robot)
+    wrong = [name for name in args.controller or () if name not in names]
+    if wrong:
+        study = "with --robot" if args.robot else "without --robot"
+        ap.error(f"argument --controller: {wrong[0]!r} is not a controller {study} "
+                 f"(choose from {', '.join(names)})")
+    args.controller = args.controller or names
+    if args.stop is None:
+        args.stop = robot_montecarlo.STOP if args.robot else CHAINED_STOP
+    if args.stop <= 0:
+        ap.error("--stop must be positive")
+    args.out = Path(args.out or (ROBOT_OUT if args.robot else CHAINED_OUT))
+    return ap, args
 
 
 def main(argv=None):
     """Run the study, print its summary, write its files; returns the exit code."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--samples", type=int, required=True, help="random plants to draw")
-    ap.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
-    ap.add_argument("--out", default="out/montecarlo", help="output folder")
-    ap.add_argument("--controller", action="append", choices=controllers(),
-                    help="a controller to run (repeatable; default: all)")
-    ap.add_argument("--scheduler", help="address of a running dask scheduler")
-    ap.add_argument("--workers", type=int, help="local workers (default: one per core)")
-    ap.add_argument("--resume", action="store_true", help="run only the cases not yet in --out")
-    ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
-    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
-    args = ap.parse_args(argv)
-    if args.samples < 1:
-        ap.error("--samples must be at least 1")
-    out = Path(args.out)
-    if (out / "cases.csv").exists() and not args.resume:
-        ap.error(f"{out / 'cases.csv'} exists: pass --resume to go on with it, or another --out")
-    names = args.controller or controllers()
-    ensure_built()
-    cases = montecarlo.cases(args.samples, args.seed, names, args.stop)
-    log = CaseLog(out)
-    try:
-        with open_client(args.scheduler, args.workers) as client:
-            rows = run_cases(client, montecarlo.run_draw, cases, log,
-                             progress=not args.no_progress)
-    finally:
-        log.close()
-    keys = {case.key for case in cases}
-    rows = [r for r in rows if r["key"] in keys]
-    summary = montecarlo.summarise(rows, names)
-    settings = {"samples": args.samples, "seed": args.seed, "stop": args.stop}
+    ap, args = parse(argv)
+    where = cluster.cluster_of(ap, args, args.out)
+    names = args.controller
+    ensure_built(cluster.fmu_folder())
+    if args.robot:
+        cases = robot_montecarlo.cases(args.samples, args.seed, names, args.stop)
+        rows = cluster.run_study(robot_montecarlo.run_sample, cases, where, args.out)
+        summary = robot_montecarlo.summarise(rows, names)
+        measure = robot_montecarlo.MEASURE
+        settings = {"robot": True, "samples": args.samples, "seed": args.seed,
+                    "stop": args.stop, "step": robot_montecarlo.STEP,
+                    "bound": robot_montecarlo.BOUND}
+    else:
+        cases = montecarlo.cases(args.samples, args.seed, names, args.stop)
+        rows = cluster.run_study(montecarlo.run_draw, cases, where, args.out)
+        summary = montecarlo.summarise(rows, names)
+        measure = montecarlo.CHAINED
+        settings = {"samples": args.samples, "seed": args.seed, "stop": args.stop}
     print(json.dumps(summary, indent=2))
-    for path in (log.write_parquet(), montecarlo.write_summary(out, summary, settings),
-                 montecarlo.plot_ecdf(rows, names, out / "montecarlo_ecdf.png")):
+    if args.robot:
+        print(robot_montecarlo.table(summary))
+    out = args.out
+    for path in (out / "cases.parquet", montecarlo.write_summary(out, summary, settings),
+                 montecarlo.plot_ecdf(rows, names, out / "montecarlo_ecdf.png", measure)):
         print(f"wrote {path}")
     return 0
 

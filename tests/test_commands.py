@@ -30,10 +30,13 @@ COMMANDS = {
         (["--stop", "soon"], "argument --stop: invalid float value: 'soon'"),
         (["--out", "x"], "unrecognized arguments: --out")]),
     "montecarlo.py": (("--samples", "--seed", "--out", "--controller", "--scheduler",
-                       "--workers", "--resume", "--stop"), [
+                       "--workers", "--resume", "--stop", "--robot"), [
         (["--samples", "0"], "--samples must be at least 1"),
         (["--stop", "2"], "the following arguments are required: --samples"),
-        (["--samples", "2", "--controller", "PID"], "argument --controller: invalid choice")]),
+        (["--samples", "2", "--controller", "PID"], "argument --controller: invalid choice"),
+        (["--robot", "--samples", "2", "--controller", "T3Controller"],
+         ("argument --controller: 'T3Controller' is not a controller with --robot "
+          "(choose from T3UnicycleController, KanayamaController)"))]),
     "reference_family.py": (("--out", "--workers", "--controller", "--part", "--start",
                              "--stop"), [
         (["--bogus"], "unrecognized arguments: --bogus"),

@@ -17,10 +17,13 @@ sensor noise              sd U(0, 0.01), the sensor's seed drawn too
 Every controller runs every sample: 20 s at 1 ms, Gauss-Seidel.  A run succeeds when it
 completes and its largest true |e| after 10 s stays below 0.1.  The report gives per
 controller the success rate with its 95 % Wilson interval, quantiles of the late error and of
-the RMSE, and an ECDF plot of the late error.
+the RMSE, and an ECDF plot of the late error.  The robot's study
+(harness/studies/robot_montecarlo.py) reports with the same functions, by its own
+:class:`Measure`.
 """
 import json
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -30,12 +33,46 @@ from harness.core.config import load_config
 from harness.core.errors import CosimError
 from harness.engines.master import simulate_system
 from harness.studies.catalog import SENSOR_ACTUATOR_CONFIG, with_controller
-from harness.studies.cluster import Case
+from harness.studies.cluster import Case, fmu_folder
 from harness.studies.metrics import tracking_summary
 
 BOUND = 0.1                 # the late error a run that succeeds stays below
 QUANTILES = (0.05, 0.5, 0.95)
 Z95 = 1.959963984540054     # the standard normal's 97.5 % quantile
+ECDF_CLIP = 10.0            # the ECDF's right edge: larger errors and failed runs are drawn there
+
+
+@dataclass(frozen=True)
+class Measure:
+    """What a Monte Carlo study's report reads of its results.
+
+    Parameters
+    ----------
+    late : str
+        The result's key of the late error a run that succeeds keeps below `bound`; the
+        ECDF is of it.
+    bound : float
+        The success bound of `late`, drawn on the ECDF.
+    quantiles : dict
+        {summary name: result key}: the summary gives ``<name>_quantiles`` of each key, over
+        the completed runs.
+    label : str
+        The ECDF's x-axis label.
+    title : str
+        The ECDF's title.
+    """
+
+    late: str
+    bound: float
+    quantiles: dict = field(default_factory=dict)
+    label: str = ""
+    title: str = "Monte Carlo robustness"
+
+
+# the chained-form study's report
+CHAINED = Measure(late="late_max_abs_e", bound=BOUND,
+                  quantiles={"late_max_abs_e": "late_max_abs_e", "rmse": "rmse_max"},
+                  label="late max |e| (after 10 s)")
 
 
 def draw(seed):
@@ -66,7 +103,9 @@ def cases(samples, seed, names, stop=20.0):
 
 def run_draw(params):
     """One case (Case.params) -> its figures; runs on a worker."""
-    system = with_controller(load_config(SENSOR_ACTUATOR_CONFIG), params["controller"])
+    fmus = fmu_folder()
+    system = with_controller(load_config(SENSOR_ACTUATOR_CONFIG, fmus), params["controller"],
+                             fmus)
     settings = {(fmu, name): value for fmu, name, value in params["settings"]}
     stop = params["stop"]
     try:
@@ -90,23 +129,22 @@ def wilson(successes, n):
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
-def summarise(rows, names):
-    """Per controller: cases, successes, the rate and its interval, quantiles of the late
-    error and the RMSE (of the completed runs), crashed and failed cases."""
+def summarise(rows, names, measure=CHAINED):
+    """Per controller: cases, successes (the results' ``success``), the rate and its
+    interval, the quantiles of `measure` (of the completed runs), crashed and failed cases
+    and the runs that ended in an FMU's error."""
     out = {}
     for name in names:
         mine = [r for r in rows if r["params"]["controller"] == name]
         done = [r for r in mine if r["status"] == "ok"]
         wins = sum(bool(r["result"].get("success")) for r in done)
         completed = [r["result"] for r in done if r["result"].get("ended") == "completed"]
-        late_e = np.array([r["late_max_abs_e"] for r in completed], float)
-        rmse = np.array([r["rmse_max"] for r in completed], float)
         out[name] = {
             "cases": len(mine), "successes": wins,
             "success_rate": wins / len(mine) if mine else float("nan"),
             "success_rate_95": list(wilson(wins, len(mine))),
-            "late_max_abs_e_quantiles": _quantiles(late_e),
-            "rmse_quantiles": _quantiles(rmse),
+            **{f"{label}_quantiles": _quantiles(np.array([r[key] for r in completed], float))
+               for label, key in measure.quantiles.items()},
             "crashed": sum(r["status"] == "crashed" for r in mine),
             "failed": sum(r["status"] == "failed" for r in mine),
             "run_errors": sum(r["result"].get("ended", "").startswith("error")
@@ -120,28 +158,35 @@ def _quantiles(values):
     return {f"{q:g}": float(np.nanquantile(values, q)) for q in QUANTILES}
 
 
-def plot_ecdf(rows, names, path):
-    """The ECDF of each controller's late max |e| (failed runs at the right edge)."""
+def plot_ecdf(rows, names, path, measure=CHAINED):
+    """The ECDF of each controller's late error (`measure.late`; runs that failed or did not
+    complete at the right edge, ECDF_CLIP)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for name in names:
-        values = np.sort([r["result"].get("late_max_abs_e", np.inf)
-                          if r["result"].get("ended") == "completed" else np.inf
-                          for r in rows if r["params"]["controller"] == name])
+        values = np.sort([_late(r, measure.late) for r in rows
+                          if r["params"]["controller"] == name])
         if len(values):
-            ax.step(np.minimum(values, 10.0), np.arange(1, len(values) + 1) / len(values),
-                    where="post", label=name)
-    ax.axvline(BOUND, color="grey", linestyle=":", label=f"success bound {BOUND}")
-    ax.set(xscale="log", xlabel="late max |e| (after 10 s)", ylabel="fraction of samples",
-           title="Monte Carlo robustness")
+            ax.step(np.minimum(values, ECDF_CLIP),
+                    np.arange(1, len(values) + 1) / len(values), where="post", label=name)
+    ax.axvline(measure.bound, color="grey", linestyle=":",
+               label=f"success bound {measure.bound:g}")
+    ax.set(xscale="log", xlabel=measure.label, ylabel="fraction of samples",
+           title=measure.title)
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def _late(row, key):
+    """A logged case's late error, infinite when it did not complete (or has none)."""
+    value = row["result"].get(key) if row["result"].get("ended") == "completed" else None
+    return np.inf if value is None else value
 
 
 def write_summary(folder, summary, settings):
