@@ -3,8 +3,8 @@
 
     python harness/bench.py [--out DIR] [--repeats N] [--quick]
 
-Prints a table and writes DIR/bench.json.  --quick: 2 s instead of 20 s and at most 1e4
-steps (for the tests; its figures are not the benchmark's).
+Prints a table and writes DIR/bench.json.  --quick: 2 s instead of 20 s, at most 1e4 steps
+and 4 cases on Dask, not 8 (for the tests; its figures are not the benchmark's).
 """
 import argparse
 import json

@@ -15,10 +15,13 @@
    and the libcosim engine on the same FMUs.
 4. Growth: with the fuzzy sets per input (3, 5, 7: 27, 125, 343 rules) and with the
    communication steps over the same 20 s (1e3 to 1e6), and the memory over the longest run.
+5. Studies on Dask: a batch of Monte Carlo cases run serially in this process and on a local
+   cluster of two single-threaded workers; the parallel efficiency, the distributed path's
+   overhead per case and the cases per core-hour (harness/benchmark/parallel.py).
 
 Times are medians over `repeats` runs (wall clock, so run it on a quiet machine).  `quick`:
-2 s instead of 20 s and at most 1e4 steps (for the tests; its figures are not the
-benchmark's).
+2 s instead of 20 s, at most 1e4 steps and 4 Dask cases, not 8 (for the tests; its figures
+are not the benchmark's).
 """
 import importlib
 import json
@@ -42,6 +45,7 @@ from t3nwr.model import Plant
 from t3nwr.paper import PLANT_X0
 from t3nwr.simulate import simulate
 
+from harness.benchmark import parallel
 from harness.core.config import PAPER_CONFIG, ROOT, load_config
 from harness.core.experiment import steps_for
 from harness.core.fmu import FmuInstance, value_refs
@@ -54,7 +58,8 @@ FMU_SOURCES = ROOT / "fmu_src"
 PLANT_MAX_STEP = 2.5e-4        # NWRPlant.fmu's default max_internal_step
 CONTROLLER_MAX_STEP = 1e-3     # T3Controller.fmu's default max_internal_step
 TARGETS = {"cosim / direct": 1.25, "master overhead": 0.10, "controller step [us]": 50.0,
-           "20 s loop [s]": 2.0, "robot / paper step": 1.2}
+           "20 s loop [s]": 2.0, "robot / paper step": 1.2, "dask efficiency": 0.85,
+           "dask overhead": 0.03}
 
 
 def machine():
@@ -460,6 +465,7 @@ def measure(repeats=3, quick=False):
                master_overhead_fraction=gs["overhead_fraction"],
                controller_step_us=gs["controller_step_us"],
                noop_step_us=out["floor"]["do_step_us"])
+    out["dask"] = parallel.bench_figures(repeats, quick)
     return out
 
 
@@ -526,8 +532,28 @@ def table(b):
     rss = longest["rss_mib"]
     lines.append(f"  resident memory over the {int(max(b['steps'], key=int)):.0e}-step run: "
                  f"{min(rss):.1f} to {max(rss):.1f} MiB ({len(rss)} samples)")
-    lines += ["", "targets"] + [f"  {line}" for line in verdicts(b)]
+    lines += ["", *dask_lines(b["dask"]), "", "targets"] + [f"  {line}" for line in verdicts(b)]
     return "\n".join(lines)
+
+
+def dask_lines(d):
+    """The table's lines of studies on Dask (harness/benchmark/parallel.py)."""
+    stop, workers = format(d["stop"], "g"), d["workers"]
+    title = f"studies on Dask: {d['cases']} Monte Carlo cases of {stop} s"
+    return [f"{title:52s} {'wall [s]':>9s}",
+            f"{'  serial, in this process':52s} {d['serial_wall_s']:9.3f}",
+            f"{f'  local cluster, {workers} single-threaded workers':52s} "
+            f"{d['cluster_wall_s']:9.3f}",
+            f"  (its start-up, not in its wall: {d['startup_s']:.2f} s)",
+            f"  parallel efficiency, serial / ({workers} x cluster): {d['efficiency']:.3f}",
+            f"  overhead per case on the workers (busy wall outside the case): "
+            f"{1e3 * d['overhead_per_case_s']:.1f} ms,",
+            f"    {100 * d['overhead_fraction']:.2f} % of a serial case "
+            f"({d['mean_case_s']:.3f} s, its loop {d['mean_loop_s']:.3f} s); "
+            f"FMU extraction {1e3 * d['extract_s']:.0f} ms per worker",
+            f"  cases of {stop} s one core runs per hour: {d['cases_per_core_hour']:.0f}",
+            "  the cluster's results equal the serial ones to the bit (but wall time): "
+            + ("yes" if d["equal_results"] else "NO")]
 
 
 def verdicts(b):
@@ -555,4 +581,10 @@ def verdicts(b):
     rss = b["steps"][max(b["steps"], key=int)]["rss_mib"]
     checks.append(("memory flat over the longest run (growth < 5 MiB)", max(rss) - rss[0],
                    max(rss) - rss[0] < 5.0))
+    dask = b["dask"]
+    checks += [(f"Dask parallel efficiency >= {target['dask efficiency']:g} on "
+                f"{dask['workers']} workers", dask["efficiency"],
+                dask["efficiency"] >= target["dask efficiency"]),
+               (f"Dask overhead <= {100 * target['dask overhead']:g} % of a case",
+                dask["overhead_fraction"], dask["overhead_fraction"] <= target["dask overhead"])]
     return [f"{'met   ' if ok else 'MISSED'} {name}: {value:.3g}" for name, value, ok in checks]
