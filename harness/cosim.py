@@ -2,8 +2,8 @@
 
     python harness/cosim.py [--engine fmpy|reference|libcosim|ecos] [--master gauss-seidel|jacobi]
                             [--config FILE.toml|FILE.ssp] [--controller MODEL] [--stop S]
-                            [--step H] [--out DIR] [--set fmu.var=value ...] [--no-plots]
-                            [--export-ssp FILE.ssp]
+                            [--step H] [--out DIR] [--set-file FILE.toml]
+                            [--set fmu.var=value ...] [--no-plots] [--export-ssp FILE.ssp]
 
 engine fmpy (default): the system's FMUs (the project's built into dist/ when missing or
 stale) co-simulated by our master on fmpy's FMI 2.0 API; libcosim: the same FMUs under the
@@ -11,13 +11,16 @@ Open Simulation Platform's libcosim; ecos: the same FMUs run as an SSP by the na
 program; reference: the same mathematics in one process, integrated by RK4 with continuous
 coupling (harness/engines/).  --export-ssp writes the system that would run (config,
 --controller, --set, --stop, --step) as an SSP 1.0 package and exits without running it;
---config FILE.ssp runs one.  Results: docs/interface.md, "Result files".
+--config FILE.ssp runs one.  --set-file takes the [parameters.<fmu>] tables of a TOML file
+(a system file's, or one harness/tune.py writes); --set overrides it.  Results:
+docs/interface.md, "Result files".
 """
 import argparse
 import math
 import signal
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 from t3nwr.paper import TABLE2, TABLE2_PROPOSED
@@ -53,6 +56,29 @@ def parse_set(items):
             raise SystemExit(f"--set {item!r}: value must be finite")
         out[(fmu, var)] = number
     return out
+
+
+def read_set_file(path):
+    """The [parameters.<fmu>] tables of a TOML file -> {(fmu, var): float}; SystemExit
+    naming the file and the bad entry."""
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise SystemExit(f"--set-file {path}: {exc}") from None
+    other = sorted(set(data) - {"parameters"})
+    if other or not isinstance(data.get("parameters", {}), dict):
+        raise SystemExit(f"--set-file {path}: expected only [parameters.<fmu>] tables, "
+                         f"found {', '.join(other) or 'parameters = a value'}")
+    items = []
+    for fmu, table in data.get("parameters", {}).items():
+        if not isinstance(table, dict):
+            raise SystemExit(f"--set-file {path}: parameters.{fmu} is not a table")
+        items += [f"{fmu}.{var}={value}" for var, value in table.items()]
+    try:
+        return parse_set(items)
+    except SystemExit as exc:
+        raise SystemExit(f"--set-file {path}: {str(exc).removeprefix('--set ')}") from None
 
 
 class Progress:
@@ -172,6 +198,8 @@ def parser():
                     help="communication step [s] (default: an .ssp's DefaultExperiment, "
                          "else 1e-3)")
     ap.add_argument("--out", default="out", help="output folder (default out/)")
+    ap.add_argument("--set-file", metavar="FILE.toml",
+                    help="parameters from the [parameters.<fmu>] tables of a TOML file")
     ap.add_argument("--set", action="append", default=[], metavar="FMU.VAR=VALUE",
                     help="set a parameter or start value, e.g. plant.disturbance_scale=2")
     ap.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
@@ -196,7 +224,7 @@ def main(argv=None):
         ap.error(f"--step {args.step}: must be a positive finite number")
     if not (args.stop > 0 and math.isfinite(args.stop)):
         ap.error(f"--stop {args.stop}: must be a positive finite number")
-    settings = parse_set(args.set)
+    settings = {**(read_set_file(args.set_file) if args.set_file else {}), **parse_set(args.set)}
     if args.controller and args.engine not in FMU_ENGINES:
         ap.error("--controller needs an FMU engine (the reference engine runs T3Controller)")
     # Ctrl-C before the run starts just ends the program, even where SIGINT was inherited

@@ -1,29 +1,93 @@
-"""The tuning procedure behind every controller's defaults (harness/studies/tune.py): the same
-search, with the same budget, for each controller FMU of the project.
+"""Tune a controller's gains: the grid search behind every controller's defaults
+(harness/studies/tune.py), or an optimiser over random plants (harness/studies/optimise.py).
 
-    python harness/tune.py [--out DIR] [--stop S]        (writes DIR/tuning.json)
+    python harness/tune.py [--out DIR] [--stop S]
+        the grid search on the paper's scenario, for every controller: DIR/tuning.json;
+        exit 1 when a default is not the grid's best
+    python harness/tune.py --optimizer tpe|cmaes|de [--controller MODEL] [--trials N]
+                           [--batch B] [--train K] [--heldout K] [--seed S] [--out DIR]
+        the optimiser on K random plants, checked on K others, beside the grid search at the
+        same number of simulations: DIR/tuning_<optimizer>.json, DIR/tuning_<optimizer>.png,
+        and the parameter file DIR/tuned_<MODEL>.toml (python harness/cosim.py --controller
+        MODEL --set-file DIR/tuned_<MODEL>.toml runs it)
+
+Both run on a Dask cluster (harness/studies/cluster.py): the scheduler at --scheduler ADDRESS,
+or a local one of --workers N (default: one per core).  Each simulation is written as it ends
+(DIR/tune_cases.csv); --resume runs only those not there.
 """
 import argparse
 import json
 from pathlib import Path
 
 from harness.core.process import run_and_exit
-from harness.studies import tune
+from harness.studies import cluster, optimise, tune
+from harness.studies.catalog import controllers, ensure_built
+
+LOG = "tune_cases"
 
 
-def main(argv=None):
-    """Run the grid search, print it, write DIR/tuning.json; 1 when a default is not the best."""
+def parser():
+    """The command's options."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out", help="output folder (default out/)")
     ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
+    ap.add_argument("--optimizer", choices=optimise.OPTIMIZERS,
+                    help="tune by this optimiser over random plants (default: the grid)")
+    ap.add_argument("--controller", choices=controllers(), default="T3Controller",
+                    help="with --optimizer: the controller to tune (default T3Controller)")
+    ap.add_argument("--trials", type=int, default=16, help="candidates to try (default 16)")
+    ap.add_argument("--batch", type=int, default=4,
+                    help="candidates proposed and run together (default 4)")
+    ap.add_argument("--train", type=int, default=8, help="training plants (default 8)")
+    ap.add_argument("--heldout", type=int, default=8, help="held-out plants (default 8)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of plants and optimiser")
+    cluster.add_arguments(ap, LOG)
+    return ap
+
+
+def main(argv=None):
+    """Run the search, print it, write its files; returns the exit code."""
+    ap = parser()
     args = ap.parse_args(argv)
-    summary = tune.tune(args.stop)
-    print(tune.report(summary))
+    for name in ("trials", "batch", "train", "heldout"):
+        if getattr(args, name) < 1:
+            ap.error(f"--{name} must be at least 1")
+    if args.optimizer and args.trials < optimise.minimum_trials(args.optimizer, args.controller):
+        ap.error(f"--optimizer {args.optimizer} needs --trials of at least "
+                 f"{optimise.minimum_trials(args.optimizer, args.controller)}")
+    where = cluster.cluster_of(ap, args, args.out, LOG)
     out = Path(args.out)
+    if args.optimizer:
+        return run_optimizer(args, where, out)
+    summary = tune.tune(args.stop, where, out)
+    print(tune.report(summary))
     out.mkdir(parents=True, exist_ok=True)
     (out / "tuning.json").write_text(json.dumps(summary, indent=2) + "\n")
     print(f"wrote {out / 'tuning.json'}")
     return 0 if all(s["defaults_are_best"] for s in summary.values()) else 1
+
+
+def run_optimizer(args, where, out):
+    """The optimiser's search and its report files."""
+    ensure_built()
+    tuning = optimise.Tuning(args.optimizer, args.controller, args.trials, args.batch,
+                             args.train, args.heldout, args.seed, args.stop)
+    log = cluster.CaseLog(out, LOG)
+    try:
+        with cluster.open_client(where.scheduler, where.workers) as client:
+            report = optimise.run_tuning(tuning, client, log, where.progress)
+    finally:
+        log.close()
+    log.write_parquet()
+    print(optimise.report_table(report))
+    stem = f"tuning_{args.optimizer}"
+    (out / f"{stem}.json").write_text(json.dumps(report, indent=2) + "\n")
+    parameters = out / f"tuned_{args.controller}.toml"
+    parameters.write_text(optimise.parameter_file(report))
+    for path in (out / f"{stem}.json", optimise.plot_progress(report, out / f"{stem}.png"),
+                 parameters):
+        print(f"wrote {path}")
+    return 0
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ import: tests/core/test_ssp.py."""
 import csv
 import io
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -249,6 +250,49 @@ def test_parse_set_refuses_a_bad_item_by_name(item, said):
     with pytest.raises(SystemExit, match=said) as exc:
         cosim_command.parse_set([item])
     assert repr(item) in str(exc.value)
+
+
+def test_read_set_file_takes_the_parameter_tables_of_a_toml_file(tmp_path):
+    path = tmp_path / "gains.toml"
+    path.write_text("# tuned\n[parameters.controller]\nlearning_rate = 4.5\nk = 2\n"
+                    "[parameters.plant]\nx1_start = -1e-1\n")
+    assert cosim_command.read_set_file(path) == {
+        ("controller", "learning_rate"): 4.5, ("controller", "k"): 2.0,
+        ("plant", "x1_start"): -0.1}
+
+
+@pytest.mark.parametrize("text, said", [
+    ("[parameters.controller\n", "Expected ']'"),
+    ("[fmus]\nplant = 'NWRPlant.fmu'\n", "expected only [parameters.<fmu>] tables, found fmus"),
+    ("parameters = 3\n", "expected only [parameters.<fmu>] tables"),
+    ("[parameters]\ncontroller = 1\n", "parameters.controller is not a table"),
+    ("[parameters.controller]\nk = 'two'\n", "'controller.k=two': value 'two' is not a number"),
+    ("[parameters.controller]\nk = inf\n", "value must be finite"),
+])
+def test_read_set_file_names_the_file_and_the_bad_entry(tmp_path, text, said):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(SystemExit, match=re.escape(said)) as exc:
+        cosim_command.read_set_file(path)
+    assert str(exc.value).startswith(f"--set-file {path}: ")
+
+
+def test_set_file_reaches_the_fmus_and_set_overrides_it(tmp_path):
+    gains = tmp_path / "start.toml"
+    gains.write_text("[parameters.plant]\nx1_start = 3.0\nx2_start = 0.25\n")
+    r = cosim("--stop", "0.2", "--out", str(tmp_path / "run"), "--no-plots", "--set-file",
+              str(gains), "--set", "plant.x1_start=2.5")
+    assert r.returncode == 0, r.stderr
+    with open(tmp_path / "run" / "results.csv") as fh:
+        rows = list(csv.reader(fh))
+    first = dict(zip(rows[0], map(float, rows[1])))
+    assert (first["plant.x1"], first["plant.x2"]) == (2.5, 0.25)
+    settings = json.loads((tmp_path / "run" / "metrics.json").read_text())["settings"]
+    assert settings == {"plant.x1_start": 2.5, "plant.x2_start": 0.25}
+    missing = cosim("--stop", "0.2", "--out", str(tmp_path / "no"), "--set-file",
+                    str(tmp_path / "none.toml"))
+    assert missing.returncode != 0 and "--set-file" in missing.stderr
+    assert "No such file" in missing.stderr and not (tmp_path / "no").exists()
 
 
 def test_progress_draws_only_when_enabled(monkeypatch):

@@ -142,7 +142,7 @@ def open_client(scheduler=None, workers=None, fmus=None):
         return
     with dask.config.set(SCHEDULER_CONFIG):
         with LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                          processes=True, dashboard_address=None) as cluster, \
+                          processes=True, dashboard_address=":0") as cluster, \
                 Client(cluster) as client:
             yield client
 
