@@ -545,7 +545,11 @@ def dask_lines(d):
             f"{f'  local cluster, {workers} single-threaded workers':52s} "
             f"{d['cluster_wall_s']:9.3f}",
             f"  (its start-up, not in its wall: {d['startup_s']:.2f} s)",
+            f"{f'  plain pool, {workers} spawned processes, no Dask':52s} "
+            f"{d['pool_wall_s']:9.3f}",
             f"  parallel efficiency, serial / ({workers} x cluster): {d['efficiency']:.3f}",
+            f"    the machine's own, serial / ({workers} x pool): {d['pool_efficiency']:.3f}; "
+            f"pool / cluster: {d['cluster_vs_pool']:.3f}",
             f"  overhead per case on the workers (busy wall outside the case): "
             f"{1e3 * d['overhead_per_case_s']:.1f} ms,",
             f"    {100 * d['overhead_fraction']:.2f} % of a serial case "

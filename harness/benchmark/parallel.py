@@ -16,6 +16,11 @@ medians):
   result logged; the cluster's start-up (the processes, and each worker importing this
   module, and through it the case function's) is timed apart and is not in it;
 * the parallel efficiency: serial wall / (workers x cluster wall);
+* the machine's own parallel efficiency, the ceiling of the cluster's: the same batch on a
+  plain pool of as many spawned processes (``concurrent.futures``, one case at a time per
+  process, no Dask), serial wall / (workers x pool wall).  Two processes that share a VM's
+  cores, caches and memory bandwidth run each case slower than one process alone; the ratio
+  pool wall / cluster wall is then what Dask itself costs (1 when nothing);
 * the overhead per case, from the workers' point of view: each worker's busy wall (from the
   first submission to the end of its last case) minus the time it spent inside the case
   function, summed over the workers and divided by the number of cases.  It holds the
@@ -41,6 +46,7 @@ from harness.core.fmu import extract_once
 from harness.studies import montecarlo
 from harness.studies.catalog import SENSOR_ACTUATOR_CONFIG, with_controller
 from harness.studies.cluster import CaseLog, fmu_folder, open_client, run_cases
+from harness.studies.runs import pool
 
 WORKERS = 2
 CONTROLLER = "T3Controller"
@@ -106,6 +112,7 @@ class BatchFigures:
 
     serial_wall_s: float
     cluster_wall_s: float
+    pool_wall_s: float
     startup_s: float
     mean_case_s: float
     mean_loop_s: float
@@ -217,6 +224,25 @@ def run_on_cluster(cases, workers=WORKERS):
     return completed(cases, batch, "on the cluster")
 
 
+def warm(_):
+    """A pool process's start: this module and the case function's imported, the batch's
+    FMUs extracted (the cluster's workers do the same before their batch is timed)."""
+    for path in draw_fmus(batch_cases()[0].params):
+        extract_once(path)
+    return os.getpid()
+
+
+def run_on_pool(cases, workers=WORKERS):
+    """The wall of the batch on a pool of `workers` spawned processes without Dask, the
+    cases handed out one at a time; the pool is started and warmed before the timed part."""
+    with pool(workers) as executor:
+        list(executor.map(warm, range(workers)))
+        start = time.perf_counter()
+        outputs = list(executor.map(timed_draw, [case.params for case in cases]))
+        wall_s = time.perf_counter() - start
+    return completed(cases, batch_of(outputs, wall_s, 0.0), "on the pool")
+
+
 def worker_overhead_s(batch):
     """The time the workers spent on the batch outside the case function: per worker, its
     busy wall (the first submission to the end of its last case) minus its cases' walls
@@ -239,19 +265,20 @@ def equal_results(a, b):
     return [without_wall(r) for r in a.results] == [without_wall(r) for r in b.results]
 
 
-def batch_figures(serial, cluster):
-    """The BatchFigures of a serial and a cluster run of the same batch."""
+def batch_figures(serial, cluster, plain):
+    """The BatchFigures of a serial, a cluster and a plain pool run of the same batch."""
     n = len(serial.timings)
     extracts = {}
     for timing in cluster.timings:
         extracts[timing.worker] = extracts.get(timing.worker, 0.0) + timing.extract_s
     return BatchFigures(
-        serial_wall_s=serial.wall_s, cluster_wall_s=cluster.wall_s, startup_s=cluster.startup_s,
+        serial_wall_s=serial.wall_s, cluster_wall_s=cluster.wall_s, pool_wall_s=plain.wall_s,
+        startup_s=cluster.startup_s,
         mean_case_s=statistics.fmean(t.function_s for t in serial.timings),
         mean_loop_s=statistics.fmean(r[WALL_KEY] for r in serial.results),
         overhead_per_case_s=worker_overhead_s(cluster) / n,
         extract_s=statistics.fmean(extracts.values()),
-        equal_results=equal_results(serial, cluster))
+        equal_results=equal_results(serial, cluster) and equal_results(serial, plain))
 
 
 def case_records(cases, serial, cluster):
@@ -273,7 +300,8 @@ def bench_figures(repeats=1, quick=False, workers=WORKERS):
     -------
     dict
         ``cases``, ``stop``, ``workers``, the BatchFigures' medians (``equal_results``: true
-        when every run's were), ``efficiency``, ``overhead_fraction``,
+        when every run's were), ``efficiency``, ``pool_efficiency``, ``cluster_vs_pool``,
+        ``overhead_fraction``,
         ``cases_per_core_hour`` and ``records`` (the first run's cases).
     """
     cases = batch_cases(quick)
@@ -281,13 +309,15 @@ def bench_figures(repeats=1, quick=False, workers=WORKERS):
     for _ in range(repeats):
         serial = run_serial(cases)
         cluster = run_on_cluster(cases, workers)
-        runs.append(batch_figures(serial, cluster))
+        runs.append(batch_figures(serial, cluster, run_on_pool(cases, workers)))
         records = records or case_records(cases, serial, cluster)
     medians = {f.name: statistics.median(getattr(run, f.name) for run in runs)
                for f in fields(BatchFigures) if f.name != "equal_results"}
     return {"cases": len(cases), "stop": cases[0].params["stop"], "workers": workers,
             **medians, "equal_results": all(run.equal_results for run in runs),
             "efficiency": medians["serial_wall_s"] / (workers * medians["cluster_wall_s"]),
+            "pool_efficiency": medians["serial_wall_s"] / (workers * medians["pool_wall_s"]),
+            "cluster_vs_pool": medians["pool_wall_s"] / medians["cluster_wall_s"],
             "overhead_fraction": medians["overhead_per_case_s"] / medians["mean_case_s"],
             "cases_per_core_hour": 3600.0 / medians["mean_case_s"],
             "records": records}

@@ -11,7 +11,8 @@ from harness.benchmark import measure
 
 KEYS = ("cosim_wall_s", "direct_wall_s", "master_overhead_fraction", "controller_step_us",
         "noop_step_us")
-DASK_KEYS = ("serial_wall_s", "cluster_wall_s", "startup_s", "mean_case_s", "mean_loop_s",
+DASK_KEYS = ("serial_wall_s", "cluster_wall_s", "pool_wall_s", "pool_efficiency",
+             "cluster_vs_pool", "startup_s", "mean_case_s", "mean_loop_s",
              "overhead_per_case_s", "extract_s", "efficiency", "overhead_fraction",
              "cases_per_core_hour")
 
@@ -56,6 +57,8 @@ def check_dask(d):
     for key in DASK_KEYS:
         assert math.isfinite(d[key]) and d[key] > 0, key
     assert d["efficiency"] == d["serial_wall_s"] / (2 * d["cluster_wall_s"])
+    assert d["pool_efficiency"] == d["serial_wall_s"] / (2 * d["pool_wall_s"])
+    assert d["cluster_vs_pool"] == d["pool_wall_s"] / d["cluster_wall_s"]
     assert d["overhead_fraction"] == d["overhead_per_case_s"] / d["mean_case_s"]
     assert d["cases_per_core_hour"] == 3600 / d["mean_case_s"]
     assert d["equal_results"] is True

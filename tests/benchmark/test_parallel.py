@@ -49,8 +49,10 @@ def test_batch_figures_of_a_serial_and_a_cluster_run():
                           timing("b", 100.1, 101.6, 1.4, extract_s=0.3),
                           timing("a", 101.6, 102.9, 1.2), timing("b", 101.7, 102.8, 1.1)],
                     [result(0.01 * i, 2.5) for i in range(4)], startup_s=4.0)
-    f = parallel.batch_figures(serial, cluster)
-    assert (f.serial_wall_s, f.cluster_wall_s, f.startup_s) == (8.0, 3.0, 4.0)
+    plain = batch(4.5, serial.timings, [result(0.01 * i, 2.0) for i in range(4)])
+    f = parallel.batch_figures(serial, cluster, plain)
+    assert (f.serial_wall_s, f.cluster_wall_s, f.pool_wall_s, f.startup_s) == (8.0, 3.0, 4.5,
+                                                                                4.0)
     assert f.mean_case_s == 1.5 and f.mean_loop_s == 1.5
     assert f.overhead_per_case_s == pytest.approx(((2.9 - 2.4) + (2.8 - 2.5)) / 4)
     assert f.extract_s == pytest.approx(0.2)          # the mean over the workers
@@ -69,10 +71,15 @@ def test_bench_figures_are_medians_and_the_ratios_of_the_medians(monkeypatch):
     monkeypatch.setattr(parallel, "run_serial",
                         lambda cases: (current.insert(0, pairs.pop(0)), current[0][0])[1])
     monkeypatch.setattr(parallel, "run_on_cluster", lambda cases, workers: current[0][1])
+    monkeypatch.setattr(parallel, "run_on_pool",
+                        lambda cases, workers: batch(current[0][1].wall_s - 0.5,
+                                                     current[0][0].timings))
     d = parallel.bench_figures(repeats=3, quick=True)
     assert (d["cases"], d["stop"], d["workers"]) == (4, 2.0, 2)
     assert (d["serial_wall_s"], d["cluster_wall_s"], d["mean_case_s"]) == (9.0, 5.0, 2.25)
     assert d["efficiency"] == 9.0 / (2 * 5.0)
+    assert d["pool_wall_s"] == 4.5 and d["pool_efficiency"] == 9.0 / (2 * 4.5)
+    assert d["cluster_vs_pool"] == 4.5 / 5.0
     assert d["overhead_per_case_s"] == pytest.approx(0.1)   # 0.2 s per worker, 4 cases
     assert d["overhead_fraction"] == d["overhead_per_case_s"] / 2.25
     assert d["cases_per_core_hour"] == 3600 / 2.25
