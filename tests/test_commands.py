@@ -11,6 +11,12 @@ import pytest
 from conftest import ROOT
 
 BASELINES = ("SMCController", "MPCController", "T3FLCController")
+# the study -> its case log in --out (harness/studies/cluster.py: every study takes CLUSTER)
+STUDY_LOGS = {"ablations.py": "ablations_cases", "compare.py": "compare_cases",
+              "montecarlo.py": "cases", "reference_family.py": "reference_family_cases",
+              "robot.py": "robot_cases", "robustness.py": "robustness_cases",
+              "tune.py": "tune_cases", "unseen_plants.py": "unseen_plants_cases"}
+CLUSTER = ("--scheduler", "--workers", "--resume", "--no-progress")
 # command -> (its options, [(bad arguments, what it says), ...])
 COMMANDS = {
     "ablations.py": (("--out",), [
@@ -43,18 +49,28 @@ COMMANDS = {
         (["--workers", "0"], "--workers must be at least 1"),
         (["--controller", "PID"], "argument --controller: invalid choice: 'PID'"),
         (["--part", "circle"], "argument --part: invalid choice: 'circle'")]),
+    "robot.py": (("--out", "--step", "--stop", "--tune"), [
+        (["--bogus"], "unrecognized arguments: --bogus"),
+        (["--step", "fast"], "argument --step: invalid float value: 'fast'")]),
     "robustness.py": (("--out", "--stop"), [
         (["--bogus"], "unrecognized arguments: --bogus"),
         (["--stop", "soon"], "argument --stop: invalid float value: 'soon'")]),
-    "tune.py": (("--out", "--stop"), [
+    "tune.py": (("--out", "--stop", "--optimizer", "--controller", "--trials", "--batch",
+                 "--train", "--heldout", "--seed"), [
         (["--bogus"], "unrecognized arguments: --bogus"),
-        (["--stop"], "argument --stop: expected one argument")]),
+        (["--stop"], "argument --stop: expected one argument"),
+        (["--batch", "0"], "--batch must be at least 1")]),
     "unseen_plants.py": (("--out",), [
         (["--bogus"], "unrecognized arguments: --bogus"),
         (["--out"], "argument --out: expected one argument")]),
 }
 BAD = [(command, args, said) for command, (_, cases) in COMMANDS.items()
-       for args, said in cases]
+       for args, said in cases] + [
+    (study, args + (["--samples", "1"] if study == "montecarlo.py" else []), said)
+    for study in STUDY_LOGS for args, said in (
+        (["--workers", "0"], "--workers must be at least 1"),
+        (["--scheduler", "tcp://127.0.0.1:1", "--workers", "2"],
+         "argument --workers: not allowed with argument --scheduler"))]
 
 
 def run(command, *args, timeout=120):
@@ -69,6 +85,20 @@ def test_help_names_every_option(command):
     assert r.stdout.startswith(f"usage: {command}")
     for option in COMMANDS[command][0]:
         assert option in r.stdout, option
+
+
+@pytest.mark.parametrize("study", STUDY_LOGS)
+def test_every_study_takes_the_cluster_options(study):
+    r = run(study, "--help")
+    assert r.returncode == 0 and all(option in r.stdout for option in CLUSTER), r.stdout
+
+
+@pytest.mark.parametrize("study, log", STUDY_LOGS.items())
+def test_a_study_does_not_write_over_a_log_without_resume(tmp_path, study, log):
+    (tmp_path / f"{log}.csv").write_text("key,status,message,params,result\n")
+    r = run(study, "--out", tmp_path, *(["--samples", "1"] if study == "montecarlo.py" else []))
+    assert r.returncode == 2 and f"{log}.csv exists: pass --resume" in r.stderr, r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"{log}.csv"]
 
 
 @pytest.mark.parametrize("command, args, said", BAD)

@@ -31,6 +31,7 @@ import csv
 import hashlib
 import json
 import os
+import sys
 import tempfile
 import uuid
 from dataclasses import dataclass
@@ -129,6 +130,29 @@ class ShippedFmus(WorkerPlugin):
         os.environ[FMU_FOLDER_VARIABLE] = str(folder)
 
 
+def scheduler_settings():
+    """The settings of SCHEDULER_CONFIG in this process's Dask config (run on a scheduler)."""
+    return {name: dask.config.get(name) for name in SCHEDULER_CONFIG}
+
+
+def settings_warnings(settings):
+    """What a scheduler whose settings differ from SCHEDULER_CONFIG does to a study, and the
+    environment variable that mends it, one line per setting."""
+    effects = {"distributed.scheduler.allowed-failures":
+               "a case that kills its worker is tried {value} + 1 times, not twice",
+               "distributed.scheduler.worker-saturation":
+               "a worker that dies may take cases queued behind its own as crashed"}
+    lines = []
+    for name, wanted in SCHEDULER_CONFIG.items():
+        value = settings.get(name)
+        if value is not None and float(value) != float(wanted):
+            variable = "DASK_" + name.upper().replace(".", "__").replace("-", "_")
+            lines.append(f"{name.rsplit('.', 1)[1]} is {value}: "
+                         f"{effects[name].format(value=value)}; start it with "
+                         f"{variable}={wanted}")
+    return lines
+
+
 @contextlib.contextmanager
 def open_client(scheduler=None, workers=None, fmus=None):
     """A Dask client: of the scheduler at `scheduler` (an address such as
@@ -137,6 +161,8 @@ def open_client(scheduler=None, workers=None, fmus=None):
     of the folder `fmus` (default: the one this process takes them from)."""
     if scheduler:
         with Client(scheduler) as client:
+            for line in settings_warnings(client.run_on_scheduler(scheduler_settings)):
+                print(f"warning: the scheduler at {scheduler}: {line}", file=sys.stderr)
             client.register_plugin(ShippedFmus.of_folder(fmus or fmu_folder()))
             yield client
         return

@@ -1,20 +1,33 @@
-"""Run named reference-simulation cases on 2 processes and print/save one table (the
-ablations and the unseen plants)."""
+"""Named cases of the reference simulation on the study's Dask cluster
+(harness/studies/cluster.py), printed as one Markdown table and saved as JSON (the ablations
+and the unseen plants)."""
+import functools
 import json
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from harness.studies.cluster import Case, Cluster, outcome, run_study
 
-def run_table(run_case, names, first_column, out_file):
-    """run_case(name) -> (name, metrics.result_summary(result)); prints a Markdown table and
-    writes the rows as JSON to out_file."""
-    with ProcessPoolExecutor(max_workers=2) as pool:
-        rows = dict(pool.map(run_case, names))
+
+def run_named(run_case, params):
+    """The summary of the case params["name"]: run_case(name) -> (name, summary)."""
+    return run_case(params["name"])[1]
+
+
+def run_table(run_case, names, first_column, out, study, cluster=Cluster()):
+    """run_case(name) -> (name, metrics.result_summary(result)) for each name, on the
+    cluster, each logged as it ends in out/<study>_cases.csv; prints a Markdown table and
+    writes the rows as JSON to out/<study>.json."""
+    cases = [Case(name, {"name": name}) for name in names]
+    logged = run_study(functools.partial(run_named, run_case), cases, cluster, out,
+                       f"{study}_cases")
+    rows = {case.key: outcome(row) for case, row in zip(cases, logged)}
     print(f"| {first_column} | x1e | x2e | x3e | max abs e after 10 s | ended |")
     print("| --- | --- | --- | --- | --- | --- |")
     for name, row in rows.items():
+        if "rmse" not in row:
+            print(f"| {name} | | | | | {row['ended']} |")
+            continue
         cells = " | ".join(f"{row['rmse'][k]:.4g}" for k in ("x1e", "x2e", "x3e"))
         print(f"| {name} | {cells} | {row['late_max_abs_e']:.3g} | {row['ended']} |")
-    Path(out_file).parent.mkdir(parents=True, exist_ok=True)
-    Path(out_file).write_text(json.dumps(rows, indent=2, default=str) + "\n")
+    (Path(out) / f"{study}.json").write_text(json.dumps(rows, indent=2, default=str) + "\n")
     return rows

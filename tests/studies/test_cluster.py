@@ -26,7 +26,8 @@ import build_fmu
 from conftest import ROOT
 from harness.studies import montecarlo
 from harness.studies.cluster import (ALLOWED_FAILURES, FMU_FOLDER_VARIABLE, Case, CaseLog,
-                                     Cluster, ShippedFmus, run_cases, run_study)
+                                     Cluster, ShippedFmus, run_cases, run_study,
+                                     scheduler_settings, settings_warnings)
 
 
 def comparable(result):
@@ -199,3 +200,14 @@ def test_a_scheduler_s_workers_are_sent_the_fmus_and_run_from_their_copy(
         assert mine in ([], [str(Path(local) / "fmus" / digest / "SMCController.fmu")]), paths
     assert ran >= 1
     assert [comparable(r["result"]) for r in sent] == [comparable(r["result"]) for r in shared]
+
+
+def test_a_scheduler_without_the_study_s_settings_is_named_with_the_mend(cluster):
+    assert settings_warnings(cluster.run_on_scheduler(scheduler_settings)) == []
+    said = settings_warnings({"distributed.scheduler.allowed-failures": 3,
+                              "distributed.scheduler.worker-saturation": 1.0})
+    assert said == ["allowed-failures is 3: a case that kills its worker is tried 3 + 1 times, "
+                    "not twice; start it with DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=1"]
+    said = settings_warnings({"distributed.scheduler.allowed-failures": 1,
+                              "distributed.scheduler.worker-saturation": "inf"})
+    assert len(said) == 1 and "WORKER_SATURATION=1.0" in said[0]
