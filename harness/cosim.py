@@ -11,8 +11,8 @@ Open Simulation Platform's libcosim; ecos: the same FMUs run as an SSP by the na
 program; reference: the same mathematics in one process, integrated by RK4 with continuous
 coupling (harness/engines/).  --export-ssp writes the system that would run (config,
 --controller, --set, --stop, --step) as an SSP 1.0 package and exits without running it;
---config FILE.ssp runs one.  --set-file takes the [parameters.<fmu>] tables of a TOML file
-(a system file's, or one harness/tune.py writes); --set overrides it.  Results:
+--config FILE.ssp runs one.  --set-file takes a TOML file of [parameters.<fmu>] tables (as a
+system file holds them; harness/tune.py writes one); --set overrides it.  Results:
 docs/interface.md, "Result files".
 """
 import argparse
@@ -59,26 +59,30 @@ def parse_set(items):
 
 
 def read_set_file(path):
-    """The [parameters.<fmu>] tables of a TOML file -> {(fmu, var): float}; SystemExit
-    naming the file and the bad entry."""
+    """The [parameters.<fmu>] tables of a TOML file (the form a system file's parameters take,
+    and the file harness/tune.py writes) -> {(fmu, var): float}; SystemExit naming the file
+    and the bad entry."""
+    where = f"--set-file {path}"
     try:
         with open(path, "rb") as f:
             data = tomllib.load(f)
     except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise SystemExit(f"--set-file {path}: {exc}") from None
-    other = sorted(set(data) - {"parameters"})
-    if other or not isinstance(data.get("parameters", {}), dict):
-        raise SystemExit(f"--set-file {path}: expected only [parameters.<fmu>] tables, "
-                         f"found {', '.join(other) or 'parameters = a value'}")
-    items = []
-    for fmu, table in data.get("parameters", {}).items():
+        raise SystemExit(f"{where}: {exc}") from None
+    tables = data.get("parameters")
+    if set(data) != {"parameters"} or not isinstance(tables, dict) or not tables:
+        found = ", ".join(sorted(set(data) - {"parameters"})) or "no [parameters.<fmu>] table"
+        raise SystemExit(f"{where}: expected only [parameters.<fmu>] tables, found {found}")
+    out = {}
+    for fmu, table in tables.items():
         if not isinstance(table, dict):
-            raise SystemExit(f"--set-file {path}: parameters.{fmu} is not a table")
-        items += [f"{fmu}.{var}={value}" for var, value in table.items()]
-    try:
-        return parse_set(items)
-    except SystemExit as exc:
-        raise SystemExit(f"--set-file {path}: {str(exc).removeprefix('--set ')}") from None
+            raise SystemExit(f"{where}: parameters.{fmu} is not a table")
+        for var, value in table.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise SystemExit(f"{where}: {fmu}.{var} = {value!r} is not a number")
+            if not math.isfinite(value):
+                raise SystemExit(f"{where}: {fmu}.{var} = {value!r}: must be finite")
+            out[(fmu, var)] = float(value)
+    return out
 
 
 class Progress:

@@ -55,7 +55,7 @@ def parse(argv=None):
         study = "with --robot" if args.robot else "without --robot"
         ap.error(f"argument --controller: {wrong[0]!r} is not a controller {study} "
                  f"(choose from {', '.join(names)})")
-    args.controller = args.controller or names
+    args.controller = list(dict.fromkeys(args.controller or names))    # each once
     if args.stop is None:
         args.stop = robot_montecarlo.STOP if args.robot else CHAINED_STOP
     if args.stop <= 0:
@@ -69,7 +69,7 @@ def main(argv=None):
     ap, args = parse(argv)
     where = cluster.cluster_of(ap, args, args.out)
     names = args.controller
-    ensure_built(cluster.fmu_folder())
+    ensure_built()
     if args.robot:
         cases = robot_montecarlo.cases(args.samples, args.seed, names, args.stop)
         rows = cluster.run_study(robot_montecarlo.run_sample, cases, where, args.out)

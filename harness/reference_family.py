@@ -39,7 +39,8 @@ def main(argv=None):
                if ("sine" if m.sine_amplitude else "start") in parts
                and (args.start is None or m.sine_amplitude or m.x1d_start in args.start)]
     ensure_built()
-    rows = family.run(args.controller or controllers(), members, args.stop,
+    names = list(dict.fromkeys(args.controller or controllers()))      # each once
+    rows = family.run(names, members, args.stop,
                       cluster=where, folder=args.out)
     print(family.table(rows))
     verdicts = family.verdicts(rows)

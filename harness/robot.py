@@ -91,7 +91,7 @@ def main(argv=None):
                     help="a communication step [s] (repeatable; default 0.01 and 0.001)")
     ap.add_argument("--stop", type=float, default=study.STOP, help="stop time [s] (40)")
     ap.add_argument("--tune", action="store_true", help="run the tuning procedure instead")
-    cluster.add_arguments(ap, f"{LOG} (with --tune {study.TUNE_LOG})")
+    cluster.add_arguments(ap, LOG)
     args = ap.parse_args(argv)
     where = cluster.cluster_of(ap, args, args.out, study.TUNE_LOG if args.tune else LOG)
     ensure_built()
@@ -105,7 +105,7 @@ def main(argv=None):
                   f"{defaults()[controller]}: {'the winner' if ok else 'NOT the winner'}")
         print(f"wrote {study.write({'tuning': rows}, args.out)}")
         return 0 if all(agree.values()) else 1
-    steps = tuple(args.step or study.STEPS)
+    steps = tuple(dict.fromkeys(args.step or study.STEPS))             # each once
     rows = study.compare(steps, args.stop, where, args.out)
     for step in steps:
         print(f"\ncommunication step {step} s: late (after 10 s) max position error [m], "

@@ -24,6 +24,9 @@ from harness.studies import cluster, optimise, tune
 from harness.studies.catalog import controllers, ensure_built
 
 LOG = "tune_cases"
+# the options of --optimizer, and their defaults
+OPTIMIZER_DEFAULTS = {"controller": "T3Controller", "trials": 16, "batch": 4, "train": 8,
+                      "heldout": 8, "seed": 0}
 
 
 def parser():
@@ -33,14 +36,16 @@ def parser():
     ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
     ap.add_argument("--optimizer", choices=optimise.OPTIMIZERS,
                     help="tune by this optimiser over random plants (default: the grid)")
-    ap.add_argument("--controller", choices=controllers(), default="T3Controller",
+    ap.add_argument("--controller", choices=controllers(),
                     help="with --optimizer: the controller to tune (default T3Controller)")
-    ap.add_argument("--trials", type=int, default=16, help="candidates to try (default 16)")
-    ap.add_argument("--batch", type=int, default=4,
-                    help="candidates proposed and run together (default 4)")
-    ap.add_argument("--train", type=int, default=8, help="training plants (default 8)")
-    ap.add_argument("--heldout", type=int, default=8, help="held-out plants (default 8)")
-    ap.add_argument("--seed", type=int, default=0, help="seed of plants and optimiser")
+    ap.add_argument("--trials", type=int, help="with --optimizer: candidates to try (default "
+                                               "16; a square, the grid's n x n)")
+    ap.add_argument("--batch", type=int,
+                    help="with --optimizer: candidates proposed and run together (default 4)")
+    ap.add_argument("--train", type=int, help="with --optimizer: training plants (default 8)")
+    ap.add_argument("--heldout", type=int, help="with --optimizer: held-out plants (default 8)")
+    ap.add_argument("--seed", type=int, help="with --optimizer: seed of plants and optimiser "
+                                             "(default 0)")
     cluster.add_arguments(ap, LOG)
     return ap
 
@@ -49,12 +54,20 @@ def main(argv=None):
     """Run the search, print it, write its files; returns the exit code."""
     ap = parser()
     args = ap.parse_args(argv)
+    given = [name for name in OPTIMIZER_DEFAULTS if getattr(args, name) is not None]
+    if given and not args.optimizer:
+        ap.error(f"--{given[0]} is an option of --optimizer; the grid search takes --out, "
+                 "--stop and the cluster's options")
+    for name, default in OPTIMIZER_DEFAULTS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, default)
     for name in ("trials", "batch", "train", "heldout"):
         if getattr(args, name) < 1:
             ap.error(f"--{name} must be at least 1")
-    if args.optimizer and args.trials < optimise.minimum_trials(args.optimizer, args.controller):
-        ap.error(f"--optimizer {args.optimizer} needs --trials of at least "
-                 f"{optimise.minimum_trials(args.optimizer, args.controller)}")
+    refused = args.optimizer and optimise.trials_refused(args.optimizer, args.controller,
+                                                         args.trials)
+    if refused:
+        ap.error(refused)
     where = cluster.cluster_of(ap, args, args.out, LOG)
     out = Path(args.out)
     if args.optimizer:

@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 from distributed import Client
 
-from harness.studies.cluster import ALLOWED_FAILURES, FMU_FOLDER_VARIABLE, WORKER_SATURATION
+from harness.studies.cluster import ALLOWED_FAILURES, FMU_FOLDER_VARIABLE
 
 ROOT = Path(__file__).resolve().parents[1]
 FMU_CHILD = ROOT / "tests" / "fmus" / "fmu_child.py"
@@ -198,7 +198,6 @@ def cluster(tmp_path_factory, dist):
     folder = tmp_path_factory.mktemp("dask")
     assert DASK.exists(), f"{DASK} is missing: `pip install -e .` installs dask"
     env = {**os.environ, "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": str(ALLOWED_FAILURES),
-           "DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION": str(WORKER_SATURATION),
            FMU_FOLDER_VARIABLE: str(dist),
            "PYTHONPATH": os.pathsep.join([str(ROOT / "tests" / "studies"), os.environ.get("PYTHONPATH", "")])}
     scheduler_file = folder / "scheduler.json"

@@ -59,7 +59,8 @@ COMMANDS = {
                  "--train", "--heldout", "--seed"), [
         (["--bogus"], "unrecognized arguments: --bogus"),
         (["--stop"], "argument --stop: expected one argument"),
-        (["--batch", "0"], "--batch must be at least 1")]),
+        (["--optimizer", "tpe", "--batch", "0"], "--batch must be at least 1"),
+        (["--trials", "25"], "--trials is an option of --optimizer")]),
     "unseen_plants.py": (("--out",), [
         (["--bogus"], "unrecognized arguments: --bogus"),
         (["--out"], "argument --out: expected one argument")]),

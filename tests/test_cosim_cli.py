@@ -265,9 +265,12 @@ def test_read_set_file_takes_the_parameter_tables_of_a_toml_file(tmp_path):
     ("[parameters.controller\n", "Expected ']'"),
     ("[fmus]\nplant = 'NWRPlant.fmu'\n", "expected only [parameters.<fmu>] tables, found fmus"),
     ("parameters = 3\n", "expected only [parameters.<fmu>] tables"),
+    ("# nothing\n", "expected only [parameters.<fmu>] tables, found no [parameters.<fmu>]"),
     ("[parameters]\ncontroller = 1\n", "parameters.controller is not a table"),
-    ("[parameters.controller]\nk = 'two'\n", "'controller.k=two': value 'two' is not a number"),
-    ("[parameters.controller]\nk = inf\n", "value must be finite"),
+    ("[parameters.controller]\nk = 'two'\n", "controller.k = 'two' is not a number"),
+    ("[parameters.controller]\nk = '2.5'\n", "controller.k = '2.5' is not a number"),
+    ("[parameters.controller]\nuse_fuzzy = true\n", "controller.use_fuzzy = True is not a"),
+    ("[parameters.controller]\nk = inf\n", "controller.k = inf: must be finite"),
 ])
 def test_read_set_file_names_the_file_and_the_bad_entry(tmp_path, text, said):
     path = tmp_path / "bad.toml"

@@ -5,6 +5,7 @@ A system whose FMUs are the project's, looked up in dist/, gets them built there
 they are missing or stale (build_fmu.py).  `--controller MODEL` swaps one controller FMU of
 the project for another in a system that has exactly one.
 """
+import os
 from pathlib import Path
 
 import build_fmu
@@ -13,6 +14,15 @@ from harness.core.config import CONFIGS, DIST, PAPER_CONFIG, load_config
 from harness.core.errors import CosimError
 
 SENSOR_ACTUATOR_CONFIG = CONFIGS / "sensor_actuator.toml"
+# the folder a process takes the project's FMUs from, when not dist/ (a study's workers that
+# were sent them: harness/studies/cluster.py)
+FMU_FOLDER_VARIABLE = "T3NWR_FMU_FOLDER"
+
+
+def fmu_folder():
+    """The folder this process takes the project's FMUs from and builds them into: that of
+    T3NWR_FMU_FOLDER (set on a scheduler's worker to the copy a study sent it), else dist/."""
+    return Path(os.environ.get(FMU_FOLDER_VARIABLE) or DIST)
 
 
 def controllers(robot=False):
@@ -44,8 +54,10 @@ def build_project_fmus(paths, dist=DIST):
             raise CosimError(f"building the FMUs into {dist} failed: {exc}") from None
 
 
-def ensure_built(dist=DIST):
-    """Build every FMU of the project into `dist` when missing or stale."""
+def ensure_built(dist=None):
+    """Build every FMU of the project into `dist` (default: fmu_folder()) when missing or
+    stale."""
+    dist = dist or fmu_folder()
     build_project_fmus([fmu_path(model, dist) for model in build_fmu.FMUS.values()], dist)
 
 

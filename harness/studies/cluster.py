@@ -11,10 +11,9 @@ nothing lost when a worker dies.
   threads, and logs each as it completes.  A worker
   that dies (SIGKILL, a segfault in an FMU) loses no case: the scheduler runs its cases
   again elsewhere.  A case that kills its worker twice is logged as ``crashed`` with its
-  parameters, and the study goes on.  That needs the scheduler's ``allowed-failures`` at 1 and
-  its ``worker-saturation`` at 1.0 (SCHEDULER_CONFIG); a scheduler started by hand takes them
-  from ``DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=1`` and
-  ``DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION=1.0``.
+  parameters, and the study goes on.  That needs the scheduler's ``allowed-failures`` at 1
+  (SCHEDULER_CONFIG); a scheduler started by hand takes it from
+  ``DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=1``, and one started without it is named.
 
 The FMUs reach the workers as files.  A local cluster's workers take them from dist/, the path
 they share with the study.  A scheduler's workers get them sent, once per worker
@@ -44,19 +43,12 @@ from distributed import Client, LocalCluster, WorkerPlugin, as_completed
 from distributed.scheduler import KilledWorker
 from tqdm import tqdm
 
-from harness.core.config import DIST
+from harness.studies.catalog import FMU_FOLDER_VARIABLE, fmu_folder
 
 # a case that kills the worker running it is run once more, then logged as crashed
 ALLOWED_FAILURES = 1
-# a worker holds only the case it runs (none queued behind it), so a worker that dies takes
-# only that case's count of failures up, not its neighbours'
-WORKER_SATURATION = 1.0
-SCHEDULER_CONFIG = {"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
-                    "distributed.scheduler.worker-saturation": WORKER_SATURATION}
+SCHEDULER_CONFIG = {"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}
 FIELDS = ("key", "status", "message", "params", "result")
-# the folder a process takes the project's FMUs from, when not dist/ (set on a worker that
-# was sent them)
-FMU_FOLDER_VARIABLE = "T3NWR_FMU_FOLDER"
 
 
 @dataclass(frozen=True)
@@ -86,12 +78,6 @@ class Cluster:
     scheduler: str | None = None
     workers: int | None = None
     progress: bool = True
-
-
-def fmu_folder():
-    """The folder this process takes the project's FMUs from: the one a study sent them to
-    (on a scheduler's worker, :class:`ShippedFmus`), else dist/."""
-    return Path(os.environ.get(FMU_FOLDER_VARIABLE) or DIST)
 
 
 class ShippedFmus(WorkerPlugin):
@@ -139,9 +125,7 @@ def settings_warnings(settings):
     """What a scheduler whose settings differ from SCHEDULER_CONFIG does to a study, and the
     environment variable that mends it, one line per setting."""
     effects = {"distributed.scheduler.allowed-failures":
-               "a case that kills its worker is tried {value} + 1 times, not twice",
-               "distributed.scheduler.worker-saturation":
-               "a worker that dies may take cases queued behind its own as crashed"}
+               "a case that kills its worker is tried {value} + 1 times, not twice"}
     lines = []
     for name, wanted in SCHEDULER_CONFIG.items():
         value = settings.get(name)
@@ -234,6 +218,8 @@ def run_cases(client, function, cases, log, progress=True):
     """Run function(case.params) -> result dict for each case not in `log`, on the client's
     workers, logging each as it completes: ``ok``, ``failed`` (the function raised: its
     message) or ``crashed`` (it killed its worker twice).  Returns the log's rows.
+    `progress`: show a bar of these cases (True), or advance a tqdm bar of the caller's (a
+    study of several calls, which closes it).
 
     At most as many cases are in flight as the workers have threads: a worker then holds only
     the case it runs, and a worker that dies counts against that case, not against cases
@@ -250,8 +236,17 @@ def run_cases(client, function, cases, log, progress=True):
     todo = [case for case in cases if case.key not in log.done]
     run = uuid.uuid4().hex[:8]          # task keys unique across studies on one scheduler
     counts = {"failed": 0, "crashed": 0}
-    bar = tqdm(total=len(cases), initial=len(cases) - len(todo), unit="case",
-               disable=not progress)
+    own_bar = not isinstance(progress, tqdm)
+    if own_bar:
+        bar = tqdm(total=len(cases), initial=len(cases) - len(todo), unit="case",
+                   disable=not progress)
+    else:
+        bar = progress
+        bar.update(len(cases) - len(todo))
+    if not todo:                        # all logged already: no cluster needed
+        if own_bar:
+            bar.close()
+        return log.rows
     waiting, running = list(reversed(todo)), {}
     finished = as_completed()
 
@@ -277,13 +272,14 @@ def run_cases(client, function, cases, log, progress=True):
         bar.update()
         bar.set_postfix(running=len(running), **counts)
         submit_while_room()
-    bar.close()
+    if own_bar:
+        bar.close()
     return log.rows
 
 
 def add_arguments(ap, name="cases"):
     """The options every study's command takes: --scheduler, --workers, --resume and
-    --no-progress (`name`: the study's log, DIR/<name>.csv)."""
+    --no-progress (`name`: the study's log, DIR/<name>.csv, as the help says it)."""
     where = ap.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="address of a running dask scheduler (default: a local cluster)")

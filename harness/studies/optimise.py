@@ -23,16 +23,17 @@ simulations it logged (DIR/tune_cases.csv, keyed by the candidate's gains) are n
   (n_startup_trials = batch), and the candidates of one batch are kept apart by its
   constant liar.
 * ``cmaes``: Optuna's CMA-ES, one generation per batch (popsize = batch), started at the centre
-  of the log span, which is the first cut.
+  of the log span, which is the first cut.  Its first batch is random: Optuna's CMA-ES learns
+  the search space from a completed trial, and draws the trials before one at random.
 * ``de``: scipy's differential evolution, one generation of 4 x 2 candidates per batch
-  (``updating="deferred"``, no polishing, no early stop): the budget is rounded down to whole
-  generations.
+  (``updating="deferred"``, no polishing, no early stop): the budget is whole generations.
 """
 import itertools
 import math
 from dataclasses import dataclass
 
 import numpy as np
+from tqdm import tqdm
 
 from harness.studies import montecarlo, tune
 from harness.studies.cluster import Case, run_cases
@@ -109,12 +110,13 @@ class Evaluator:
     stop : float
         Each simulation's stop time [s].
     progress : bool
-        Show a progress bar per batch.
+        Show a progress bar: the simulations done, those found in the log included.
     """
 
     def __init__(self, client, log, controller, stop, progress=False):
         self.client, self.log, self.controller = client, log, controller
-        self.stop, self.progress = stop, progress
+        self.stop = stop
+        self.progress = tqdm(unit="simulation", disable=not progress)
         self.simulations = 0            # run here: not found in the log
 
     def cases(self, gains, plants, label):
@@ -174,12 +176,22 @@ def optuna_search(name, space, trials, batch, seed, evaluate):
     return history
 
 
-def minimum_trials(optimizer, controller):
-    """The fewest trials `optimizer` runs on `controller`'s gains: two generations for
-    differential evolution, one candidate otherwise."""
-    if optimizer == "de":
-        return 2 * DE_POPSIZE * len(Space.of(controller).bounds)
-    return 1
+def trials_refused(optimizer, controller, trials):
+    """Why `trials` is not a budget of `optimizer` on `controller`'s gains, or None: the grid
+    beside it needs a square (n x n candidates, n >= 2), and differential evolution whole
+    generations, two at least."""
+    side = math.isqrt(trials)
+    if side < 2 or side * side != trials:
+        return (f"--trials {trials}: the grid beside the optimiser needs a square number, "
+                "4, 9, 16, 25, ...")
+    generation = DE_POPSIZE * len(Space.of(controller).bounds)
+    if optimizer == "de" and (trials % generation or trials < 2 * generation):
+        fits = [n * n for n in range(2, 100)
+                if (n * n) % generation == 0 and n * n >= 2 * generation][:4]
+        return (f"--trials {trials}: differential evolution runs whole generations of "
+                f"{generation}, two at least, and the grid a square: "
+                f"{', '.join(map(str, fits))}, ...")
+    return None
 
 
 def de_search(space, trials, seed, evaluate):
@@ -247,9 +259,15 @@ def run_tuning(tuning, client, log, progress=False):
     def evaluate(candidates):
         return evaluator.objectives(candidates, plants.training)
 
+    with evaluator.progress:
+        return tuning_report(tuning, space, plants, evaluator, evaluate)
+
+
+def tuning_report(tuning, space, plants, evaluator, evaluate):
+    """run_tuning's searches and checks, through `evaluate` (the training objective)."""
     history = search(tuning.optimizer, space, tuning.trials, tuning.batch, tuning.seed,
                      evaluate)
-    points = max(2, round(math.sqrt(len(history))))
+    points = math.isqrt(len(history))
     grid = space.grid(points)
     grid_history = list(zip([rounded(g) for g in grid], evaluate(grid)))
     best, grid_best = best_of(history), best_of(grid_history)

@@ -97,7 +97,6 @@ class Case:
     step: float
     stop: float = STOP
 
-
     def key(self):
         """The case's name in a study's log."""
         settings = ",".join(f"{k}={v!r}" for k, v in sorted(self.settings.items()))

@@ -100,9 +100,17 @@ def run_grid(stop=20.0, cluster=Cluster(), folder=None):
                                                   "robustness_cases")]
 
     nominal = dict(zip(names, run([case(c, "nominal", {}, stop) for c in names])))
-    cases = [case(c, name, resolve(s, nominal[c]), stop) for c in names
-             for name, s in CONDITIONS.items() if name != "nominal"]
-    rows = {(r["controller"], r["condition"]): r for r in run(cases)}
+    rows, cases = {}, []
+    for c in names:
+        for name, settings in CONDITIONS.items():
+            if name == "nominal":
+                continue
+            if "saturation" in settings and nominal[c]["ended"] != "completed":
+                rows[(c, name)] = {"controller": c, "condition": name, "tracks": False,
+                                   "ended": f"not run: its nominal run {nominal[c]['ended']}"}
+            else:
+                cases.append(case(c, name, resolve(settings, nominal[c]), stop))
+    rows.update({(r["controller"], r["condition"]): r for r in run(cases)})
     return [row for c in names for row in [nominal[c]] + [rows[(c, name)] for name in CONDITIONS
                                                            if name != "nominal"]]
 

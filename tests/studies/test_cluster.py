@@ -116,8 +116,7 @@ def test_a_resumed_log_runs_only_the_missing_cases(cluster, tmp_path):
     assert again.done == {"c0", "c1"}
     rows = run_cases(cluster, run, cases, again, progress=False)
     again.close()
-    assert [r["key"] for r in rows] == ["c0", "c1", "c2", "c3"] or \
-        sorted(r["key"] for r in rows) == ["c0", "c1", "c2", "c3"]
+    assert sorted(r["key"] for r in rows) == ["c0", "c1", "c2", "c3"]
     table = pq.read_table(again.write_parquet()).to_pydict()
     assert sorted(table["key"]) == ["c0", "c1", "c2", "c3"]
     assert sorted(table["result.twice"]) == [0, 2, 4, 6]
@@ -130,6 +129,19 @@ def test_a_case_is_logged_once(tmp_path):
         log.write(Case("a", {"x": 1}), "ok")
     log.close()
     assert CaseLog(tmp_path).rows[0]["result"] == {"y": 2}
+
+
+def test_a_log_of_other_cases_under_the_same_keys_is_refused_before_any_runs(tmp_path):
+    log = CaseLog(tmp_path)
+    log.write(Case("a", {"x": 1.5, "names": ["p", "q"]}), "ok", result={"y": 2})
+    log.close()
+    again = CaseLog(tmp_path)
+    with pytest.raises(ValueError, match="case 'a' is in .*cases.csv with other parameters"):
+        run_cases(None, print, [Case("a", {"x": 1.25, "names": ["p", "q"]})], again)
+    # the same parameters (a tuple is a list once logged) are the same case: nothing to run
+    assert run_cases(None, print, [Case("a", {"x": 1.5, "names": ("p", "q")})], again,
+                     progress=False) == again.rows
+    again.close()
 
 
 def test_cases_with_the_same_key_are_refused_before_any_runs(tmp_path):
@@ -204,10 +216,7 @@ def test_a_scheduler_s_workers_are_sent_the_fmus_and_run_from_their_copy(
 
 def test_a_scheduler_without_the_study_s_settings_is_named_with_the_mend(cluster):
     assert settings_warnings(cluster.run_on_scheduler(scheduler_settings)) == []
-    said = settings_warnings({"distributed.scheduler.allowed-failures": 3,
-                              "distributed.scheduler.worker-saturation": 1.0})
+    said = settings_warnings({"distributed.scheduler.allowed-failures": 3})
     assert said == ["allowed-failures is 3: a case that kills its worker is tried 3 + 1 times, "
                     "not twice; start it with DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=1"]
-    said = settings_warnings({"distributed.scheduler.allowed-failures": 1,
-                              "distributed.scheduler.worker-saturation": "inf"})
-    assert len(said) == 1 and "WORKER_SATURATION=1.0" in said[0]
+    assert settings_warnings({"distributed.scheduler.allowed-failures": 1}) == []

@@ -57,9 +57,15 @@ def test_each_optimizer_stays_in_the_span_and_in_its_budget_and_repeats_itself(n
     assert history[best["trial"]] == (best["gains"], best["objective"])
 
 
-def test_differential_evolution_needs_two_generations():
-    assert optimise.minimum_trials("de", "T3Controller") == 16
-    assert optimise.minimum_trials("tpe", "T3Controller") == 1
+def test_a_budget_is_a_square_for_the_grid_and_whole_generations_for_de():
+    def refused(optimizer, trials):
+        return optimise.trials_refused(optimizer, "T3Controller", trials)
+    assert refused("tpe", 16) is refused("cmaes", 4) is refused("de", 64) is None
+    assert "needs a square number" in refused("tpe", 20)
+    assert "needs a square number" in refused("cmaes", 1)
+    assert refused("de", 36) == ("--trials 36: differential evolution runs whole generations "
+                                 "of 8, two at least, and the grid a square: 16, 64, 144, "
+                                 "256, ...")
     with pytest.raises(ValueError, match="at least 16 trials"):
         optimise.search("de", SPACE, 15, 4, 0, bowl)
     # 20 trials are two whole generations of 8 and no more
@@ -134,7 +140,8 @@ def test_the_command_tunes_validates_resumes_and_writes_a_file_cosim_runs(tmp_pa
 
 
 @pytest.mark.parametrize("args, said", [
-    (["--optimizer", "de", "--trials", "8"], "--optimizer de needs --trials of at least 16"),
+    (["--optimizer", "de", "--trials", "9"], "--trials 9: differential evolution runs whole"),
+    (["--optimizer", "tpe", "--trials", "10"], "--trials 10: the grid beside the optimiser"),
     (["--optimizer", "tpe", "--train", "0"], "--train must be at least 1"),
     (["--optimizer", "nelder-mead"], "argument --optimizer: invalid choice"),
 ])

@@ -142,3 +142,44 @@ def test_run_case_measures_the_true_error_and_the_peaks(monkeypatch):
     assert got["peak_u1"] == pytest.approx(3.0, abs=1e-6) and got["peak_u2"] == 7.0
     assert got["delay_times_x3d_rate"] == pytest.approx(2.0 * 1e-3)
     assert got["rmse"]["x1e"] == pytest.approx(math.sqrt(10000 / 20001 + 0.05 ** 2 * 10001 / 20001))
+
+
+def test_a_failed_nominal_run_leaves_the_saturation_rows_unrun_and_the_grid_whole(monkeypatch):
+    """The saturation limits are multiples of the nominal run's peaks: a controller whose
+    nominal run failed gets those rows as not run, every other row runs."""
+    submitted = []
+
+    def fake_study(function, cases, cluster, folder, name):
+        submitted.extend(cases)
+        rows = []
+        for c in cases:
+            p = c.params
+            if p["controller"] == "SMCController" and p["condition"] == "nominal":
+                rows.append({"key": c.key, "status": "crashed", "params": p,
+                             "message": "the case killed its worker process twice",
+                             "result": {}})
+            else:
+                rows.append({"key": c.key, "status": "ok", "params": p, "result": {
+                    "controller": p["controller"], "condition": p["condition"],
+                    "ended": "completed", "peak_u1": 2.0, "peak_u2": 3.0, "tracks": True,
+                    "rmse": {"x1e": 0.1, "x2e": 0.01, "x3e": 0.02}, "late_max_abs_e": 0.005,
+                    "delay_times_x3d_rate": 0.0}})
+        return rows
+
+    monkeypatch.setattr(robustness, "ensure_built", lambda: None)
+    monkeypatch.setattr(robustness, "run_study", fake_study)
+    rows = robustness.run_grid(1.0)
+    names = robustness.controllers()
+    assert len(rows) == len(names) * len(robustness.CONDITIONS)
+    smc = {r["condition"]: r for r in rows if r["controller"] == "SMCController"}
+    assert smc["nominal"]["ended"].startswith("crashed: the case killed its worker")
+    saturated = [n for n, s in robustness.CONDITIONS.items() if "saturation" in s]
+    assert saturated and all(smc[n]["ended"].startswith("not run: its nominal run crashed")
+                             for n in saturated)
+    ran = {(c.params["controller"], c.params["condition"]) for c in submitted}
+    assert not any(("SMCController", n) in ran for n in saturated)
+    assert ("SMCController", "sensor delay 1 ms") in ran
+    t3 = [c.params for c in submitted if c.params["controller"] == "T3Controller"
+          and c.params["condition"] == "saturation x1.0"]
+    assert t3[0]["settings"] == {"actuator.u1_limit": 2.0, "actuator.u2_limit": 3.0}
+    robustness.table(rows)                  # a table of every row, the unrun ones too
