@@ -8,24 +8,14 @@ the worth of each part as a measured number.
 The cases run on a Dask cluster (harness/studies/cluster.py): the scheduler at ADDRESS, or a
 local one of N workers (default: one per core).
 """
-import argparse
-
-from harness.studies import ablations, cluster
-from harness.studies.report import run_table
-
-STUDY = "ablations"
-LOG = f"{STUDY}_cases"
+from harness.studies import ablations
+from harness.studies.report import table_command
 
 
 def main(argv=None):
     """Run the ablations and print their table; returns the exit code."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="out", help="output folder (default out/)")
-    cluster.add_arguments(ap, LOG)
-    args = ap.parse_args(argv)
-    where = cluster.cluster_of(ap, args, args.out, LOG)
-    run_table(ablations.run_case, ablations.VARIANTS, "variant", args.out, STUDY, where)
-    return 0
+    return table_command(__doc__.splitlines()[0], ablations.run_case, ablations.VARIANTS,
+                         "variant", "ablations", argv)
 
 
 if __name__ == "__main__":

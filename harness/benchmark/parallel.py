@@ -157,9 +157,10 @@ def timed_draw(params):
     return {"result": result, "timing": asdict(timing)}
 
 
-def ready():
-    """Nothing: run on every worker at start-up, it makes each import this module (and the
-    case function's) before the batch is timed."""
+def ready(_=None):
+    """Nothing: run on every worker (and pool process) at start-up, it makes each import this
+    module (and the case function's) before the batch is timed; the FMUs are extracted in
+    each process's first case, on both sides."""
     return os.getpid()
 
 
@@ -224,19 +225,12 @@ def run_on_cluster(cases, workers=WORKERS):
     return completed(cases, batch, "on the cluster")
 
 
-def warm(_):
-    """A pool process's start: this module and the case function's imported, the batch's
-    FMUs extracted (the cluster's workers do the same before their batch is timed)."""
-    for path in draw_fmus(batch_cases()[0].params):
-        extract_once(path)
-    return os.getpid()
-
-
 def run_on_pool(cases, workers=WORKERS):
     """The wall of the batch on a pool of `workers` spawned processes without Dask, the
-    cases handed out one at a time; the pool is started and warmed before the timed part."""
+    cases handed out one at a time; the pool is started, and its processes have imported the
+    case function, before the timed part."""
     with pool(workers) as executor:
-        list(executor.map(warm, range(workers)))
+        list(executor.map(ready, range(workers)))
         start = time.perf_counter()
         outputs = list(executor.map(timed_draw, [case.params for case in cases]))
         wall_s = time.perf_counter() - start

@@ -1,11 +1,26 @@
 """Named cases of the reference simulation on the study's Dask cluster
 (harness/studies/cluster.py), printed as one Markdown table and saved as JSON (the ablations
 and the unseen plants)."""
+import argparse
 import functools
 import json
 from pathlib import Path
 
+from harness.studies import cluster as dask_cluster
 from harness.studies.cluster import Case, Cluster, outcome, run_study
+
+
+def table_command(description, run_case, names, first_column, study, argv=None):
+    """A study command of named cases (the ablations, the unseen plants): its options (--out
+    and the cluster's), then run_table; returns the exit code."""
+    log = f"{study}_cases"
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--out", default="out", help="output folder (default out/)")
+    dask_cluster.add_arguments(ap, log)
+    args = ap.parse_args(argv)
+    where = dask_cluster.cluster_of(ap, args, args.out, log)
+    run_table(run_case, names, first_column, args.out, study, where)
+    return 0
 
 
 def run_named(run_case, params):
