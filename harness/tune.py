@@ -5,7 +5,8 @@
         the grid search on the paper's scenario, for every controller: DIR/tuning.json;
         exit 1 when a default is not the grid's best
     python harness/tune.py --optimizer tpe|cmaes|de [--controller MODEL] [--trials N]
-                           [--batch B] [--train K] [--heldout K] [--seed S] [--out DIR]
+                           [--batch B] [--train K] [--heldout K] [--seed S]
+                           [--span LOW HIGH] [--out DIR]
         the optimiser on K random plants, checked on K others, beside the grid search at the
         same number of simulations: DIR/tuning_<optimizer>.json, DIR/tuning_<optimizer>.png,
         and the parameter file DIR/tuned_<MODEL>.toml (python harness/cosim.py --controller
@@ -26,7 +27,7 @@ from harness.studies.catalog import controllers, ensure_built
 LOG = "tune_cases"
 # the options of --optimizer, and their defaults
 OPTIMIZER_DEFAULTS = {"controller": "T3Controller", "trials": 16, "batch": 4, "train": 8,
-                      "heldout": 8, "seed": 0}
+                      "heldout": 8, "seed": 0, "span": optimise.SPAN}
 
 
 def parser():
@@ -46,6 +47,9 @@ def parser():
     ap.add_argument("--heldout", type=int, help="with --optimizer: held-out plants (default 8)")
     ap.add_argument("--seed", type=int, help="with --optimizer: seed of plants and optimiser "
                                              "(default 0)")
+    ap.add_argument("--span", type=float, nargs=2, metavar=("LOW", "HIGH"),
+                    help="with --optimizer: each gain from its first cut x LOW to x HIGH "
+                         "(default 0.4 2.5, the grid search's)")
     cluster.add_arguments(ap, LOG)
     return ap
 
@@ -64,6 +68,10 @@ def main(argv=None):
     for name in ("trials", "batch", "train", "heldout"):
         if getattr(args, name) < 1:
             ap.error(f"--{name} must be at least 1")
+    low, high = args.span
+    if not 0 < low < 1 < high:
+        ap.error(f"--span {low:g} {high:g}: LOW below 1 and HIGH above 1 (factors of the "
+                 "first cut)")
     refused = args.optimizer and optimise.trials_refused(args.optimizer, args.controller,
                                                          args.trials)
     if refused:
@@ -84,7 +92,8 @@ def run_optimizer(args, where, out):
     """The optimiser's search and its report files."""
     ensure_built()
     tuning = optimise.Tuning(args.optimizer, args.controller, args.trials, args.batch,
-                             args.train, args.heldout, args.seed, args.stop)
+                             args.train, args.heldout, args.seed, args.stop,
+                             tuple(args.span))
     log = cluster.CaseLog(out, LOG)
     try:
         with cluster.open_client(where.scheduler, where.workers) as client:

@@ -6,8 +6,8 @@ simulations.  Command: ``harness/tune.py --optimizer NAME`` (docs/distributed.md
 The plants are the Monte Carlo study's (harness/studies/montecarlo.py): its loop with a sensor
 and its distributions; the training set and the held-out set are disjoint children of one
 seed.  The searched gains are those of the grid search behind the defaults
-(harness/studies/tune.py, FIRST_CUT), over the grid's span (first cut x 0.4 to x 2.5), on a
-log scale.
+(harness/studies/tune.py, FIRST_CUT), over the grid's span (first cut x 0.4 to x 2.5, or
+another: ``--span``), on a log scale.
 
 A candidate's objective is the largest, over the training plants, of the late max |e| (after
 10 s, or the second half of a shorter run); a run that fails or ends early counts PENALTY,
@@ -41,6 +41,7 @@ from harness.studies.cluster import Case, run_cases
 OPTIMIZERS = ("tpe", "cmaes", "de")
 PENALTY = 10.0          # the objective of a failed run, and the most any run counts
 DE_POPSIZE = 4          # scipy's popsize: 4 x (number of gains) candidates per generation
+SPAN = (min(tune.SPREAD), max(tune.SPREAD))    # the first cut's factors: the grid search's
 
 
 @dataclass(frozen=True)
@@ -51,11 +52,15 @@ class Space:
     bounds: dict
 
     @classmethod
-    def of(cls, controller):
-        """The grid search's gains and span for `controller`."""
+    def of(cls, controller, span=SPAN):
+        """The grid search's gains for `controller`, each from its first cut times span[0]
+        to times span[1] (default: the grid search's span)."""
+        low, high = span
+        if not 0 < low < 1 < high:
+            raise ValueError(f"span {low:g} to {high:g}: it must run from below 1 to above 1, "
+                             "about the first cut")
         centres = tune.FIRST_CUT[controller][1]
-        return cls(controller, {name: (c * min(tune.SPREAD), c * max(tune.SPREAD))
-                                for name, c in centres.items()})
+        return cls(controller, {name: (c * low, c * high) for name, c in centres.items()})
 
     def grid(self, points):
         """The points x points candidates, geometrically spaced over each span."""
@@ -247,12 +252,13 @@ class Tuning:
     heldout: int = 8
     seed: int = 0
     stop: float = 20.0
+    span: tuple = SPAN
 
 
 def run_tuning(tuning, client, log, progress=False):
     """The optimiser's search, the grid at the same budget, and both winners and the defaults
     on the held-out plants; returns the report as a dict."""
-    space = Space.of(tuning.controller)
+    space = Space.of(tuning.controller, tuning.span)
     plants = PlantSets.draw(tuning.seed, tuning.training, tuning.heldout)
     evaluator = Evaluator(client, log, tuning.controller, tuning.stop, progress)
 

@@ -35,6 +35,15 @@ def test_the_space_is_the_grid_search_s_span_on_each_gain():
                                      for k, (lo, hi) in SPACE.bounds.items()})
 
 
+def test_a_span_widens_every_gain_about_its_first_cut():
+    wide = optimise.Space.of("T3Controller", (0.1, 10.0))
+    centres = tune.FIRST_CUT["T3Controller"][1]
+    assert wide.bounds == {k: (c * 0.1, c * 10.0) for k, c in centres.items()}
+    for span in ((1.0, 2.0), (0.5, 1.0), (-1.0, 2.0)):
+        with pytest.raises(ValueError, match="from below 1 to above 1"):
+            optimise.Space.of("T3Controller", span)
+
+
 @pytest.mark.parametrize("name", optimise.OPTIMIZERS)
 def test_each_optimizer_stays_in_the_span_and_in_its_budget_and_repeats_itself(name):
     batches = []
@@ -144,6 +153,8 @@ def test_the_command_tunes_validates_resumes_and_writes_a_file_cosim_runs(tmp_pa
     (["--optimizer", "tpe", "--trials", "10"], "--trials 10: the grid beside the optimiser"),
     (["--optimizer", "tpe", "--train", "0"], "--train must be at least 1"),
     (["--optimizer", "nelder-mead"], "argument --optimizer: invalid choice"),
+    (["--optimizer", "tpe", "--span", "1.5", "3"], "--span 1.5 3: LOW below 1 and HIGH above"),
+    (["--span", "0.1", "10"], "--span is an option of --optimizer"),
 ])
 def test_the_command_refuses_a_bad_budget_before_anything_runs(tmp_path, args, said):
     r = subprocess.run([sys.executable, str(ROOT / "harness" / "tune.py"), *args, "--out",
