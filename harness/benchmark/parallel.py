@@ -41,11 +41,10 @@ import tempfile
 import time
 from dataclasses import asdict, dataclass, fields
 
-from harness.core.config import load_config
 from harness.core.fmu import extract_once
 from harness.studies import montecarlo
-from harness.studies.catalog import SENSOR_ACTUATOR_CONFIG, with_controller
-from harness.studies.cluster import CaseLog, fmu_folder, open_client, run_cases
+from harness.studies.catalog import SENSOR_ACTUATOR_CONFIG, case_system
+from harness.studies.cluster import CaseLog, open_client, run_cases
 from harness.studies.runs import pool
 
 WORKERS = 2
@@ -129,10 +128,7 @@ def batch_cases(quick=False):
 
 def draw_fmus(params):
     """The FMU files a Monte Carlo case (Case.params) opens: those of its system."""
-    folder = fmu_folder()
-    system = with_controller(load_config(SENSOR_ACTUATOR_CONFIG, folder),
-                             params["controller"], folder)
-    return list(system.fmus.values())
+    return list(case_system(SENSOR_ACTUATOR_CONFIG, params["controller"]).fmus.values())
 
 
 def timed_draw(params):

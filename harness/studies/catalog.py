@@ -84,6 +84,14 @@ def with_controller(system, model, dist=DIST):
     return system
 
 
+def case_system(config, controller):
+    """The system of a study's case: the system file `config` with the project's controller
+    `controller` swapped in, its FMUs those of fmu_folder() (as a worker has them: nothing is
+    built)."""
+    fmus = fmu_folder()
+    return with_controller(load_config(config, fmus), controller, fmus)
+
+
 def prepared(config=PAPER_CONFIG, controller=None, dist=DIST):
     """The system of a system file, with `controller` swapped in (a model name, or None),
     the project's FMUs built, and every FMU file there."""

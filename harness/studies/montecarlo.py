@@ -29,11 +29,10 @@ from pathlib import Path
 import numpy as np
 from t3nwr.paper import PLANT_X0
 
-from harness.core.config import load_config
 from harness.core.errors import CosimError
 from harness.engines.master import simulate_system
-from harness.studies.catalog import SENSOR_ACTUATOR_CONFIG, with_controller
-from harness.studies.cluster import Case, fmu_folder
+from harness.studies.catalog import SENSOR_ACTUATOR_CONFIG, case_system
+from harness.studies.cluster import Case
 from harness.studies.metrics import tracking_summary
 
 BOUND = 0.1                 # the late error a run that succeeds stays below
@@ -103,9 +102,7 @@ def cases(samples, seed, names, stop=20.0):
 
 def run_draw(params):
     """One case (Case.params) -> its figures; runs on a worker."""
-    fmus = fmu_folder()
-    system = with_controller(load_config(SENSOR_ACTUATOR_CONFIG, fmus), params["controller"],
-                             fmus)
+    system = case_system(SENSOR_ACTUATOR_CONFIG, params["controller"])
     settings = {(fmu, name): value for fmu, name, value in params["settings"]}
     stop = params["stop"]
     try:

@@ -88,11 +88,6 @@ def rounded(gains):
     return {name: float(f"{value:.12g}") for name, value in gains.items()}
 
 
-def gains_key(gains):
-    """The log's name of a candidate: 'name=value,...'."""
-    return ",".join(f"{name}={value!r}" for name, value in gains.items())
-
-
 def late_error(result):
     """A simulation's share of the objective: its late max |e|, PENALTY when it failed."""
     value = result.get("late_max_abs_e") if result.get("ended") == "completed" else None
@@ -127,7 +122,7 @@ class Evaluator:
     def cases(self, gains, plants, label):
         """The simulations of one candidate on each plant of a set."""
         extra = [["controller", name, value] for name, value in gains.items()]
-        return [Case(f"{label}/{self.controller}/{gains_key(gains)}/{i}",
+        return [Case(f"{label}/{self.controller}/{tune.gains_key(gains)}/{i}",
                      {"controller": self.controller, "sample": i, "gains": gains,
                       "settings": plant + extra, "stop": self.stop})
                 for i, plant in enumerate(plants)]

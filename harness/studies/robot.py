@@ -35,12 +35,12 @@ from pathlib import Path
 import numpy as np
 from t3nwr.diffdrive import DiffDriveParams
 
-from harness.core.config import CONFIGS, load_config
+from harness.core.config import CONFIGS
 from harness.core.errors import CosimError
 from harness.engines.master import simulate_system
 from harness.core.system import split_name
 from harness.studies import cluster
-from harness.studies.catalog import controller_instance, with_controller
+from harness.studies.catalog import case_system, controller_instance
 from harness.studies.robot_figures import late_robot_metrics, wheel_limit
 
 SHAPES = ("circle", "figure8", "lane")
@@ -107,9 +107,7 @@ def run_case(case):
     """A Case's row of robot metrics (a Case, or its fields as a dict); runs on a worker."""
     if isinstance(case, dict):
         case = Case(**case)
-    fmus = cluster.fmu_folder()
-    system = with_controller(load_config(CONFIGS / f"diffdrive_{case.shape}.toml", fmus),
-                             case.controller, fmus)
+    system = case_system(CONFIGS / f"diffdrive_{case.shape}.toml", case.controller)
     values = {split_name(k, "setting"): float(v) for k, v in case.settings.items()}
     row = {"controller": case.controller, "shape": case.shape, "settings": case.settings,
            "step": case.step}

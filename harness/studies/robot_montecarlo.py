@@ -41,8 +41,8 @@ from harness.core.config import CONFIGS, load_config
 from harness.core.errors import CosimError
 from harness.engines.master import simulate_system
 from harness.studies import montecarlo
-from harness.studies.catalog import with_controller
-from harness.studies.cluster import Case, fmu_folder
+from harness.studies.catalog import case_system
+from harness.studies.cluster import Case
 from harness.studies.metrics import T_LATE
 from harness.studies.robot import ADMISSIBLE, SHAPES, STOP, WHEEL_LIMIT
 from harness.studies.robot_figures import late_robot_metrics, wheel_limit
@@ -140,10 +140,8 @@ def cases(samples, seed, names, stop=STOP, step=STEP):
 
 def run_sample(params):
     """One case (Case.params) -> its figures; runs on a worker, with the FMUs of
-    cluster.fmu_folder()."""
-    fmus = fmu_folder()
-    system = with_controller(load_config(config_path(params["shape"]), fmus),
-                             params["controller"], fmus)
+    catalog.fmu_folder()."""
+    system = case_system(config_path(params["shape"]), params["controller"])
     settings = {(fmu, name): value for fmu, name, value in params["settings"]}
     stop = params["stop"]
     try:

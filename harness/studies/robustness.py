@@ -13,13 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.core.config import load_config
 from harness.core.errors import CosimError
 from harness.engines.master import simulate_system
-from harness.studies.catalog import (SENSOR_ACTUATOR_CONFIG as CONFIG, controllers,
-                                     ensure_built, with_controller)
+from harness.studies.catalog import (SENSOR_ACTUATOR_CONFIG as CONFIG, case_system,
+                                     controllers, ensure_built)
 from harness.core.system import split_name
-from harness.studies.cluster import Case, Cluster, fmu_folder, outcome, run_study
+from harness.studies.cluster import Case, Cluster, outcome, run_study
 from harness.studies.metrics import late, tracking_summary
 
 BOUND = 0.1
@@ -62,8 +61,7 @@ def run_case(params):
     """A case's summary dict (Case.params of :func:`case`); runs on a worker."""
     controller, condition, stop = params["controller"], params["condition"], params["stop"]
     settings = {split_name(k, "setting"): float(v) for k, v in params["settings"].items()}
-    fmus = fmu_folder()
-    system = with_controller(load_config(CONFIG, fmus), controller, fmus)
+    system = case_system(CONFIG, controller)
     row = {"controller": controller, "condition": condition}
     try:
         t, cols, wall = simulate_system(system, "gauss-seidel", stop, 1e-3, settings)

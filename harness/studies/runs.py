@@ -6,12 +6,12 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from harness.core.config import load_config
+from harness.core.config import PAPER_CONFIG
 from harness.core.errors import CosimError
 from harness.core.system import split_name
 from harness.engines.master import simulate_system
-from harness.studies.catalog import controller_instance, with_controller
-from harness.studies.cluster import Case, fmu_folder
+from harness.studies.catalog import case_system, controller_instance
+from harness.studies.cluster import Case
 from harness.studies.metrics import tracking_summary
 
 BOUND = 0.2      # the late error every controller of the comparison stays below
@@ -28,8 +28,7 @@ def case(controller, name, settings=None, stop=20.0, master="gauss-seidel", keep
 
 def run_case(params):
     """A case's summary dict (Case.params of :func:`case`); runs on a worker."""
-    fmus = fmu_folder()
-    system = with_controller(load_config(dist=fmus), params["controller"], fmus)
+    system = case_system(PAPER_CONFIG, params["controller"])
     settings = {split_name(k, "setting"): float(v) for k, v in params["settings"].items()}
     stop, master = params["stop"], params["master"]
     row = {"controller": params["controller"], "case": params["case"], "master": master}

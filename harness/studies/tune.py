@@ -39,6 +39,11 @@ def grid(controller):
         yield {name: round(c * f, 12) for name, c, f in zip(names, centres, factors)}
 
 
+def gains_key(gains):
+    """A candidate's name in a study's log: 'name=value,...'."""
+    return ",".join(f"{name}={value!r}" for name, value in gains.items())
+
+
 def objective(row):
     """Sum of the RMSEs, or None when the candidate is not admissible."""
     if row["ended"] != "completed" or row["late_max_abs_e"] >= BOUND:
@@ -60,8 +65,7 @@ def tune(stop=20.0, cluster=Cluster(), folder=None):
     for controller in FIRST_CUT:
         for gains in grid(controller):
             settings = {("controller", k): v for k, v in gains.items()}
-            label = ",".join(f"{k}={v!r}" for k, v in gains.items())
-            cases.append(case(controller, f"paper/{label}", settings, stop))
+            cases.append(case(controller, f"paper/{gains_key(gains)}", settings, stop))
             candidates.append((controller, gains))
     rows = [outcome(row) for row in run_study(run_case, cases, cluster, folder, "tune_cases")]
     results = {}
