@@ -1,11 +1,11 @@
 """Co-simulate the paper's case study and print the RMSE table beside the paper's Table 2.
 
-    python harness/cosim.py [--engine fmpy|reference|libcosim|ecos] [--master gauss-seidel|jacobi]
+    python harness/cosim.py [--engine master|reference|libcosim|ecos] [--master gauss-seidel|jacobi]
                             [--config FILE.toml|FILE.ssp] [--controller MODEL] [--stop S]
                             [--step H] [--out DIR] [--set-file FILE.toml]
                             [--set fmu.var=value ...] [--no-plots] [--export-ssp FILE.ssp]
 
-engine fmpy (default): the system's FMUs (the project's built into dist/ when missing or
+engine master (default): the system's FMUs (the project's built into dist/ when missing or
 stale) co-simulated by our master on fmpy's FMI 2.0 API; libcosim: the same FMUs under the
 Open Simulation Platform's libcosim; ecos: the same FMUs run as an SSP by the native ecos
 program; reference: the same mathematics in one process, integrated by RK4 with continuous
@@ -29,15 +29,13 @@ from harness.core import ssp
 from harness.core.config import PAPER_CONFIG, load_config
 from harness.core.errors import CosimError
 from harness.core.master import MASTERS
+from harness.core.observers import CsvWriter, LiveMetrics, ProgressBar
 from harness.core.process import run_and_exit
-from harness.core.recorder import ResultWriter, rmse_table
-from harness.engines import ENGINES, FMU_ENGINES, make_engine
+from harness.engines import ENGINES, FMU_ENGINES, RENAMED
+from harness.engines.execution import DEFAULT_STEP, DEFAULT_STOP, run as harness_run
 from harness.studies.catalog import controllers, prepared
-from harness.studies.figures import plot_all, read_results
-from harness.studies.robot_figures import animate_robot, late_robot_metrics, plot_robot, \
-    wheel_limit
-
-DEFAULT_STOP, DEFAULT_STEP = 20.0, 1e-3
+from harness.studies.figures import plot_all
+from harness.studies.robot_figures import animate_robot, plot_robot, wheel_limit
 
 
 def parse_set(items):
@@ -85,31 +83,13 @@ def read_set_file(path):
     return out
 
 
-class Progress:
-    """A one-line progress bar on stderr, redrawn at most 5 times a second (terminals only)."""
-
-    def __init__(self, stop, enabled):
-        self.stop, self.enabled, self.last = stop, enabled, 0.0
-
-    def __call__(self, k, n):
-        now = time.monotonic()
-        if not self.enabled or (now - self.last < 0.2 and k < n):
-            return
-        self.last = now
-        done = int(30 * k / n)
-        sys.stderr.write(f"\r[{'#' * done}{'.' * (30 - done)}] {100 * k / n:5.1f} %  "
-                         f"t = {self.stop * k / n:7.3f} s")
-        if k == n:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-
 def catch_ctrl_c():
     """From now on Ctrl-C only appends to the returned list, which the run reads between
-    steps: a KeyboardInterrupt raised inside an FMU's Python code would fail its call."""
+    steps (a KeyboardInterrupt raised inside an FMU's Python code would fail its call); the
+    returned function is the run's should_stop."""
     flag = []
-    signal.signal(signal.SIGINT, lambda *_: flag.append(True))
-    return flag
+    signal.signal(signal.SIGINT, lambda *_: flag.append("Ctrl-C"))
+    return lambda: flag[-1] if flag else None
 
 
 def experiment_defaults(args):
@@ -138,9 +118,9 @@ def export(args, settings):
     return 0
 
 
-def run(args, settings, info):
-    """Run the system on the chosen engine into a ResultWriter; returns (the system, writer,
-    how the run ended, the engine's figures for metrics.json).  Raises CosimError before any
+def run_system(args, settings, info):
+    """Run the system on the chosen engine with the result files and the progress bar as
+    observers; returns (the Result, metrics.json's content).  Raises CosimError before any
     row."""
     if args.engine == "reference":          # its FMUs are not run: none to build
         system = load_config(args.config)
@@ -150,46 +130,30 @@ def run(args, settings, info):
         print("note: the system names no tracked variables ([[tracking]] tables in a TOML "
               "file, the org.t3nwr.tracking annotation in an SSP): the run has no RMSE and no "
               "figures", file=sys.stderr)
-    engine = make_engine(args.engine, system, args.stop, args.step, args.master,
-                         log_path=Path(args.out) / "ecos.log")
-    ended = "completed"
+    metrics = LiveMetrics(args.out, {**info, "config": str(Path(args.config).resolve()),
+                                     "fmus": {n: str(p) for n, p in system.fmus.items()}})
+    observers = [CsvWriter(args.out, on_flush=metrics.flushed), metrics,
+                 ProgressBar(sys.stderr.isatty() and not args.no_progress)]
+    previous = signal.getsignal(signal.SIGINT)
     try:
-        engine.initialise(settings)
-        writer = ResultWriter(args.out, engine.columns, system.tracking,
-                              {**info, **engine.info, "master": engine.algorithm,
-                               "config": str(Path(args.config).resolve()),
-                               "fmus": {n: str(p) for n, p in system.fmus.items()}})
-        interrupt = catch_ctrl_c()
-        try:
-            engine.run(writer.append,
-                       Progress(args.stop, sys.stderr.isatty() and not args.no_progress),
-                       should_stop=lambda: bool(interrupt))
-            if engine.interrupted:
-                ended = interrupted_at(writer)
-        except CosimError as exc:
-            ended = f"error: {exc}"
+        result = harness_run(system, args.engine, args.stop, args.step, master=args.master,
+                             settings=settings, observers=observers,
+                             should_stop=catch_ctrl_c(), log_path=Path(args.out) / "ecos.log")
     finally:
-        engine.free()
-    return system, writer, ended, {"master": engine.algorithm, "wall_s": engine.wall_s,
-                                   **engine.info}
-
-
-def interrupted_at(writer):
-    """How a run that Ctrl-C stopped ended, as metrics.json says it."""
-    if writer.last_time is None:
-        return "interrupted (Ctrl-C) before the first row"
-    return f"interrupted (Ctrl-C) at t = {writer.last_time:.6g} s"
+        signal.signal(signal.SIGINT, previous)
+    return result, metrics.metrics
 
 
 def parser():
     """The command line's options."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--engine", choices=ENGINES, default="fmpy",
-                    help="fmpy: the FMUs under our master (default); libcosim: the FMUs under "
+    ap.add_argument("--engine", choices=ENGINES + tuple(RENAMED), default="master",
+                    help="master: the FMUs under our master on fmpy's FMI API (default; "
+                         "'fmpy' is its old name); libcosim: the FMUs under "
                          "libcosim's fixed-step algorithm; ecos: the native ecos program "
                          "(ecospy) runs the system as an SSP; reference: one process, RK4")
     ap.add_argument("--master", choices=MASTERS, default="gauss-seidel",
-                    help="co-simulation master of the fmpy engine (default gauss-seidel)")
+                    help="coupling of the master engine (default gauss-seidel)")
     ap.add_argument("--config", default=str(PAPER_CONFIG),
                     help="system file: FMUs, connections, order, parameters, tracked "
                          "variables, as TOML or an SSP package (default: the paper's loop)")
@@ -220,6 +184,10 @@ def main(argv=None):
     """Run the command; returns the exit code (1 when the run did not complete)."""
     ap = parser()
     args = ap.parse_args(argv)
+    if args.engine in RENAMED:
+        print(f"note: --engine {args.engine} is now --engine {RENAMED[args.engine]}; the old "
+              "name will go", file=sys.stderr)
+        args.engine = RENAMED[args.engine]
     try:
         experiment_defaults(args)
     except CosimError as exc:
@@ -240,34 +208,29 @@ def main(argv=None):
     try:
         if args.export_ssp:
             return export(args, settings)
-        system, writer, ended, figures = run(args, settings, info)
+        result, metrics = run_system(args, settings, info)
     except CosimError as exc:
         raise SystemExit(f"error: {exc}") from None
-    robot = system.robot
-    if robot is not None:
-        writer.flush()
-        columns = read_results(writer.dir / "results.csv")
-        figures["robot"] = (late_robot_metrics(columns["time"], columns, robot)
-                            if writer.rows else None)
-    metrics = writer.close({**figures, "ended": ended, "steps": max(writer.rows - 1, 0)})
+    system, robot, ended = result.system, result.system.robot, result.ended
     if robot is not None:
         print(robot_table(metrics["robot"]))
-    else:
+    elif system.tracking:
         print_paper_table(metrics, args)
-    print(f"engine {args.engine}, master {figures['master']}: {metrics['steps']} steps of "
-          f"{args.step} s, wall {metrics['wall_s'] or float('nan'):.2f} s, {ended}")
-    if ended != "completed":
-        kept = ("no rows" if writer.last_time is None
-                else f"rows up to t = {writer.last_time:.6g} s")
+    print(f"engine {result.start.engine}, master {result.start.algorithm}: {result.steps} "
+          f"steps of {args.step} s, wall {result.wall_s:.2f} s, {ended}")
+    if not result.completed:
+        kept = ("no rows" if result.last_time is None
+                else f"rows up to t = {result.last_time:.6g} s")
         print(f"run ended early: {ended}; results kept: {kept}", file=sys.stderr)
-    if not args.no_plots and writer.rows > 1:
-        write_figures(writer, robot, args.out,
+    csv_path = Path(args.out) / "results.csv"
+    if not args.no_plots and result.rows > 1 and (robot is not None or system.tracking):
+        write_figures(csv_path, system, args.out,
                       wheel_limit(system, settings) if robot is not None else None)
-    if args.animate and robot is not None and writer.rows > 1:
-        gif = animate_robot(writer.dir / "results.csv", Path(args.out) / "robot.gif", robot)
+    if args.animate and robot is not None and result.rows > 1:
+        gif = animate_robot(csv_path, Path(args.out) / "robot.gif", robot)
         print(f"wrote {gif}")
-    print(f"wrote {Path(args.out) / 'results.csv'} and {Path(args.out) / 'metrics.json'}")
-    return 0 if ended == "completed" else 1
+    print(f"wrote {csv_path} and {Path(args.out) / 'metrics.json'}")
+    return 0 if result.completed else 1
 
 
 def robot_table(figures):
@@ -283,13 +246,12 @@ def robot_table(figures):
             "rad/s")
 
 
-def write_figures(writer, robot, out, max_wheel_speed=None):
+def write_figures(csv_path, system, out, max_wheel_speed=None):
     """The PNG figures: a robot's (path, errors, commands), else the tracked pairs'."""
-    if robot is not None:
-        paths = plot_robot(writer.dir / "results.csv", out, robot,
-                           max_wheel_speed=max_wheel_speed)
+    if system.robot is not None:
+        paths = plot_robot(csv_path, out, system.robot, max_wheel_speed=max_wheel_speed)
     else:
-        paths = plot_all(writer.dir / "results.csv", out, writer.tracking.tracking)
+        paths = plot_all(csv_path, out, system.tracking)
     for path in paths:
         print(f"wrote {path}")
 
@@ -300,6 +262,19 @@ def print_paper_table(metrics, args):
     if (args.stop, args.step) != (DEFAULT_STOP, DEFAULT_STEP):
         print(f"(the paper's rows are for 20 s at 1e-3 s; this run is {args.stop:g} s at "
               f"{args.step:g} s, so its RMSE is not comparable with them)")
+
+
+def rmse_table(rmse, reference_rows):
+    """The run's RMSE ({error: value}) beside reference rows ({label: (value, ...)}, in the
+    order of `rmse`), as text."""
+    names = list(rmse)
+    lines = [f"{'controller':28s} " + " ".join(f"{name:>8s}" for name in names)]
+    for label, values in reference_rows.items():
+        lines.append(f"{label:28s} " + " ".join(f"{v:8.4f}" for v in values[:len(names)]))
+    lines.append(f"{'this run':28s} " + " ".join(
+        f"{rmse[k]:8.4f}" if rmse[k] is not None and math.isfinite(rmse[k]) else f"{'nan':>8s}"
+        for k in names))
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

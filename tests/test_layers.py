@@ -138,7 +138,7 @@ def test_the_graph_is_the_harness(graph):
     """Not empty, and it sees each kind of import: at the top, `from package import module`,
     and inside a function."""
     assert len(graph) >= 40 and sum(len(v) for v in graph.values()) >= 60
-    assert "harness.core.recorder" in graph["harness.cosim"]
+    assert "harness.core.observers" in graph["harness.cosim"]
     assert "harness.core.ssp" in graph["harness.core.config"]          # from harness.core import ssp
     assert "harness.studies.compare" in graph["harness.compare"]
     # make_engine imports each engine in its body

@@ -9,8 +9,6 @@ when a sensor adds noise, or when an engine records them before the new inputs a
 are reported beside it, under their own name (docs/interface.md, "Result files").
 """
 from dataclasses import dataclass
-import math
-
 import numpy as np
 
 
@@ -70,58 +68,8 @@ def measured_errors(columns, tracking):
     return np.stack([np.asarray(columns[name]) for name in named], axis=1)
 
 
-def rmse(errors):
-    """Root mean square of each column of `errors` (inf, not an exception, if it overflows)."""
-    with np.errstate(over="ignore"):
-        return np.sqrt(np.mean(np.square(errors), axis=0))
-
-
 def missing_columns(columns, tracking):
     """The columns the tracking needs that `columns` (names) lacks, in order."""
     have = set(columns)
     need = [name for t in tracking for name in (t.actual, t.reference, t.measured) if name]
     return [name for name in need if name not in have]
-
-
-class RunningRmse:
-    """The RMSE of true and measured tracking errors, accumulated row by row (what the result
-    writer keeps while a run streams its rows).
-
-    Parameters
-    ----------
-    columns : sequence of str
-        The names of the values of each row.
-    tracking : sequence of Tracked
-        Every named column must be among `columns`.
-    """
-
-    def __init__(self, columns, tracking):
-        index = {name: i for i, name in enumerate(columns)}
-        self.tracking = list(tracking)
-        self._pairs = [(index[t.actual], index[t.reference]) for t in self.tracking]
-        self._measured = [(t.error, index[t.measured]) for t in self.tracking if t.measured]
-        self._squares = [0.0] * len(self._pairs)
-        self._measured_squares = [0.0] * len(self._measured)
-        self.rows = 0
-
-    def add(self, values):
-        """Count one row (a sequence of floats in the order of `columns`)."""
-        for i, (a, r) in enumerate(self._pairs):
-            e = float(values[a]) - float(values[r])
-            self._squares[i] += e * e                  # inf, not OverflowError, if it diverges
-        for i, (_, m) in enumerate(self._measured):
-            e = float(values[m])
-            self._measured_squares[i] += e * e
-        self.rows += 1
-
-    def true(self):
-        """{error: RMSE} of the true errors (NaN before any row)."""
-        return {t.error: self._root(sq) for t, sq in zip(self.tracking, self._squares)}
-
-    def measured(self):
-        """{error: RMSE} of the measured errors the tracking names."""
-        return {name: self._root(sq) for (name, _), sq in zip(self._measured,
-                                                                self._measured_squares)}
-
-    def _root(self, square_sum):
-        return math.sqrt(square_sum / self.rows) if self.rows else math.nan

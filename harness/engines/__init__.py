@@ -1,6 +1,6 @@
 """The engines that run a system: one interface, whatever runs the FMUs.
 
-    engine = make_engine("fmpy", system, stop=20.0, step=1e-3, master="gauss-seidel")
+    engine = make_engine("master", system, stop=20.0, step=1e-3, master="gauss-seidel")
     try:
         engine.initialise(settings)             # {(fmu, variable): value}
         engine.run(on_row, progress, should_stop)
@@ -19,27 +19,51 @@ Every engine has:
 * after the run, ``wall_s`` (the stepping loop alone, without on_row) and ``interrupted``;
 * ``free()``.
 
-Engines: ``fmpy`` (our Jacobi and Gauss-Seidel masters, harness/engines/master.py),
+Most callers want ``harness.run`` (harness/engines/execution.py), which drives an engine
+from start to end and returns the rows as a Result.
+
+Engines: ``master`` (our Jacobi and Gauss-Seidel masters on fmpy's FMI API,
+harness/engines/master.py; ``fmpy``, its old name, is accepted with a deprecation warning),
 ``libcosim`` (the Open Simulation Platform's libcosim), ``ecos`` (the native ecos program of
 ecospy, on an SSP), ``reference`` (the same mathematics in one process, no FMUs).
 """
-ENGINES = ("fmpy", "reference", "libcosim", "ecos")
-FMU_ENGINES = ("fmpy", "libcosim", "ecos")      # the engines that run the system's FMUs
+import sys
+import warnings
+
+ENGINES = ("master", "reference", "libcosim", "ecos")
+FMU_ENGINES = ("master", "libcosim", "ecos")      # the engines that run the system's FMUs
+# old names, still accepted: {old: new}
+RENAMED = {"fmpy": "master"}
 
 
-def make_engine(name, system, stop, step, master="gauss-seidel", log_path=None):
+def canonical_engine(name):
+    """The engine's name, its old name replaced by the new one with a DeprecationWarning."""
+    if name in RENAMED:
+        warnings.warn(f"engine {name!r} is now called {RENAMED[name]!r} (our master, which "
+                      f"runs on fmpy's FMI API); the old name will go", DeprecationWarning,
+                      stacklevel=3)
+        return RENAMED[name]
+    return name
+
+
+def make_engine(name, system, stop, step, master="gauss-seidel", log_path=None,
+                echo=sys.stderr, native=True):
     """The engine `name` for `system`, from 0 to `stop` in steps of `step` [s].
 
     Parameters
     ----------
-    name : {"fmpy", "reference", "libcosim", "ecos"}
+    name : {"master", "reference", "libcosim", "ecos"}
     system : harness.core.system.System
     stop, step : float
         Stop time and communication step [s].
     master : {"gauss-seidel", "jacobi"}
-        The coupling of the fmpy engine (the others have their own).
+        The coupling of our master (the others have their own).
     log_path : str or pathlib.Path, optional
         Where the ecos engine writes ecos's log.
+    echo : file or None
+        Where our master prints the FMUs' warnings and errors as they come.
+    native : bool
+        Let our master's repeating iterations run in C.
 
     Raises
     ------
@@ -48,9 +72,10 @@ def make_engine(name, system, stop, step, master="gauss-seidel", log_path=None):
     """
     from harness.core.errors import CosimError
 
-    if name == "fmpy":
+    name = canonical_engine(name)
+    if name == "master":
         from harness.engines.master import MasterEngine
-        return MasterEngine(system, stop, step, master)
+        return MasterEngine(system, stop, step, master, echo=echo, native=native)
     if name == "libcosim":
         from harness.engines.libcosim import LibcosimEngine
         return LibcosimEngine(system, stop, step)

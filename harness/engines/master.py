@@ -1,5 +1,5 @@
-"""The fmpy engine: our Jacobi and Gauss-Seidel masters (harness/core/master.py) behind the
-engine interface, and `simulate_system`, a whole run in memory.
+"""The master engine: our Jacobi and Gauss-Seidel masters (harness/core/master.py) on fmpy's
+FMI API, behind the engine interface.
 
 The project's controller FMUs declare the parameter ``input_sample_lead``: when the x set
 before ``doStep(t, h)`` was measured (0: at t, the FMI convention; 1: at t + h).  A
@@ -8,8 +8,6 @@ at t + h, which the FMU cannot tell from the calls; this engine sets the paramet
 stepping order (docs/fmi-notes.md), and a setting of the user's overrides it.
 """
 import sys
-
-import numpy as np
 
 from harness.core.experiment import steps_for
 from harness.core.master import Master
@@ -39,7 +37,7 @@ class MasterEngine:
     native : bool
         Let the iterations that repeat run in C.
     """
-    name = "fmpy"
+    name = "master"
 
     def __init__(self, system, stop, step, algorithm="gauss-seidel", echo=sys.stderr,
                  native=True):
@@ -79,54 +77,3 @@ class MasterEngine:
         """Free the FMU instances."""
         self.master.free()
 
-
-def simulate_system(system, algorithm="gauss-seidel", stop=20.0, step=1e-3, settings=None,
-                    step_us=None, native=True):
-    """Run a system to the end in memory under our master.
-
-    Parameters
-    ----------
-    system : harness.core.system.System
-    algorithm : {"gauss-seidel", "jacobi"}
-    stop, step : float
-        Stop time and communication step [s].
-    settings : dict, optional
-        ``{(fmu, variable): value}`` on top of the system's parameters.
-    step_us : dict, optional
-        Receives each FMU's mean fmi2DoStep time [us].
-    native : bool
-        Let the iterations that repeat run in C.
-
-    Returns
-    -------
-    time : numpy.ndarray
-    columns : dict of str to numpy.ndarray
-        Every output of every FMU, by ``fmu.variable``.
-    wall_s : float
-        The stepping loop's wall time [s].
-
-    Raises
-    ------
-    CosimError
-        After the FMUs are freed, for a failure of the run.
-    """
-    n = steps_for(stop, step)
-    engine = MasterEngine(system, stop, step, algorithm, echo=None, native=native)
-    data = np.full((n + 1, 1 + len(engine.columns)), np.nan)
-    rows = [0]
-
-    def keep(t, values):
-        data[rows[0], 0], data[rows[0], 1:] = t, values
-        rows[0] += 1
-
-    try:
-        engine.initialise(settings or {})
-        engine.run(keep)
-    finally:
-        if step_us is not None:
-            step_us.update({name: 1e6 * fmu.step_s / max(fmu.steps, 1)
-                            for name, fmu in engine.fmus.items()})
-        engine.free()
-    data = data[:rows[0]]
-    return (data[:, 0], {c: data[:, i + 1] for i, c in enumerate(engine.columns)},
-            engine.wall_s)

@@ -1,12 +1,12 @@
 """harness/core/tracking.py: the one definition of tracking error (actual minus reference at
-the same communication point), its RMSE, and the running RMSE the result writer keeps."""
+the same communication point) and its RMSE (harness/core/metrics.py)."""
 import math
 
 import numpy as np
 import pytest
 
-from harness.core.tracking import (RunningRmse, Tracked, measured_errors, missing_columns,
-                                   rmse, true_errors)
+from harness.core.metrics import rmse
+from harness.core.tracking import Tracked, measured_errors, missing_columns, true_errors
 
 RNG = np.random.default_rng(3)
 TRACKING = [Tracked("x1e", "plant.x1", "controller.x1d", "controller.e1"),
@@ -55,30 +55,3 @@ def test_missing_columns_in_the_order_the_tracking_names_them():
                                                "controller.x3d", "controller.e3"]
     assert missing_columns(list(columns()), TRACKING) == []
     assert missing_columns([], []) == []
-
-
-def test_running_rmse_over_rows_is_rmse_of_the_true_and_measured_errors():
-    cols = columns(200)
-    names = list(cols)
-    running = RunningRmse(names, TRACKING)
-    assert all(math.isnan(v) for v in running.true().values())     # before any row
-    for k in range(200):
-        running.add([cols[name][k] for name in names])
-    assert running.rows == 200
-    true = rmse(true_errors(cols, TRACKING))
-    assert list(running.true()) == ["x1e", "x2e", "x3e"]
-    assert list(running.true().values()) == pytest.approx(true, rel=1e-12)
-    measured = rmse(measured_errors(cols, TRACKING))
-    assert list(running.measured()) == ["x1e", "x3e"]
-    assert list(running.measured().values()) == pytest.approx(measured, rel=1e-12)
-
-
-def test_running_rmse_takes_rows_in_any_column_order_and_diverges_to_inf():
-    names = ["controller.x1d", "junk", "plant.x1"]
-    running = RunningRmse(names, [Tracked("x1e", "plant.x1", "controller.x1d")])
-    running.add([1.0, 99.0, 4.0])
-    running.add([0.0, -99.0, 1.0])
-    assert running.true() == {"x1e": pytest.approx(math.sqrt((9.0 + 1.0) / 2))}
-    assert running.measured() == {}
-    running.add([0.0, 0.0, 1e200])
-    assert running.true()["x1e"] == math.inf
