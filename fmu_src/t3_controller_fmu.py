@@ -21,7 +21,8 @@ from pythonfmu import Boolean, Fmi2Causality, Integer
 from nwr_fmu_base import NWRSlave
 from t3_parameters import MAX_SETS, MIN_SETS, PARAMETERS, SWITCHES
 from t3nwr.control import ControllerParams
-from t3nwr.controller import InitialState, SampledStep, T3Controller as ControlLaw
+from t3nwr.controller import (ETA, MEASUREMENT_FILTER, U1, U2, X1D, X2D, X3D, InitialState,
+                             SampledStep, T3Controller as ControlLaw)
 from t3nwr.fuzzy import T3FLS, T3FLSConfig
 from t3nwr.paper import ETA_START, PLANT_X0, U1_START, U2_START
 
@@ -57,8 +58,8 @@ OUTPUTS = {
     "v2": ("1/s2", "u2' from the x2/x3 law (eq. 46, repaired)"),
 }
 # where the outputs that are states sit in the law's state vector z = [u1, u2, eta, xd, ...]
-STATE_OUTPUTS = {"u1": 0, "u2": 1, "x1d": 3, "x2d": 4, "x3d": 5}
-ERROR_OUTPUTS = {"e1": 0, "e2": 1, "e3": 2}
+STATE_OUTPUTS = {"u1": U1, "u2": U2, "x1d": X1D, "x2d": X2D, "x3d": X3D}
+ERROR_OUTPUTS = {"e1": X1D, "e2": X2D, "e3": X3D}    # e_i = x_i - z[entry]
 
 
 class T3Controller(NWRSlave):
@@ -165,8 +166,8 @@ class T3Controller(NWRSlave):
         if name in STATE_OUTPUTS:            # states and errors need no evaluation
             return float(self.z[STATE_OUTPUTS[name]])
         if name in ERROR_OUTPUTS:
-            i = ERROR_OUTPUTS[name]
-            return getattr(self, f"x{i + 1}") - float(self.z[3 + i])
+            entry = ERROR_OUTPUTS[name]
+            return getattr(self, f"x{name[1]}") - float(self.z[entry])
         return self.evaluated_outputs()[ControlLaw.OUTPUTS.index(name)]
 
     def evaluated_outputs(self):
@@ -215,16 +216,16 @@ class T3Controller(NWRSlave):
                 not self._unevaluated_vrs.issuperset(vrs))
 
     def stepped_outputs(self, vrs):
-        head = self.z[:6].tolist()
+        head = self.z[:X3D + 1].tolist()
         return [head[i] for i in self._stepped_index]   # u1, u2, x1d, x2d, x3d
 
     # --- stepping --------------------------------------------------------------------------
     def advance(self, t, h):
         x = (self.x1, self.x2, self.x3)
         if not self.filter_started:     # the measurement filter starts at the first sample
-            self.z[7:9] = x[:2]
+            self.z[MEASUREMENT_FILTER] = x[:2]
             if self.law.p.observer_starts_at_measurement:      # and the observer, s(0) = 0
-                self.z[2] = x[2]
+                self.z[ETA] = x[2]
             self.filter_started = True
             self._cache = (None, None)
         lead = self.input_sample_lead

@@ -193,27 +193,6 @@ def e3_rate_model(e, xd, u1, c):
     return (xd[1] + e[1]) * u1 - xd[1] * c.u1d + c.fx1 * e[0] + c.fx2 * e[1]
 
 
-def reference_rates(ref, t, xd):
-    """The rates of the reference state, eq. 54.
-
-    Parameters
-    ----------
-    ref : Reference
-        The reference.
-    t : float
-        Time [s].
-    xd : sequence of float
-        The reference state.
-
-    Returns
-    -------
-    tuple of float
-        (u1d, u2d, f(xd) + x2d u1d) [1/s].
-    """
-    (u1d, _, _), (u2d, _, _) = ref.inputs(t)
-    return u1d, u2d, ref.model.f(xd[0], xd[1]) + xd[1] * u1d                # eq. 54
-
-
 class ReferenceAndIntegral:
     """The state z = [x1d, x2d, x3d, I] of a law with integral action on x3e (the SMC, the
     MPC): the reference of eq. 54 and I' = x3e.  A subclass sets ``self.ref``."""
@@ -251,7 +230,7 @@ class ReferenceAndIntegral:
         numpy.ndarray
             (xd' of eq. 54, I' = x3e).
         """
-        return np.array([*reference_rates(self.ref, t, z[:3]), e[2]])
+        return np.array([*self.ref.derivatives(t, z[:3]), e[2]])
 
 
 # --- SMC ------------------------------------------------------------------------------------
@@ -497,4 +476,4 @@ class T3FLCController:
         sigma = self._surface(t, z, e)[2]
         d_theta = p.learning_rate * sigma * self.fls.omega(z[:3] + e)
         d_theta[(np.abs(theta) >= p.fuzzy_parameter_bound) & (d_theta * theta > 0)] = 0.0
-        return np.concatenate([reference_rates(self.ref, t, z[:3]), d_theta])
+        return np.concatenate([self.ref.derivatives(t, z[:3]), d_theta])

@@ -28,12 +28,18 @@ import numpy as np
 
 from .control import ControllerParams, x1_law, x23_law, printed_x23_law
 from .fuzzy import T3FLS
-from .model import Reference
+from .model import Reference, reference_x3_rate
 from . import channel, observer
 from .integrate import rk4_over, substeps
 from .paper import ETA_START, REFERENCE_X0, U1_START, U2_START
 
+# where each entry of the state z lives (the module docstring says what each is): z[X1D],
+# z[REFERENCE] for xd, z[THETA] for the T3-FLS's weights
+U1, U2, ETA, X1D, X2D, X3D, PHI_LAG, X1_HAT, X2_HAT = range(9)
+REFERENCE = slice(X1D, X3D + 1)
+MEASUREMENT_FILTER = slice(X1_HAT, X2_HAT + 1)
 N_FIXED = 9     # the state's entries before theta: u1, u2, eta, xd, phi_lag, x1_hat, x2_hat
+THETA = slice(N_FIXED, None)
 
 
 @dataclass
@@ -185,7 +191,7 @@ class T3Controller:
         fx1_d, fx2_d = model.grad(x1d, x2d)
 
         # T3-FLS estimate of f (section 3) and the observer (eqs. 33-35)
-        theta = z[N_FIXED:]
+        theta = z[THETA]
         if p.use_fuzzy:
             if om is None:
                 om = self.fls.regressor((y1, y2, m3))
@@ -220,10 +226,10 @@ class T3Controller:
 
         rate = p.measurement_filter_rate      # the chained structure x1' = u1, x2' = u2 (eq. 53)
         # entries 3, 4, 5, 7, 8 as tracked_rates gives them (tested to the bit)
-        dz[:N_FIXED] = (v1, v2, d_eta, u1d, u2d, f_d + x2d * u1d,               # eq. 54
+        dz[:N_FIXED] = (v1, v2, d_eta, u1d, u2d, reference_x3_rate(f_d, x2d, u1d),
                         phi_rate, u1 + rate * (m1 - x1_hat) if rate > 0 else 0.0,
                         u2 + rate * (m2 - x2_hat) if rate > 0 else 0.0)
-        d_theta = dz[N_FIXED:]
+        d_theta = dz[THETA]
         if om is None:
             d_theta[:] = 0.0
         else:
@@ -280,7 +286,7 @@ class T3Controller:
             8), as `rates_into` writes them.
         """
         (u1d, _, _), (u2d, _, _) = self.ref.inputs(t)
-        x3d_rate = self.ref.model.f(x1d, x2d) + x2d * u1d                      # eq. 54
+        x3d_rate = reference_x3_rate(self.ref.model.f(x1d, x2d), x2d, u1d)
         rate = self.p.measurement_filter_rate
         if rate > 0:
             return (u1d, u2d, x3d_rate, u1 + rate * (x1d + error[0] - x1_hat),
@@ -320,13 +326,13 @@ def reference_step(law, t, z, x, h, max_step, lead):
     numpy.ndarray
         The controller state at t + h, a new array.
     """
-    xd = np.asarray(z[3:6], float)
+    xd = np.asarray(z[REFERENCE], float)
     if lead:
         xd = rk4_over(law.ref.derivatives, t, xd.copy(), h, max_step)
     error = np.asarray(x, float) - xd
 
     def rhs(tau, state):
-        return law.evaluate(tau, state, state[3:6] + error)[0]
+        return law.evaluate(tau, state, state[REFERENCE] + error)[0]
 
     return rk4_over(rhs, t, np.asarray(z, float), h, max_step)
 
@@ -392,7 +398,7 @@ class SampledStep:
         tuple of float
             The values of `T3Controller.OUTPUTS`, with e_i = x_i - xd_i.
         """
-        x1d, x2d, x3d = z[3:6].tolist()
+        x1d, x2d, x3d = z[REFERENCE].tolist()
         error = (x[0] - x1d, x[1] - x2d, x[2] - x3d)
         self._ahead_dt = None if h is None else substeps(h, max_step)[1]
         values, _ = self._first_stage(t, z, error, self._ahead_dt)
@@ -427,9 +433,9 @@ class SampledStep:
             out.
         """
         law = self.law
-        x1d, x2d, x3d = z[3:6].tolist()
+        x1d, x2d, x3d = z[REFERENCE].tolist()
         if lead:
-            x1d, x2d, x3d = rk4_over(law.ref.derivatives, t, z[3:6].copy(), h, max_step)
+            x1d, x2d, x3d = rk4_over(law.ref.derivatives, t, z[REFERENCE].copy(), h, max_step)
         error = (x[0] - x1d, x[1] - x2d, x[2] - x3d)
         n, dt = substeps(h, max_step)
         if dt != self._dt:          # y + dt/6 (k1 + 2 k2 + 2 k3 + k4) as one product
@@ -479,8 +485,8 @@ class SampledStep:
         r1d, r2d, r3d, r1_hat, r2_hat = law.tracked_rates(t, u1, u2, x1d, x2d, x1_hat, x2_hat,
                                                           error)
         here = law.fuzzy_inputs(x1d, x2d, x3d, x1_hat, x2_hat, error)
-        ahead = law.fuzzy_inputs(b[3] + c * r1d, b[4] + c * r2d, b[5] + c * r3d,
-                                 b[7] + c * r1_hat, b[8] + c * r2_hat, error)
+        ahead = law.fuzzy_inputs(b[X1D] + c * r1d, b[X2D] + c * r2d, b[X3D] + c * r3d,
+                                 b[X1_HAT] + c * r1_hat, b[X2_HAT] + c * r2_hat, error)
         return workspace.regressors(here, ahead)
 
     @staticmethod

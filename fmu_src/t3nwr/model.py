@@ -227,6 +227,15 @@ class Plant:
         return x1, x2, x3
 
 
+def reference_x3_rate(f_d, x2d, u1d):
+    """x3d' of the reference model, eq. 54: f(xd) + x2d u1d, given f_d = f(xd).
+
+    The one place eq. 54's third row is written; x1d' = u1d and x2d' = u2d are the inputs
+    themselves.
+    """
+    return f_d + x2d * u1d
+
+
 @dataclass
 class Reference:
     """The reference: its inputs (eq. 56) and its model (eq. 54).
@@ -327,4 +336,4 @@ class Reference:
             (u1d, u2d, f(xd) + x2d u1d) [1/s].
         """
         (u1d, _, _), (u2d, _, _) = self.inputs(t)
-        return np.array([u1d, u2d, self.model.f(xd[0], xd[1]) + xd[1] * u1d])
+        return np.array([u1d, u2d, reference_x3_rate(self.model.f(xd[0], xd[1]), xd[1], u1d)])

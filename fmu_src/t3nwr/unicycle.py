@@ -48,7 +48,8 @@ import numpy as np
 
 from .baselines import gain, validate
 from .control import ControllerParams
-from .controller import N_FIXED, InitialState, SampledStep, T3Controller
+from .controller import (ETA, REFERENCE, THETA, U1, U2, X1_HAT, X2D, X2_HAT, InitialState,
+                         SampledStep, T3Controller)
 from .diffdrive import DiffDriveParams
 from .frames import chained_coordinates
 from .fuzzy import T3FLS, T3FLSConfig
@@ -295,7 +296,7 @@ class UnicycleT3:
     def _turn_in_place(self, turned, omega_ref):
         """v = 0, omega = omega_r - gain e_theta (bounded); the law stops, its weights kept."""
         if self.z is not None:
-            self.weights, self.z = self.z[N_FIXED:].copy(), None
+            self.weights, self.z = self.z[THETA].copy(), None
         self.turned = turned
         self.command = self.limits.clip(0.0, omega_ref - self.turn.gain * turned)
         return self.command
@@ -307,7 +308,7 @@ class UnicycleT3:
         init = InitialState(u1=v * c, u2=omega / (c * c), xd=(0.0, 0.0, 0.0))
         z = self.law.initial_state(init, seen)
         if self.weights is not None:
-            z[N_FIXED:] = self.weights
+            z[THETA] = self.weights
         return z
 
     def _into_frame(self, pose, seen, psi):
@@ -317,17 +318,17 @@ class UnicycleT3:
         z[:] = self.z
         v, omega = self.command
         c = math.cos(psi)
-        z[0], z[1] = v * c, omega / (c * c)
-        z[2] += seen[2] - was[2]                        # s = eta - z3 carried over
-        z[3:6] = 0.0
-        z[7] += seen[0] - was[0]
-        z[8] += seen[1] - was[1]
+        z[U1], z[U2] = v * c, omega / (c * c)
+        z[ETA] += seen[2] - was[2]                      # s = eta - z3 carried over
+        z[REFERENCE] = 0.0
+        z[X1_HAT] += seen[0] - was[0]
+        z[X2_HAT] += seen[1] - was[1]
         return z
 
     def _limited(self, z, seen):
         """(v, omega) at the step's end, within the limits; z's u1, u2 are held to them."""
-        tan_psi = z[4] + seen[1]        # the law's z2 at t + h: x2d + the held error
+        tan_psi = z[X2D] + seen[1]      # the law's z2 at t + h: x2d + the held error
         sec2 = 1.0 + tan_psi * tan_psi  # 1 / cos(psi)^2
-        v, omega = self.limits.clip(z[0] * math.sqrt(sec2), z[1] / sec2)
-        z[0], z[1] = v / math.sqrt(sec2), omega * sec2
+        v, omega = self.limits.clip(z[U1] * math.sqrt(sec2), z[U2] / sec2)
+        z[U1], z[U2] = v / math.sqrt(sec2), omega * sec2
         return float(v), float(omega)

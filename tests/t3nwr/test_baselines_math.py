@@ -5,7 +5,7 @@ import math
 import pytest
 
 from t3nwr.baselines import (SMCController, SMCParams, T3FLCController, T3FLCParams, channel,
-                             e3_rate_model, reference_rates, sat, validate)
+                             e3_rate_model, sat, validate)
 from t3nwr.model import Reference
 from t3nwr.simulate import simulate_sampled
 
@@ -87,4 +87,3 @@ def test_e3_rate_model_is_eq28_linearised():
     exact = x[1] * u1 - xd[1] * c.u1d + f(*x) - f(xd[0], xd[1])
     assert e3_rate_model(e, xd, u1, c) == pytest.approx(exact, abs=0.1)
     assert e3_rate_model((0.0, 0.0, 0.0), xd, c.u1d, c) == pytest.approx(0.0, abs=1e-12)
-    assert reference_rates(ref, t, xd) == tuple(ref.derivatives(t, xd).tolist())
