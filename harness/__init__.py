@@ -18,8 +18,11 @@ Layers, each importing only those below it (tests/test_layers.py checks it):
 * the command line: ``harness/cli.py`` (the ``t3nwr`` command) and ``harness/cosim.py``.
 """
 # imported when first asked for, so that importing any part of the harness stays light
-PUBLIC = {"run": "harness.engines.execution", "Result": "harness.core.result",
-          "load_system": "harness.core.config", "CosimError": "harness.core.errors"}
+# {public name: (module, name there)}
+PUBLIC = {"run": ("harness.engines.execution", "run"),
+          "Result": ("harness.core.result", "Result"),
+          "load_system": ("harness.core.config", "load_config"),
+          "CosimError": ("harness.core.errors", "CosimError")}
 __all__ = list(PUBLIC)
 
 
@@ -29,5 +32,5 @@ def __getattr__(name):
         raise AttributeError(f"module 'harness' has no attribute {name!r}")
     import importlib
 
-    attribute = "load_config" if name == "load_system" else name
-    return getattr(importlib.import_module(PUBLIC[name]), attribute)
+    module, attribute = PUBLIC[name]
+    return getattr(importlib.import_module(module), attribute)
