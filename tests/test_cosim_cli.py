@@ -1,9 +1,8 @@
-"""`python harness/cosim.py` as a user runs it: the default fmpy engine and the reference one,
+"""`python harness/cosim.py` as a user runs it: the default master engine and the reference one,
 the result files, bad systems and settings, Ctrl-C and a killed run; and its own helpers
 (parse_set, the progress bar).  The libcosim and ecos engines: tests/engines/; SSP export and
 import: tests/core/test_ssp.py."""
 import csv
-import io
 import json
 import re
 import signal
@@ -58,7 +57,7 @@ def test_bad_step_is_refused(tmp_path):
     assert r.returncode != 0 and "--step" in r.stderr
 
 
-@pytest.mark.parametrize("engine", ["reference", "fmpy", "libcosim"])
+@pytest.mark.parametrize("engine", ["reference", "master", "libcosim"])
 def test_ctrl_c_keeps_results_written_so_far(tmp_path, engine):
     """Ctrl-C while results.csv (a FIFO here) holds the run back: the run cannot have ended
     before the signal, whatever its speed (conftest.interrupt_through_fifo)."""
@@ -75,13 +74,13 @@ def test_ctrl_c_keeps_results_written_so_far(tmp_path, engine):
     assert before.count(b"\n") - 1 <= m["rows"]
 
 
-def test_fmpy_engine_is_the_default_and_writes_contract_files(tmp_path):
+def test_master_engine_is_the_default_and_writes_contract_files(tmp_path):
     r = cosim("--stop", "0.5", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     assert "this run" in r.stdout and "master gauss-seidel" in r.stdout
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert (m["engine"], m["master"], m["steps"], m["step"], m["stop"]) == (
-        "fmpy", "gauss-seidel", 500, 1e-3, 0.5)
+        "master", "gauss-seidel", 500, 1e-3, 0.5)
     assert m["wall_s"] > 0 and m["ended"] == "completed"
     with open(tmp_path / "results.csv") as fh:
         rows = list(csv.reader(fh))
@@ -94,6 +93,13 @@ def test_fmpy_engine_is_the_default_and_writes_contract_files(tmp_path):
     assert abs((sum(v * v for v in e3) / len(e3)) ** 0.5 - m["rmse"]["x3e"]) < 1e-12
     for fig in ("fig5_trajectories", "fig6_errors", "fig7_controls", "fig8_surfaces"):
         assert (tmp_path / f"{fig}.png").stat().st_size > 10_000
+
+
+def test_the_old_engine_name_runs_our_master_and_says_so(tmp_path):
+    r = cosim("--engine", "fmpy", "--stop", "0.05", "--out", str(tmp_path), "--no-plots")
+    assert r.returncode == 0, r.stderr
+    assert "--engine fmpy is now --engine master" in r.stderr
+    assert json.loads((tmp_path / "metrics.json").read_text())["engine"] == "master"
 
 
 def test_jacobi_master_and_set_reach_the_fmus(tmp_path):
@@ -211,7 +217,7 @@ def test_killed_run_leaves_readable_partial_results(tmp_path, dist):
     assert [float(v) for v in body[-1][1:3]] == [2.5, 0.5]            # x1' = u1, x2' = u2
     assert all(abs(float(v)) < 1e6 for r in body for v in r[1:])
     m = json.loads((tmp_path / "out" / "metrics.json").read_text())
-    assert m["ended"].startswith("unfinished") and m["engine"] == "fmpy"
+    assert m["ended"].startswith("unfinished") and m["engine"] == "master"
     assert m["stop"] == stop
     # metrics.json follows the rows it describes, so a kill between the two writes leaves it
     # one flush behind, never ahead
@@ -298,22 +304,7 @@ def test_set_file_reaches_the_fmus_and_set_overrides_it(tmp_path):
     assert "No such file" in missing.stderr and not (tmp_path / "no").exists()
 
 
-def test_progress_draws_only_when_enabled(monkeypatch):
-    err = io.StringIO()
-    monkeypatch.setattr(cosim_command.sys, "stderr", err)
-    cosim_command.Progress(20.0, enabled=False)(10, 20)
-    assert err.getvalue() == ""
-    bar = cosim_command.Progress(20.0, enabled=True)
-    bar(10, 20)
-    bar(11, 20)                         # within 0.2 s of the last: not drawn again
-    bar(20, 20)                         # the end is always drawn, with a newline
-    lines = err.getvalue().split("\r")[1:]
-    assert len(lines) == 2 and "50.0 %" in lines[0] and "t =  10.000 s" in lines[0]
-    assert lines[1].startswith("[" + "#" * 30 + "]") and lines[1].endswith("\n")
-
-
-
-@pytest.mark.parametrize("engine", ["fmpy", "libcosim", "ecos", "reference"])
+@pytest.mark.parametrize("engine", ["master", "libcosim", "ecos", "reference"])
 def test_a_refused_setting_leaves_the_results_of_an_earlier_run(tmp_path, engine):
     """Every engine refuses a bad setting before it opens the result files."""
     earlier = "time,plant.x1\r\n0.0,2.5\r\n"

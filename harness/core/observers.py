@@ -14,10 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from harness.core.metrics import run_metrics
-from harness.core.result import Result
 
 UNFINISHED = ("unfinished: the process stopped before the run ended (killed?); the files hold "
               "the rows up to last_time")
@@ -102,27 +99,19 @@ class LiveMetrics(Observer):
     def __init__(self, out_dir, info=None):
         self.dir, self.info = Path(out_dir), dict(info or {})
         self.metrics = None     # the final metrics.json, once written
-        self._data = None       # the rows so far, once started
+        self.start = None       # the run's RunStart, once started
 
     def started(self, start):
         self.start = start
-        self._data = np.full((start.steps + 1, 1 + len(start.columns)), np.nan)
-        self._rows = 0
         self.dir.mkdir(parents=True, exist_ok=True)
         self.flushed(0, None)
-
-    def observed(self, t, values):
-        self._data[self._rows, 0], self._data[self._rows, 1:] = t, values
-        self._rows += 1
 
     def flushed(self, rows, last_time):
         """Write metrics.json of the first `rows` rows, saying the run is unfinished (nothing
         before the run has started: a writer listed before this observer flushes first)."""
-        if self._data is None:
+        if self.start is None:
             return
-        data = self._data[:rows]
-        partial = Result(data[:, 0], {c: data[:, i + 1] for i, c in
-                                      enumerate(self.start.columns)}, UNFINISHED, self.start)
+        partial = self.start.so_far(rows, UNFINISHED)
         self._write({**self.info, "ended": UNFINISHED, **run_metrics(partial)})
 
     def finished(self, result):

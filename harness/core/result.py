@@ -8,6 +8,39 @@ import numpy as np
 COMPLETED = "completed"
 
 
+class RowBuffer:
+    """The rows of a run as they come, in one array that grows as needed (doubling), so a
+    run's memory follows the rows it has recorded, not the rows it may reach.
+
+    Parameters
+    ----------
+    columns : sequence of str
+        The ``fmu.variable`` name of each value of a row.
+    capacity : int
+        The rows room is made for at first.
+    """
+
+    def __init__(self, columns, capacity=1024):
+        self.columns = tuple(columns)
+        self._data = np.empty((max(int(capacity), 1), 1 + len(self.columns)))
+        self.rows = 0
+
+    def append(self, t, values):
+        """One row: time `t` and the values of `columns`."""
+        if self.rows == len(self._data):
+            grown = np.empty((2 * len(self._data), self._data.shape[1]))
+            grown[:self.rows] = self._data
+            self._data = grown
+        self._data[self.rows, 0] = t
+        self._data[self.rows, 1:] = values
+        self.rows += 1
+
+    def arrays(self, rows=None):
+        """(time, {column: values}) of the first `rows` rows (all by default), as views."""
+        data = self._data[:self.rows if rows is None else rows]
+        return data[:, 0], {c: data[:, i + 1] for i, c in enumerate(self.columns)}
+
+
 @dataclass(frozen=True)
 class RunStart:
     """What a run is about to do, as its observers are told before the first row.
@@ -26,6 +59,8 @@ class RunStart:
         Stop time and communication step [s].
     steps : int
         The number of communication steps (rows: steps + 1).
+    recorded : RowBuffer
+        The rows recorded so far (a row is there before observers are told of it).
     """
     system: object
     engine: str
@@ -34,6 +69,12 @@ class RunStart:
     stop: float
     step: float
     steps: int
+    recorded: RowBuffer = field(default=None, repr=False, compare=False)
+
+    def so_far(self, rows=None, ended="unfinished"):
+        """A Result of the first `rows` rows recorded so far (all by default)."""
+        time, columns = self.recorded.arrays(rows)
+        return Result(time, columns, ended, self)
 
 
 @dataclass

@@ -11,12 +11,10 @@ line (harness/cosim.py), every study and the bench run systems through it.
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from harness.core.config import load_config
 from harness.core.errors import CosimError
 from harness.core.experiment import steps_for
-from harness.core.result import COMPLETED, Result, RunStart
+from harness.core.result import COMPLETED, Result, RowBuffer, RunStart
 from harness.core.tracking import missing_columns
 from harness.engines import FMU_ENGINES, canonical_engine, make_engine
 
@@ -93,7 +91,8 @@ def run(system, engine="master", stop=None, step=None, *, master="gauss-seidel",
         if missing:
             raise CosimError(f"the tracked column {missing[0]} is not an output of the system; "
                              f"its outputs are {', '.join(runner.columns)}")
-        start = RunStart(system, name, runner.algorithm, tuple(runner.columns), stop, step, n)
+        start = RunStart(system, name, runner.algorithm, tuple(runner.columns), stop, step, n,
+                         RowBuffer(runner.columns, min(n + 1, 1 << 16)))
         return _stepped(runner, start, observers, should_stop)
     finally:
         runner.free()
@@ -101,13 +100,10 @@ def run(system, engine="master", stop=None, step=None, *, master="gauss-seidel",
 
 def _stepped(runner, start, observers, should_stop):
     """Step the initialised engine, passing each row to the observers; the Result."""
-    data = np.full((start.steps + 1, 1 + len(start.columns)), np.nan)
-    rows = 0
+    recorded = start.recorded
 
     def on_row(t, values):
-        nonlocal rows
-        data[rows, 0], data[rows, 1:] = t, values
-        rows += 1
+        recorded.append(t, values)
         for observer in observers:
             observer.observed(t, values)
 
@@ -125,13 +121,12 @@ def _stepped(runner, start, observers, should_stop):
     try:
         runner.run(on_row, None, asked if should_stop is not None else None)
         if runner.interrupted:
-            ended = _interrupted(reason, data[rows - 1, 0] if rows else None)
+            ended = _interrupted(reason, start.so_far().last_time)
     except CosimError as exc:
         ended = f"error: {exc}"
     finally:
-        data = data[:rows]
-        result = Result(data[:, 0], {c: data[:, i + 1] for i, c in enumerate(start.columns)},
-                        ended, start, _float(runner.wall_s), _step_us(runner),
+        time, columns = recorded.arrays()
+        result = Result(time, columns, ended, start, _float(runner.wall_s), _step_us(runner),
                         dict(runner.info))
         for observer in observers:
             observer.finished(result)

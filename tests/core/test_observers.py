@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from harness.core.observers import UNFINISHED, CsvWriter, LiveMetrics, ProgressBar
-from harness.core.result import Result, RunStart
+from harness.core.result import Result, RowBuffer, RunStart
 from harness.core.system import System
 from harness.core.tracking import Tracked
 
@@ -24,7 +24,8 @@ ROWS = [(0.0, [2.5, 2.0, 0.5, 3.0]), (0.001, [2.4, 2.1, 0.25, 2.9]),
 def start(tracking=TRACKING, columns=COLUMNS, steps=2):
     system = System({"plant": "p.fmu", "controller": "c.fmu"}, [], ["controller", "plant"],
                     tracking=list(tracking))
-    return RunStart(system, "master", "gauss-seidel", tuple(columns), steps * 1e-3, 1e-3, steps)
+    return RunStart(system, "master", "gauss-seidel", tuple(columns), steps * 1e-3, 1e-3, steps,
+                    RowBuffer(columns, capacity=1))
 
 
 def result_of(begun, rows, ended="completed", wall_s=0.5):
@@ -51,6 +52,7 @@ def drive(observers, begun, rows, ended="completed", wall_s=0.5):
     for o in observers:
         o.started(begun)
     for t, values in rows:
+        begun.recorded.append(t, values)        # as harness.run does, before the observers
         for o in observers:
             o.observed(t, values)
     result = result_of(begun, rows, ended, wall_s)
@@ -78,6 +80,7 @@ def test_rows_wait_in_memory_until_a_flush_and_metrics_follow_the_flush(tmp_path
     begun = start()
     writer.started(begun)
     live.started(begun)
+    begun.recorded.append(*ROWS[0])
     writer.observed(*ROWS[0])
     live.observed(*ROWS[0])
     assert len(rows_of(tmp_path)) == 1 and metrics(tmp_path)["rows"] == 0
@@ -96,11 +99,13 @@ def test_metrics_say_unfinished_until_the_end(tmp_path):
     assert (m["engine"], m["rows"], m["last_time"]) == ("master", 0, None)
     assert m["rmse"] == {"x1e": None}                   # NaN before any row: null
     for t, values in ROWS[:2]:
+        begun.recorded.append(t, values)
         writer.observed(t, values)
         live.observed(t, values)
     writer.flush()
     m = metrics(tmp_path)
     assert m["ended"] == UNFINISHED and (m["rows"], m["last_time"]) == (2, 0.001)
+    begun.recorded.append(*ROWS[2])
     writer.observed(*ROWS[2])
     live.observed(*ROWS[2])
     result = result_of(begun, ROWS)
@@ -154,3 +159,14 @@ def test_the_progress_bar_ends_at_100_percent_and_a_line_break():
     quiet = io.StringIO()
     drive([ProgressBar(False, quiet)], start(), ROWS)
     assert quiet.getvalue() == ""
+
+
+def test_the_row_buffer_grows_and_keeps_every_row():
+    buffer = RowBuffer(["a", "b"], capacity=1)
+    for k in range(1000):
+        buffer.append(k * 0.5, [k, -k])
+    time, columns = buffer.arrays()
+    assert buffer.rows == 1000 and time[-1] == 499.5
+    assert columns["a"].tolist() == list(range(1000)) and columns["b"][999] == -999
+    time, columns = buffer.arrays(3)
+    assert time.tolist() == [0.0, 0.5, 1.0] and columns["b"].tolist() == [0, -1, -2]
