@@ -9,7 +9,7 @@ harness/core/ssp.py instead.
     from = "plant.x1"
     to = "controller.x1"
     [parameters.plant]
-    disturbance_scale = 2.0
+    disturbance_scale = 2.0             # a number; text for a String or an Enumeration's item
     [[tracking]]
     error = "x1e"
     actual = "plant.x1"
@@ -86,7 +86,8 @@ def load_config(path=PAPER_CONFIG, dist=DIST):
         if not isinstance(values, dict):
             raise CosimError(f"config {path}: [parameters.{fmu}] must be a table")
         for var, value in values.items():
-            parameters[(fmu, var)] = number(value, f"config {path}: parameter {fmu}.{var}")
+            parameters[(fmu, var)] = parameter_value(value,
+                                                     f"config {path}: parameter {fmu}.{var}")
     tracking = [tracked(item, f"config {path}, tracking {i + 1}")
                 for i, item in enumerate(data.get("tracking", []))]
     check_tracking(tracking, fmus, f"config {path}")
@@ -127,6 +128,15 @@ def experiment(table, role):
     if not (stop > 0 and step > 0):
         raise CosimError(f"{role}: experiment stop and step must be > 0")
     return stop, step
+
+
+def parameter_value(value, role):
+    """A TOML parameter value as the masters set it: a number as a float (true/false as 1/0),
+    text as it is (a String's value, or an Enumeration's item name).  Whether the variable's
+    type takes it is checked when it is set."""
+    if isinstance(value, str):
+        return value
+    return number(value, role)
 
 
 def number(value, role):

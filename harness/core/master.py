@@ -11,7 +11,12 @@ So recorded rows hold the values of every FMU at the same instant.
 Each FMU reads its outputs straight into the recorded row, and a connection is transferred
 only when its source's outputs can have changed (the source stepped, or an input that the
 outputs depend on directly was set).  Once two recorded iterations made the same FMI calls,
-the iterations after them run in C (harness/core/stepping.py).
+the iterations after them run in C (harness/core/stepping.py), when every recorded output and
+every connection is Real (the C loop repeats fmi2GetReal, fmi2SetReal and fmi2DoStep only);
+a system with Integer, Enumeration, Boolean or String variables runs in the Python loop.
+
+The FMUs' calls follow the FMI 2.0 state machine (harness/core/fmu.py): a system refused
+before initialisation frees its instances with fmi2FreeInstance alone.
 """
 from contextlib import nullcontext
 import sys
@@ -61,6 +66,9 @@ class Master:
             self.free()
             raise
         self.columns = [f"{name}.{v.name}" for name, fmu in self.fmus.items() for v in fmu.outputs]
+        # the outputs a row cannot hold (String): not recorded
+        self.not_recorded = [f"{name}.{v.name}" for name, fmu in self.fmus.items()
+                             for v in fmu.unrecorded]
         self.row = np.empty(len(self.columns))     # each FMU reads its outputs into its part
         offset = 0
         for fmu in self.fmus.values():
@@ -68,6 +76,9 @@ class Master:
             offset += len(fmu.outputs)
         self.wiring.prepare(self.fmus)
         self.propagation = self.wiring.propagation
+        # the C loop repeats Real calls only
+        self.native = self.native and all(fmu.all_real for fmu in self.fmus.values()) and \
+            all(wire.kind == "Real" for _, wire in self.propagation)
         order = system.order if algorithm == "gauss-seidel" else list(self.fmus)
         self.stepping = [self.fmus[name] for name in order]     # the order they step in
         # [(FMU, the connections set just before it steps)]: Gauss-Seidel sets each FMU's
@@ -83,14 +94,13 @@ class Master:
                 raise CosimError(f"setting {fmu}.{var}: no FMU {fmu!r}; the system has "
                                  f"{', '.join(self.fmus)}")
         for name, fmu in self.fmus.items():
-            fmu.call("fmi2SetupExperiment", fmu.slave.setupExperiment, startTime=0.0,
-                     stopTime=stop)
-            fmu.call("fmi2EnterInitializationMode", fmu.slave.enterInitializationMode)
+            fmu.setup_experiment(0.0, stop)
+            fmu.enter_initialisation()
             for (target, var), value in settings.items():
                 if target == name:
                     fmu.set_value(var, value)
         for fmu in self.fmus.values():
-            fmu.call("fmi2ExitInitializationMode", fmu.slave.exitInitializationMode)
+            fmu.exit_initialisation()
 
     def inputs_from_ahead(self, name):
         """Whether the FMU `name` gets its inputs from FMUs that all step before it, so that
@@ -212,7 +222,8 @@ class Master:
         return last
 
     def free(self):
-        """Free every FMU instance (their libraries stay loaded)."""
+        """End every FMU instance with the calls its state allows (their libraries stay
+        loaded)."""
         for fmu in self.fmus.values():
             fmu.free()
         self.fmus = {}

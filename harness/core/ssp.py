@@ -10,7 +10,9 @@ by their prefix, so the prefixes `ssd:`, `ssc:`, `ssv:` and `osp:` are part of t
 
 * one `ssd:Component` per FMU instance, `source="resources/<file>.fmu"`, with an
   `ssd:Connector` for each input, output and parameter (kind = FMI causality, an `ssc:Real` /
-  `ssc:Integer` / `ssc:Boolean` / `ssc:String` type with the FMU's unit, defined in `ssd:Units`);
+  `ssc:Integer` / `ssc:Boolean` / `ssc:String` type with the FMU's unit, defined in `ssd:Units`,
+  or an `ssc:Enumeration` named after the FMU's enumeration type, defined in
+  `ssd:Enumerations`);
 * the parameter values and start values as one inline `ssv:ParameterSet` named `default` in
   an `ssd:ParameterBinding` of each component (libcosim applies the first set of each component
   by itself; ecos applies a set named on its command line: `--parameterSet default`);
@@ -18,6 +20,15 @@ by their prefix, so the prefixes `ssd:`, `ssc:`, `ssv:` and `osp:` are part of t
 * `ssd:DefaultExperiment startTime="0" stopTime=...` with the communication step in the Open
   Simulation Platform's annotation (`osp:FixedStepAlgorithm baseStepSize`, and
   `numWorkerThreads="1"`), which libcosim reads.
+
+libcosim and ecos ignore FMI 2.0 Enumeration variables (their model-description readers drop
+them, and libcosim's SSP reader aborts its process on an `ssc:Enumeration` connector).  The
+packages written for them (`export_ssp(..., integer_enumerations=True)`) hold copies of the
+FMUs whose model description declares each Enumeration variable an Integer, with Integer
+connectors and parameter values: FMI 2.0 reads and writes an Enumeration with fmi2GetInteger
+and fmi2SetInteger, so the FMU answers the calls the same (`integer_enumerations`).  Only the
+model description of an FMU that has Enumeration variables is rewritten; the others go in as
+they are.
 
 The Gauss-Seidel order of our master is the order of the `ssd:Component` elements in the
 `ssd:Elements` of the system: we write them in `system.order`, and read them back in document
@@ -28,6 +39,7 @@ transformations, parameter bindings on the system, components that are not FMUs.
 """
 from datetime import datetime, timezone
 import hashlib
+import io
 import os
 import stat
 import tempfile
@@ -37,8 +49,9 @@ import xml.etree.ElementTree as ET
 import zipfile
 
 from harness.core.errors import CosimError
-from harness.core.fmu import read_description
+from harness.core.fmu import access_type, enumeration_items, read_description, typed_value
 from harness.core.system import RobotView, System, check_robot, check_tracking
+from harness.core.wiring import check_types
 from harness.core.tracking import Tracked
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -73,10 +86,16 @@ def number(value):
 
 # ---------------------------------------------------------------- export
 
-def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
+def export_ssp(system, parameters, path, stop=20.0, step=1e-3, integer_enumerations=False):
     """Write `system` (a harness.core.system.System) as an SSP 1.0 package at `path`, with
     system.parameters updated by `parameters` ({(fmu, var): value}) as the parameter values.
-    Returns the path.  Raises CosimError for a setting that names no parameter or input."""
+
+    With `integer_enumerations`, the package is one for libcosim or ecos: each FMU with
+    Enumeration variables goes in as a copy that declares them Integer (the module's
+    docstring says why), and so do their connectors and values.
+
+    Returns the path.  Raises CosimError for a setting that names no parameter or input, or
+    that its variable's type cannot take, and for a connection of unlike types."""
     path = Path(path)
     descriptions = {name: read_description(name, fmu) for name, fmu in system.fmus.items()}
     values = {**system.parameters, **parameters}
@@ -89,9 +108,8 @@ def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
         if variable is None or variable.causality not in ("parameter", "input"):
             raise CosimError(f"setting {fmu}.{var}: FMU {fmu} has no parameter or input "
                              f"named {var!r}")
-        if variable.type in ("Integer", "Boolean") and float(value) != int(value):
-            raise CosimError(f"setting {fmu}.{var}: {value} is not a valid {variable.type}")
-        by_fmu[fmu][var] = (variable.type, value)
+        typed = typed_value(variable, value, f"setting {fmu}.{var}")
+        by_fmu[fmu][var] = (variable, typed)
     check_connections(system, descriptions)
     sources = resource_names(system.fmus)
     root = ET.Element(q("ssd:SystemStructureDescription"), {
@@ -100,7 +118,7 @@ def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
         "generationDateAndTime": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")})
     ssd_system = ET.SubElement(root, q("ssd:System"), {"name": "t3nwr"})
     elements = ET.SubElement(ssd_system, q("ssd:Elements"))
-    units = {}
+    units, enumerations = {}, {}
     for name in system.order:
         md = descriptions[name]
         component = ET.SubElement(elements, q("ssd:Component"), {
@@ -109,11 +127,13 @@ def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
         connectors = ET.SubElement(component, q("ssd:Connectors"))
         for v in md.modelVariables:
             if v.causality in CONNECTOR_KINDS:
-                add_connector(connectors, v)
+                add_connector(connectors, v, integer_enumerations)
                 if v.type == "Real" and v.unit:
                     units.setdefault(v.unit, unit_exponents(md, v.unit))
+                if v.type == "Enumeration" and not integer_enumerations:
+                    enumerations.setdefault(v.declaredType.name, enumeration_items(v))
         if by_fmu[name]:
-            add_parameter_set(component, by_fmu[name])
+            add_parameter_set(component, by_fmu[name], integer_enumerations)
     if system.connections:
         connections = ET.SubElement(ssd_system, q("ssd:Connections"))
         for (sf, sv), (df, dv) in system.connections:
@@ -124,6 +144,8 @@ def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
         add_tracking(ssd_system, system.tracking)
     if system.robot:
         add_robot(ssd_system, system.robot)
+    if enumerations:
+        add_enumerations(root, enumerations)
     if units:
         ssd_units = ET.SubElement(root, q("ssd:Units"))
         for unit, exponents in units.items():
@@ -140,8 +162,53 @@ def export_ssp(system, parameters, path, stop=20.0, step=1e-3):
     ET.indent(root)
     ssd = ('<?xml version="1.0" encoding="UTF-8"?>\n'
            + ET.tostring(root, encoding="unicode")).encode()
-    write_package(path, ssd, {sources[name]: fmu for name, fmu in system.fmus.items()})
+    files = {}
+    for name, fmu in system.fmus.items():
+        if sources[name] not in files:
+            files[sources[name]] = (integer_enumerations_of(fmu, descriptions[name])
+                                    if integer_enumerations else fmu)
+    write_package(path, ssd, files)
     return path
+
+
+def integer_enumerations_of(fmu, md):
+    """The FMU file as libcosim and ecos take it: its bytes with every Enumeration variable
+    declared an Integer (same value reference, start, min, max), or its path when it has no
+    Enumeration variable."""
+    if not any(v.type == "Enumeration" for v in md.modelVariables):
+        return fmu
+    with zipfile.ZipFile(fmu) as source:
+        entries = [(info, source.read(info)) for info in source.infolist()]
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w") as target:
+        for info, data in entries:
+            if info.filename == "modelDescription.xml":
+                data = integer_enumerations(data)
+            target.writestr(info, data)
+    return out.getvalue()
+
+
+def integer_enumerations(model_description):
+    """A modelDescription.xml (bytes) with each ScalarVariable's Enumeration element an
+    Integer one, without the declaredType (an Integer's declared type would have to be an
+    Integer type); every other element and attribute as it was."""
+    root = ET.fromstring(model_description)
+    for variable in root.iter("ScalarVariable"):
+        typed = variable.find("Enumeration")
+        if typed is not None:
+            typed.tag = "Integer"
+            typed.attrib.pop("declaredType", None)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8",
+                                                                     xml_declaration=False)
+
+
+def add_enumerations(root, enumerations):
+    """ssd:Enumerations: each enumeration type ({name: {item: value}}) an ssc:Enumeration."""
+    node = ET.SubElement(root, q("ssd:Enumerations"))
+    for name, items in enumerations.items():
+        enumeration = ET.SubElement(node, q("ssc:Enumeration"), {"name": name})
+        for item, value in items.items():
+            ET.SubElement(enumeration, q("ssc:Item"), {"name": item, "value": str(value)})
 
 
 def add_tracking(ssd_system, tracking):
@@ -210,38 +277,49 @@ def check_connections(system, descriptions):
             v = {x.name: x for x in descriptions[fmu].modelVariables}.get(var)
             if v is None or v.causality != causality:
                 raise CosimError(f"{role}: FMU {fmu} has no {causality} {var!r}")
-            kinds.append(v.type)
-        if kinds[0] != kinds[1]:
-            raise CosimError(f"{role}: type mismatch, {kinds[0]} -> {kinds[1]}")
+            kinds.append(v)
+        check_types(*kinds, role)
 
 
-def add_connector(parent, variable):
-    """An ssd:Connector for an FMU variable, with its type and unit."""
+def add_connector(parent, variable, integer_enumerations=False):
+    """An ssd:Connector for an FMU variable, with its type and unit (an Enumeration's by the
+    name of its enumeration type, or as an Integer)."""
     connector = ET.SubElement(parent, q("ssd:Connector"), {
         "name": variable.name, "kind": variable.causality})
     if variable.description:
         connector.set("description", variable.description)
-    type_attrs = {"unit": variable.unit} if variable.type == "Real" and variable.unit else {}
-    ET.SubElement(connector, q(f"ssc:{variable.type}"), type_attrs)
+    kind = access_type(variable.type) if integer_enumerations else variable.type
+    type_attrs = {"unit": variable.unit} if kind == "Real" and variable.unit else {}
+    if kind == "Enumeration":
+        type_attrs = {"name": variable.declaredType.name}
+    ET.SubElement(connector, q(f"ssc:{kind}"), type_attrs)
 
 
-def add_parameter_set(component, values):
-    """values: {var: (FMI type, value)} as one inline ssv:ParameterSet."""
+def add_parameter_set(component, values, integer_enumerations=False):
+    """values: {var: (model variable, value as typed_value gives it)} as one inline
+    ssv:ParameterSet."""
     binding = ET.SubElement(ET.SubElement(component, q("ssd:ParameterBindings")),
                             q("ssd:ParameterBinding"))
     parameter_set = ET.SubElement(ET.SubElement(binding, q("ssd:ParameterValues")),
                                   q("ssv:ParameterSet"),
                                   {"version": "1.0", "name": PARAMETER_SET})
     parameters = ET.SubElement(parameter_set, q("ssv:Parameters"))
-    for var, (fmi_type, value) in values.items():
+    for var, (variable, value) in values.items():
         parameter = ET.SubElement(parameters, q("ssv:Parameter"), {"name": var})
+        fmi_type = access_type(variable.type) if integer_enumerations else variable.type
+        attributes = {}
         if fmi_type == "Boolean":
             text = "true" if value else "false"
         elif fmi_type == "Integer":
             text = str(int(value))
+        elif fmi_type == "String":
+            text = value
+        elif fmi_type == "Enumeration":      # SSP gives an enumeration value by its item's name
+            text = {v: n for n, v in enumeration_items(variable).items()}[value]
+            attributes["name"] = variable.declaredType.name
         else:
             text = number(value)
-        ET.SubElement(parameter, q(f"ssv:{fmi_type}"), {"value": text})
+        ET.SubElement(parameter, q(f"ssv:{fmi_type}"), {"value": text, **attributes})
 
 
 def unit_exponents(md, unit):
@@ -273,15 +351,20 @@ def resource_names(fmus):
 
 
 def write_package(path, ssd, files):
-    """The zip, written beside its place and moved there, so no half-written .ssp stays."""
+    """The zip, written beside its place and moved there, so no half-written .ssp stays.
+    files: {entry: FMU file, or the bytes of one}."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     try:
         with zipfile.ZipFile(tmp, "w") as zf:
             zf.writestr(SSD_NAME, ssd, compress_type=zipfile.ZIP_DEFLATED)
             for entry, fmu in files.items():
-                if entry not in zf.namelist():
-                    # an FMU is a zip already: stored, not compressed again
+                if entry in zf.namelist():
+                    continue
+                # an FMU is a zip already: stored, not compressed again
+                if isinstance(fmu, bytes):      # an FMU rewritten for the package
+                    zf.writestr(entry, fmu, compress_type=zipfile.ZIP_STORED)
+                else:
                     zf.write(fmu, entry, compress_type=zipfile.ZIP_STORED)
         tmp.replace(path)
     except OSError as exc:
@@ -480,7 +563,14 @@ def external_parameter_set(archive, binding, where):
 
 
 def parameter_value(parameter, where):
-    """An ssv:Parameter's value as the float our masters set (1.0 / 0.0 for a Boolean)."""
+    """An ssv:Parameter's value as our masters set it: a float (1.0 / 0.0 for a Boolean), the
+    text of a String, the item name of an Enumeration."""
+    for kind in ("String", "Enumeration"):
+        typed = parameter.find(q(f"ssv:{kind}"))
+        if typed is not None:
+            if typed.get("value") is None:
+                raise CosimError(f"{where}: its {kind} has no value")
+            return typed.get("value")
     for kind in ("Real", "Integer", "Boolean"):
         typed = parameter.find(q(f"ssv:{kind}"))
         if typed is None:
@@ -495,8 +585,8 @@ def parameter_value(parameter, where):
         except ValueError:
             raise CosimError(f"{where}: {text!r} is not a valid {kind}") from None
     kinds = [local_name(child.tag) for child in parameter]
-    raise CosimError(f"{where}: only Real, Integer and Boolean values are supported, not "
-                     f"{', '.join(kinds) or 'none'}")
+    raise CosimError(f"{where}: only Real, Integer, Boolean, String and Enumeration values "
+                     f"are supported, not {', '.join(kinds) or 'none'}")
 
 
 def read_connection(node, connectors, where):

@@ -164,8 +164,18 @@ def test_an_ssp_path_is_read_as_a_package(tmp_path):
         load_config(tmp_path / "system.SSP")
 
 
-@pytest.mark.parametrize("value", ['"three"', "[1, 2]", "{ v = 1 }"])
+@pytest.mark.parametrize("value", ["[1, 2]", "{ v = 1 }"])
 def test_a_parameter_value_that_is_not_a_number_is_refused_by_name(tmp_path, value):
     path = write(tmp_path, f'[fmus]\nplant = "P.fmu"\n[parameters.plant]\nx1_start = {value}\n')
     with pytest.raises(CosimError, match="plant.*x1_start"):
         load_config(path, tmp_path)
+
+
+def test_a_text_parameter_value_is_kept_as_text(tmp_path):
+    """A String's value, or an Enumeration's item name: the FMU's variable type decides when
+    it is set (harness/core/fmu.py, typed_value)."""
+    path = write(tmp_path, '[fmus]\nft = "F.fmu"\n[parameters.ft]\nString_input = "three"\n'
+                           'Enumeration_input = "Option 2"\nk = 2\n')
+    assert load_config(path, tmp_path).parameters == {
+        ("ft", "String_input"): "three", ("ft", "Enumeration_input"): "Option 2",
+        ("ft", "k"): 2.0}

@@ -7,7 +7,7 @@ import pytest
 from conftest import fake_fmu
 from harness.core.errors import CosimError
 from harness.core.fmu import FmuInstance, read_description
-from harness.core.wiring import Wire, connect
+from harness.core.wiring import TypedWire, Wire, connect
 
 
 class Described:
@@ -90,7 +90,6 @@ def test_an_input_driven_twice_is_refused(fmus):
     ((("src", "count"), ("sink", "a")), "connection src.count -> sink.a: type mismatch, "
                                         "Integer -> Real"),
     ((("src", "y1"), ("sink", "n")), "type mismatch, Real -> Integer"),
-    ((("src", "count"), ("sink", "n")), "only Real connections are supported, not Integer"),
     ((("robot", "y1"), ("sink", "a")), "no FMU 'robot'; the system has src, pass_, sink, silent"),
     ((("src", "y1"), ("robot", "a")), "no FMU 'robot'"),
     ((("src", "y9"), ("sink", "a")), "FMU src has no variable 'y9'; its outputs are count, y1, y2"),
@@ -100,3 +99,14 @@ def test_an_input_driven_twice_is_refused(fmus):
 def test_a_bad_connection_is_refused_by_name(fmus, connection, said):
     with pytest.raises(CosimError, match=said.replace(".", r"\.")):
         connect(fmus, [connection])
+
+
+def test_an_integer_connection_is_a_wire_of_its_own_type(fmus):
+    """Real and Integer connections between the same two FMUs are two wires: each makes the
+    fmi2Get* / fmi2Set* calls of its type."""
+    wiring = connect(fmus, [(("src", "y1"), ("sink", "a")), (("src", "count"), ("sink", "n"))])
+    kinds = {w.kind: w for _, w in wiring.propagation}
+    assert set(kinds) == {"Real", "Integer"}
+    assert type(kinds["Real"]) is Wire and isinstance(kinds["Integer"], TypedWire)
+    assert kinds["Integer"].src_names == ["count"]
+    assert kinds["Integer"].dst_vrs == [vr(fmus["sink"], "n")]
