@@ -152,6 +152,9 @@ def run(args, settings, info):
               "figures", file=sys.stderr)
     engine = make_engine(args.engine, system, args.stop, args.step, args.master,
                          log_path=Path(args.out) / "ecos.log")
+    if getattr(engine, "not_recorded", None):
+        print("note: String outputs are not recorded: " + ", ".join(engine.not_recorded),
+              file=sys.stderr)
     ended = "completed"
     try:
         engine.initialise(settings)
@@ -252,7 +255,7 @@ def main(argv=None):
     metrics = writer.close({**figures, "ended": ended, "steps": max(writer.rows - 1, 0)})
     if robot is not None:
         print(robot_table(metrics["robot"]))
-    else:
+    elif system.tracking:
         print_paper_table(metrics, args)
     print(f"engine {args.engine}, master {figures['master']}: {metrics['steps']} steps of "
           f"{args.step} s, wall {metrics['wall_s'] or float('nan'):.2f} s, {ended}")

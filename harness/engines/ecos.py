@@ -23,6 +23,11 @@ algorithm/fixed_step_algorithm.cpp, and runs of it):
   values are kept to 1e-6, and time is taken as iterations * step.
 * It passes the FMU's extracted path as the instance name; messages are mapped back to the
   SSP component names.
+* Variable types: ecos takes Real, Integer, Boolean and String variables and ignores FMI 2.0
+  Enumeration ones; it gets copies of such FMUs that declare them Integer (harness/core/ssp.py),
+  so they are connected, set and logged as the Integers FMI 2.0 reads and writes them as.
+  Its CSV holds the recorded outputs only (our CsvConfig names them): numbers, a Boolean as
+  its text (`to_number`); String outputs are not recorded, as under every engine.
 * wall_s: the stepping loop as ecos's own log times it (millisecond stamps), from "Simulation
   commencing" (after instantiation and initialisation) to "Wrote CSV data" (after the last
   step and fmi2Terminate).  It includes ecos writing its CSV rows, which our masters' wall_s
@@ -43,7 +48,7 @@ from pathlib import Path
 
 from harness.core.errors import CosimError
 from harness.core.experiment import steps_for
-from harness.core.fmu import read_description
+from harness.core.fmu import read_description, recorded_outputs, unrecorded_outputs
 from harness.core.ssp import export_ssp
 
 COUPLING = "jacobi"
@@ -93,13 +98,23 @@ def runnable_copy(program, folder):
 
 
 def output_columns(system):
-    """`fmu.variable` of every output of every FMU, in model-description order (as our
-    master's columns)."""
-    columns = []
-    for fmu, path in system.fmus.items():
-        variables = read_description(fmu, path).modelVariables
-        columns += [f"{fmu}.{v.name}" for v in variables if v.causality == "output"]
-    return columns
+    """`fmu.variable` of every recorded output of every FMU, in model-description order (as
+    our master's columns)."""
+    return outputs_of(system, recorded_outputs)
+
+
+def outputs_of(system, which):
+    """`fmu.variable` of the outputs `which(md)` gives for each FMU of the system."""
+    return [f"{fmu}.{v.name}" for fmu, path in system.fmus.items()
+            for v in which(read_description(fmu, path))]
+
+
+BOOLEAN_TEXT = {"true": 1.0, "false": 0.0}
+
+
+def to_number(text):
+    """A value of ecos's CSV as a float (a Boolean it writes as true/false as 1.0/0.0)."""
+    return BOOLEAN_TEXT[text] if text in BOOLEAN_TEXT else float(text)
 
 
 def ssp_facts(ssp_path):
@@ -243,10 +258,13 @@ class EcosEngine:
         self.n = steps_for(stop, step)
         self.system, self.stop, self.step = system, stop, step
         self.columns = output_columns(system)
+        self.not_recorded = outputs_of(system, unrecorded_outputs)
         self.program = ecos_program()
         self.log_path = Path(log_path) if log_path else None
         self.wall_s, self.interrupted = None, False
         self.info = {"coupling": COUPLING, "ecospy": ecospy_version()}
+        if self.not_recorded:
+            self.info["not_recorded"] = self.not_recorded
         self.work = None            # the scratch folder of initialise() and run()
         self.command = self.components = None
 
@@ -257,7 +275,7 @@ class EcosEngine:
         self.work = tempfile.mkdtemp(prefix="t3nwr_ecos_")
         program = runnable_copy(self.program, self.work)
         ssp = Path(self.work) / "system.ssp"
-        export_ssp(self.system, settings, ssp, self.stop, self.step)
+        export_ssp(self.system, settings, ssp, self.stop, self.step, integer_enumerations=True)
         sets, self.components = ssp_facts(ssp)
         if len(sets) > 1:
             raise CosimError(f"the SSP has several parameter sets {sets}; ecos applies one")
@@ -314,7 +332,7 @@ class EcosEngine:
                         seen_past = seen_past or past
                         if iteration > self.n or past:
                             continue
-                        on_row(t, [float(fields[c]) for c in self.columns])
+                        on_row(t, [to_number(fields[c]) for c in self.columns])
                         rows, last_time = rows + 1, t
                     if progress is not None and last_time is not None:
                         progress(min(rows - 1, self.n), self.n)

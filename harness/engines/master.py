@@ -48,7 +48,9 @@ class MasterEngine:
         self.master = Master(system, algorithm, echo=echo, native=native)
         self.system = system
         self.columns = self.master.columns
-        self.info = {}
+        # the outputs a row cannot hold (String), as every engine leaves them out
+        self.not_recorded = self.master.not_recorded
+        self.info = {"not_recorded": self.not_recorded} if self.not_recorded else {}
 
     def initialise(self, settings):
         """The sample leads, the system's parameters, then `settings` ({(fmu, var): value}):
