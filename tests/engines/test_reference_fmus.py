@@ -22,7 +22,7 @@ import fmpy
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, read_results, run_cosim
 from harness.core import ssp
 from harness.core.errors import CosimError
 from harness.core.fmu import FmuInstance, FmuState, value_refs
@@ -279,7 +279,8 @@ def test_our_master_refuses_a_bad_connection_without_an_illegal_call(connection,
      "setting ft.Enumeration_input: 7 is not the value of an item of Option"),
     ({("ft", "Enumeration_input"): "Option 9"},
      "setting ft.Enumeration_input: 'Option 9' is not an item of Option"),
-    ({("ft", "Boolean_input"): 2.0}, "setting ft.Boolean_input: 2.0 is not a valid Boolean (0 or 1)"),
+    ({("ft", "Boolean_input"): 2.0},
+     "setting ft.Boolean_input: 2.0 is not a valid Boolean (0 or 1)"),
     ({("ft", "String_input"): 1.0}, "setting ft.String_input: 1.0 is not a String"),
     ({("ft", "Int32_input"): "three"}, "setting ft.Int32_input: 'three' is not a valid Integer"),
 ])
@@ -357,3 +358,34 @@ def test_an_abort_inside_libcosim_is_an_error_of_this_process(monkeypatch):
                                          r"while loading the system: .*Don't know how to "
                                          r"handle Enumeration type"):
         libcosim_engine.LibcosimEngine(feedthrough_system(), STOP, STEP)
+
+
+# ---- the command line, as the new user met it -----------------------------------------------
+
+@pytest.mark.slow
+@pytest.mark.parametrize("engine", ["fmpy", "libcosim", "ecos"])
+def test_the_command_line_runs_vanderpol_into_feedthrough(tmp_path, engine):
+    """`cosim.py --config sys.toml` on every FMU engine: it completes, notes the String output
+    it does not record, and prints no paper table for a system that tracks nothing."""
+    config = tmp_path / "sys.toml"
+    config.write_text(f"""order = ["vdp", "ft"]
+[fmus]
+vdp = "{fmu('VanDerPol')}"
+ft = "{fmu('Feedthrough')}"
+[[connections]]
+from = "vdp.x0"
+to = "ft.Float64_continuous_input"
+[parameters.ft]
+String_input = "hello"
+Enumeration_input = "Option 2"
+[experiment]
+stop = 1.0
+step = 0.01
+""")
+    r = run_cosim("--config", config, "--engine", engine, "--no-plots", "--no-progress",
+                  "--out", tmp_path / "out")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "note: String outputs are not recorded: ft.String_output" in r.stderr
+    assert "paper" not in r.stdout and "completed" in r.stdout
+    cols = read_results(tmp_path / "out")
+    assert "ft.String_output" not in cols and np.all(cols["ft.Enumeration_output"] == 2.0)
