@@ -183,8 +183,8 @@ def test_ecos_runs_the_paper_s_ssp_of_standalone_fmus_where_no_python_is(standal
 @pytest.mark.parametrize("engine", ["fmpy", "libcosim"])
 def test_in_a_python_host_the_standalone_fmus_run_as_the_ordinary_ones(engine, standalone,
                                                                       dist, tmp_path):
-    """Our masters and libcosim (libcosimpy), both in this interpreter: the host's Python
-    serves; same rows, to the bit."""
+    """Our masters (in cosim.py's interpreter) and libcosim (libcosimpy, in the Python child
+    process it runs in): the host's Python serves; same rows, to the bit."""
     paper = (ROOT / "harness" / "configs" / "paper.toml").read_text()
     results = {}
     for name, folder in (("standalone", standalone), ("ordinary", dist)):
