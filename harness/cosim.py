@@ -212,6 +212,9 @@ def main(argv=None):
     except CosimError as exc:
         raise SystemExit(f"error: {exc}") from None
     system, robot, ended = result.system, result.system.robot, result.ended
+    if result.start.not_recorded:
+        print("note: String outputs are not recorded: " + ", ".join(result.start.not_recorded),
+              file=sys.stderr)
     if robot is not None:
         print(robot_table(metrics["robot"]))
     elif system.tracking:

@@ -61,6 +61,8 @@ class RunStart:
         The number of communication steps (rows: steps + 1).
     recorded : RowBuffer
         The rows recorded so far (a row is there before observers are told of it).
+    not_recorded : tuple of str
+        The outputs no row holds (String outputs: a row is numbers).
     """
     system: object
     engine: str
@@ -70,6 +72,7 @@ class RunStart:
     step: float
     steps: int
     recorded: RowBuffer = field(default=None, repr=False, compare=False)
+    not_recorded: tuple = ()
 
     def so_far(self, rows=None, ended="unfinished"):
         """A Result of the first `rows` rows recorded so far (all by default)."""

@@ -92,7 +92,8 @@ def run(system, engine="master", stop=None, step=None, *, master="gauss-seidel",
             raise CosimError(f"the tracked column {missing[0]} is not an output of the system; "
                              f"its outputs are {', '.join(runner.columns)}")
         start = RunStart(system, name, runner.algorithm, tuple(runner.columns), stop, step, n,
-                         RowBuffer(runner.columns, min(n + 1, 1 << 16)))
+                         RowBuffer(runner.columns, min(n + 1, 1 << 16)),
+                         tuple(getattr(runner, "not_recorded", ())))
         return _stepped(runner, start, observers, should_stop)
     finally:
         runner.free()
