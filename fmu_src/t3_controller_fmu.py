@@ -228,11 +228,12 @@ class T3Controller(NWRSlave):
             self.filter_started = True
             self._cache = (None, None)
         lead = self.input_sample_lead
-        # with lead 0 the first RK4 stage is where the outputs were evaluated, at the
-        # instance's time (t up to rounding: masters count time their own way)
+        # with lead 0 the first RK4 stage is where the outputs were evaluated, if they were
+        # evaluated at this very t: the stage's rates depend on t, and a master's t may
+        # differ from the instance's time t_prev + h by rounding (k h), so a reuse at a t
+        # only close to it would make the step depend on which outputs were read before it
         key = self._cache[0]
-        reuse = (not lead and key is not None and key[1:] == x
-                 and abs(key[0] - t) <= 1e-12 * max(1.0, abs(t)))
+        reuse = not lead and key == (t, *x)
         try:
             z = self._step.step(t, self.z, x, h, self.max_internal_step, lead, self._z_next,
                                 reuse)

@@ -9,6 +9,7 @@ from harness.core.config import PAPER_CONFIG, load_config
 from harness.core.errors import CosimError
 from harness.core.master import MASTERS
 from harness.engines.master import MasterEngine, sample_leads, simulate_system
+from conftest import run_child
 from t3nwr.paper import TABLE2
 from t3nwr.simulate import simulate
 
@@ -65,6 +66,26 @@ def test_recorded_errors_are_plant_minus_reference_at_the_same_instant(paper_run
     t, cols, _ = runs["gauss-seidel"]
     xd = np.stack([cols[f"controller.x{i}d"] for i in (1, 2, 3)], axis=1)
     assert np.array_equal(errors(cols), states(cols) - xd)
+
+
+# 1.5 s of the paper's run: from 1.222 s on, a step that reused the outputs' evaluation made
+# at the instance's time, k h up to rounding, gave u2 other bits in 11 rows and u1 in 1
+STRETCH = 1.5
+
+
+@pytest.mark.parametrize("reads", ["unevaluated", "all"])
+def test_our_master_records_what_a_plain_fmpy_master_reads(system, dist, reads):
+    """Our master (the loop in C) reads every output at every communication point; a plain
+    FMPy master in a child process, in the same order at the same t = k h, reads only the
+    states and errors, or every output too.  Both record the same values, to the bit: which
+    outputs a master reads (the law's, which evaluate it) never changes the steps after."""
+    _, ours, _ = simulate_system(system, "gauss-seidel", STRETCH, 1e-3)
+    theirs = run_child("recorded_loop", dist, STRETCH, reads)
+    assert "failed_at" not in theirs, theirs
+    assert "controller.u2" in theirs and set(theirs) <= set(ours)
+    for name, values in theirs.items():
+        differ = np.flatnonzero(np.asarray(values).view(np.int64) != ours[name].view(np.int64))
+        assert differ.size == 0, f"{name}: {differ.size} rows differ, from t = {differ[0]} ms"
 
 
 def plant_first(dist):

@@ -300,6 +300,47 @@ def case_loop(dist, ordering, stop, *plant_settings):
     return {"rmse": [math.sqrt(s / rows) for s in sq], "late_max": late, "peak_u": peak_u}
 
 
+# the paper's outputs that a step changes and a get does not evaluate: states and errors
+UNEVALUATED = {"plant": ("x1", "x2", "x3"),
+               "controller": ("u1", "u2", "x1d", "x2d", "x3d", "e1", "e2", "e3")}
+
+
+def case_recorded_loop(dist, stop, reads="unevaluated"):
+    """The paper's loop as a plain FMPy master records it: controller-first Gauss-Seidel at
+    t = k h, h = 1 ms, reading at each communication point the UNEVALUATED outputs, or
+    (reads="all") every output of both FMUs.  Returns {"fmu.variable": [value per row]} of
+    the UNEVALUATED columns; JSON gives each float back to the bit."""
+    stop, h = float(stop), 1e-3
+    c, p = Fmu(dist / "T3Controller.fmu", "c", []), Fmu(dist / "NWRPlant.fmu", "p", [])
+    fmus = {"controller": c, "plant": p}
+    c.init(input_sample_lead=0.0)
+    p.init()
+    read = {name: ([v.name for v in fmu.md.modelVariables if v.causality == "output"]
+                   if reads == "all" else list(UNEVALUATED[name]))
+            for name, fmu in fmus.items()}
+    columns = {f"{name}.{var}": [] for name, names in UNEVALUATED.items() for var in names}
+    xs, us = ["x1", "x2", "x3"], ["u1", "u2"]
+    c.s.setReal([c.vr[n] for n in xs], p.get(*xs))
+    n = int(round(stop / h))
+    for k in range(n + 1):
+        for name, fmu in fmus.items():
+            values = dict(zip(read[name], fmu.get(*read[name])))
+            for var in UNEVALUATED[name]:
+                columns[f"{name}.{var}"].append(values[var])
+        if k == n:
+            break
+        t = k * h
+        if c.step(t, h):
+            return {"failed_at": t}
+        p.s.setReal([p.vr[v] for v in us], c.get(*us))
+        if p.step(t, h):
+            return {"failed_at": t}
+        c.s.setReal([c.vr[v] for v in xs], p.get(*xs))
+    c.free()
+    p.free()
+    return columns
+
+
 ROBOT_REFERENCE = ("x_ref", "y_ref", "theta_ref", "v_ref", "omega_ref", "dv_ref",
                    "domega_ref", "ddomega_ref")
 
@@ -699,7 +740,7 @@ CASES = {"beside_stock": case_beside_stock, "failing_slave": case_failing_slave,
          "instances": case_instances, "sequences": case_sequences, "rollback": case_rollback,
          "reset": case_reset, "serialised_state": case_serialised_state, "two_instances": case_two_instances,
          "bad_inputs": case_bad_inputs, "initial_outputs": case_initial_outputs,
-         "loop": case_loop, "robot_loop": case_robot_loop,
+         "loop": case_loop, "recorded_loop": case_recorded_loop, "robot_loop": case_robot_loop,
          "robot_rollback": case_robot_rollback, "libcosim_ssp": case_libcosim_ssp,
          "values": case_values, "python_calls": case_python_calls,
          "bad_resources": case_bad_resources}
