@@ -62,6 +62,7 @@ class NWRSlave(Fmi2Slave):
         self.inputs = []
         self.active = {}       # fixed parameter -> the value in use since initialisation
         self.time = 0.0
+        self.start_time = 0.0  # setupExperiment's
         self.fault = ""        # why the instance can not step; "" when it can
         self.initialised = False
         self.terminated = False
@@ -167,7 +168,7 @@ class NWRSlave(Fmi2Slave):
         if self.initialised:
             self.log_error("setupExperiment after initialisation ignored (reset first)")
             return
-        self.time = float(start_time)
+        self.time = self.start_time = float(start_time)
 
     def terminate(self):
         self.terminated = True
@@ -223,11 +224,16 @@ class NWRSlave(Fmi2Slave):
             self.log_error(f"step from t = {current_time:.6g} s with h = {step_size:.6g} s "
                            f"discarded: {problem}", current_time)
             return False
-        self.time = current_time + step_size
+        self.time = self.time_after(current_time, step_size)
         cache = self.value_cache
         if cache is not None:               # outputs that only a step changes, at the new time
             cache.stepped(self.stepped_outputs(cache.stepped_vrs))
         return True
+
+    def time_after(self, t, h):
+        """The instance's time after a step of h from t: t + h (a subclass may round it to
+        its masters' grid)."""
+        return t + h
 
     def stepped_outputs(self, vrs):
         """The values of vrs, the outputs that depend on no input, in the order they were

@@ -67,7 +67,7 @@ class T3Controller(NWRSlave):
     description = ("Observer-based type-3 fuzzy terminal sliding-mode controller for the "
                    "chained-form wheeled robot (inputs x, outputs u)")
     STATE_ARRAYS = ("z",)
-    STATE_ATTRS = ("filter_started",)
+    STATE_ATTRS = ("filter_started", "start_time")
     NUMPY_IN_STEP = False      # advance() refuses a non-finite state: no numpy error state
 
     def __init__(self, **kwargs):
@@ -219,6 +219,18 @@ class T3Controller(NWRSlave):
         return [head[i] for i in self._stepped_index]   # u1, u2, x1d, x2d, x3d
 
     # --- stepping --------------------------------------------------------------------------
+    def time_after(self, t, h):
+        """The instance's time after a step of h from t: start + (k + 1) h where t is on
+        the grid start + k h, which a master that counts its communication points so passes
+        next (ours, FMPy's simulate_fmu), else t + h, which a master that sums its steps
+        passes.  The two differ by rounding only.  The outputs read at a communication point
+        are evaluated at this time, and the next step reuses that evaluation only where it
+        starts at it: so that it does at every step of either kind of master."""
+        k = round((t - self.start_time) / h)
+        if self.start_time + k * h == t:
+            return self.start_time + (k + 1) * h
+        return t + h
+
     def advance(self, t, h):
         x = (self.x1, self.x2, self.x3)
         if not self.filter_started:     # the measurement filter starts at the first sample
@@ -229,9 +241,9 @@ class T3Controller(NWRSlave):
             self._cache = (None, None)
         lead = self.input_sample_lead
         # with lead 0 the first RK4 stage is where the outputs were evaluated, if they were
-        # evaluated at this very t: the stage's rates depend on t, and a master's t may
-        # differ from the instance's time t_prev + h by rounding (k h), so a reuse at a t
-        # only close to it would make the step depend on which outputs were read before it
+        # evaluated at this very t (time_after): the stage's rates depend on t, so a reuse
+        # at a t only as close as masters' clocks agree (k h against t_prev + h) would make
+        # the step depend on whether the master read the outputs before it
         key = self._cache[0]
         reuse = not lead and key == (t, *x)
         try:

@@ -174,11 +174,10 @@ class DirectLoop:
         z = law.initial_state(InitialState(), x)
         z_next, h_last = np.empty_like(z), None
         rows = np.empty((n + 1, len(T3Controller.OUTPUTS) + 3)) if keep_rows else None
-        clock = 0.0          # the FMU's time: the last step's t + h (k h up to rounding)
         start = time.perf_counter()
         for k in range(n + 1):
-            t = k * step
-            values = stepper.outputs(clock, z, x, h_last, CONTROLLER_MAX_STEP)  # the FMU's
+            t = k * step        # the FMU's time too: it keeps to the grid k h of our master
+            values = stepper.outputs(t, z, x, h_last, CONTROLLER_MAX_STEP)
             if keep_rows:
                 rows[k, :-3] = values
                 rows[k, -3:] = x
@@ -186,7 +185,7 @@ class DirectLoop:
                 break
             z, z_next = stepper.step(t, z, x, step, CONTROLLER_MAX_STEP, 0, z_next, True), z
             x = plant.step(t, x, float(z[0]), float(z[1]), step, PLANT_MAX_STEP)
-            clock, h_last = t + step, step
+            h_last = step
         return time.perf_counter() - start, rows
 
 

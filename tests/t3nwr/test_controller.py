@@ -210,6 +210,40 @@ def test_a_step_that_raises_leaves_nothing_kept_for_the_next(monkeypatch):
     assert np.array_equal(slave.z, fresh.z)
 
 
+
+@pytest.mark.parametrize("start", [0.0, 0.3])
+@pytest.mark.parametrize("clock", ["k h", "sum"])
+def test_a_step_reuses_the_outputs_exactly_where_it_starts_at_them(clock, start):
+    """The controller FMU's class, driven by a master that reads every output and then steps
+    from t = start + k h (ours) or from the sum of its steps.  A step reuses the outputs'
+    evaluation where it starts at the instance's time, and only there (a t one rounding off
+    reuses nothing); the instance's time after a step is the next step's t at every step of
+    the first master, and at all but a few of the second, whose sum leaves the grid early."""
+    sys.path.insert(0, str(FMU_SRC))
+    from t3_controller_fmu import T3Controller as ControllerSlave
+
+    slave = ControllerSlave(instance_name="c", resources=None)
+    slave.setup_experiment(start)
+    slave.enter_initialization_mode()
+    slave.exit_initialization_mode()
+    outputs = [vr for vr, v in slave.vars.items() if v.causality.name == "output"]
+    step, reused, on_time = slave._step.step, [], []
+
+    def noting(*args):
+        reused.append(args[-1])
+        return step(*args)
+
+    slave._step.step = noting
+    h, t = 1e-3, start
+    for k in range(3000):
+        t = start + k * h if clock == "k h" else t
+        on_time.append(slave.time == t)
+        slave.get_real(outputs)
+        assert slave.do_step(t, h)
+        t += h
+    assert reused[1:] == on_time[1:]        # the first step: the measurement filter starts
+    assert on_time.count(False) <= (0 if clock == "k h" else 10)
+
 def test_fuzzy_weights_stop_at_their_bound():
     """Projection of eq. 24: a weight at the bound does not grow outward, and can come back."""
     c = T3Controller(ControllerParams(fuzzy_parameter_bound=1.0))
