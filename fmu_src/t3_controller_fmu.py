@@ -225,7 +225,8 @@ class T3Controller(NWRSlave):
         next (ours, FMPy's simulate_fmu), else t + h, which a master that sums its steps
         passes.  The two differ by rounding only.  The outputs read at a communication point
         are evaluated at this time, and the next step reuses that evaluation only where it
-        starts at it: so that it does at every step of either kind of master."""
+        starts at it: so it does at every step of the first kind of master, and at all but
+        a few of the second (whose sum leaves the grid early)."""
         k = round((t - self.start_time) / h)
         if self.start_time + k * h == t:
             return self.start_time + (k + 1) * h

@@ -68,8 +68,8 @@ def test_recorded_errors_are_plant_minus_reference_at_the_same_instant(paper_run
     assert np.array_equal(errors(cols), states(cols) - xd)
 
 
-# 1.5 s of the paper's run: from 1.222 s on, a step that reused the outputs' evaluation made
-# at the instance's time, k h up to rounding, gave u2 other bits in 11 rows and u1 in 1
+# 1.5 s of the paper's run: it holds rows (12, from 1.222 s) where a step from t = k h that
+# reused the outputs' evaluation at (k - 1) h + h, one rounding off, gives u1 or u2 other bits
 STRETCH = 1.5
 
 

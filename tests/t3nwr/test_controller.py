@@ -210,7 +210,6 @@ def test_a_step_that_raises_leaves_nothing_kept_for_the_next(monkeypatch):
     assert np.array_equal(slave.z, fresh.z)
 
 
-
 @pytest.mark.parametrize("start", [0.0, 0.3])
 @pytest.mark.parametrize("clock", ["k h", "sum"])
 def test_a_step_reuses_the_outputs_exactly_where_it_starts_at_them(clock, start):
