@@ -68,7 +68,7 @@ class T3Controller(NWRSlave):
     description = ("Observer-based type-3 fuzzy terminal sliding-mode controller for the "
                    "chained-form wheeled robot (inputs x, outputs u)")
     STATE_ARRAYS = ("z",)
-    STATE_ATTRS = ("filter_started",)
+    STATE_ATTRS = ("filter_started", "start_time")
     NUMPY_IN_STEP = False      # advance() refuses a non-finite state: no numpy error state
 
     def __init__(self, **kwargs):
@@ -220,6 +220,19 @@ class T3Controller(NWRSlave):
         return [head[i] for i in self._stepped_index]   # u1, u2, x1d, x2d, x3d
 
     # --- stepping --------------------------------------------------------------------------
+    def time_after(self, t, h):
+        """The instance's time after a step of h from t: start + (k + 1) h where t is on
+        the grid start + k h, which a master that counts its communication points so passes
+        next (ours, FMPy's simulate_fmu), else t + h, which a master that sums its steps
+        passes.  The two differ by rounding only.  The outputs read at a communication point
+        are evaluated at this time, and the next step reuses that evaluation only where it
+        starts at it: so it does at every step of the first kind of master, and at all but
+        a few of the second (whose sum leaves the grid early)."""
+        k = round((t - self.start_time) / h)
+        if self.start_time + k * h == t:
+            return self.start_time + (k + 1) * h
+        return t + h
+
     def advance(self, t, h):
         x = (self.x1, self.x2, self.x3)
         if not self.filter_started:     # the measurement filter starts at the first sample
@@ -229,11 +242,12 @@ class T3Controller(NWRSlave):
             self.filter_started = True
             self._cache = (None, None)
         lead = self.input_sample_lead
-        # with lead 0 the first RK4 stage is where the outputs were evaluated, at the
-        # instance's time (t up to rounding: masters count time their own way)
+        # with lead 0 the first RK4 stage is where the outputs were evaluated, if they were
+        # evaluated at this very t (time_after): the stage's rates depend on t, so a reuse
+        # at a t only as close as masters' clocks agree (k h against t_prev + h) would make
+        # the step depend on whether the master read the outputs before it
         key = self._cache[0]
-        reuse = (not lead and key is not None and key[1:] == x
-                 and abs(key[0] - t) <= 1e-12 * max(1.0, abs(t)))
+        reuse = not lead and key == (t, *x)
         try:
             z = self._step.step(t, self.z, x, h, self.max_internal_step, lead, self._z_next,
                                 reuse)
