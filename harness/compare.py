@@ -1,9 +1,9 @@
 """The paper's Table 2 reproduced: every controller FMU of the project on the paper's
 scenario, and the same table on harder cases (harness/studies/compare.py).
 
-    python harness/compare.py [--out DIR] [--master gauss-seidel|jacobi] [--repeats R]
-                              [--stop S] [--no-cases] [--scheduler ADDRESS | --workers N]
-                              [--resume]
+    python harness/compare.py [--out DIR] [--engine master|libcosim|ecos]
+                              [--master gauss-seidel|jacobi] [--repeats R] [--stop S]
+                              [--no-cases] [--scheduler ADDRESS | --workers N] [--resume]
         writes DIR/compare.json, DIR/compare.csv, DIR/compare_errors.png, and the harder
         cases as they end, DIR/compare_cases.csv (and .parquet)
 
@@ -11,14 +11,17 @@ Execution time is measured the same way for every controller: the paper case is 
 (default 3), one run at a time, each in a fresh process; the table gives the median wall time
 of the stepping loop and the median of the controller FMU's mean fmi2DoStep.  The harder cases
 are not timed: they run on a Dask cluster (harness/studies/cluster.py), the scheduler at
-ADDRESS or a local one of N workers (default: one per core).
+ADDRESS or a local one of N workers (default: one per core).  --engine runs every case on
+libcosim or ecos instead of our master (--master is our master's coupling; theirs is Jacobi);
+the reference engine runs T3Controller's loop alone, not the comparison's.
 """
 import argparse
 
+from harness.core.config import PAPER_CONFIG
 from harness.core.master import MASTERS
 from harness.core.process import run_and_exit
-from harness.studies import cluster, compare
-from harness.studies.catalog import controllers, ensure_built
+from harness.studies import cluster, compare, engine_choice
+from harness.studies.catalog import case_system, controllers, ensure_built
 
 LOG = "compare_cases"
 
@@ -36,18 +39,21 @@ def main(argv=None):
     if args.repeats < 1:
         ap.error("--repeats must be at least 1")
     where = cluster.cluster_of(ap, args, args.out, LOG)
-    ensure_built()
     names = controllers()
-    rows = compare.run_paper(names, args.stop, args.master, args.repeats)
-    print(f"Paper scenario, {args.stop:g} s at 1 ms, {args.master}; timings: median of "
+    engine_choice.refuse(ap, args.engine, (case_system(PAPER_CONFIG, n) for n in names))
+    ensure_built()
+    rows = compare.run_paper(names, args.stop, args.master, args.repeats, args.engine)
+    how = args.master if args.engine == "master" else f"engine {args.engine}"
+    print(f"Paper scenario, {args.stop:g} s at 1 ms, {how}; timings: median of "
           f"{args.repeats} runs, one at a time")
     print(compare.paper_table(rows))
     cases = [] if args.no_cases else compare.run_cases(names, args.stop, args.master,
-                                                             where, args.out)
+                                                       where, args.out, args.engine)
     if cases:
         print("\nHarder cases (same controllers, same defaults)")
         print(compare.cases_table(cases))
-    for path in compare.write(rows, cases, args.out, args.master, args.stop, args.repeats):
+    for path in compare.write(rows, cases, args.out, args.master, args.stop, args.repeats,
+                              args.engine):
         print(f"wrote {path}")
     return 0 if all(r["ended"] == "completed" for r in rows + cases) else 1
 

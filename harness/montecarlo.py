@@ -3,8 +3,9 @@
 harness/studies/robot_montecarlo.py).
 
     python harness/montecarlo.py [--robot] --samples N [--seed S] [--out DIR]
-                                 [--controller MODEL ...] [--scheduler ADDRESS | --workers N]
-                                 [--resume] [--stop S] [--no-progress]
+                                 [--controller MODEL ...] [--engine master|libcosim|ecos]
+                                 [--scheduler ADDRESS | --workers N] [--resume] [--stop S]
+                                 [--no-progress]
         writes DIR/cases.csv (each case as it finishes), DIR/cases.parquet,
         DIR/summary.json and DIR/montecarlo_ecdf.png
 
@@ -12,14 +13,15 @@ Without --scheduler the cases run on a local Dask cluster, one worker process pe
 --workers N).  --resume keeps DIR/cases.csv and runs only the cases not in it (the same
 --samples, --seed and --stop make the same cases).  --robot runs the robot's controllers
 (T3UnicycleController, KanayamaController) for 40 s at 0.01 s, into out/robot_montecarlo
-unless --out says otherwise.
+unless --out says otherwise.  --engine runs the cases on libcosim or ecos instead of our
+master; the reference engine runs neither study's systems (a sensor loop, a robot).
 """
 import argparse
 import json
 from pathlib import Path
 
 from harness.core.process import run_and_exit
-from harness.studies import cluster, montecarlo, robot_montecarlo
+from harness.studies import cluster, engine_choice, montecarlo, robot_montecarlo
 from harness.studies.catalog import controllers, ensure_built
 
 CHAINED_STOP = 20.0
@@ -70,20 +72,25 @@ def main(argv=None):
     where = cluster.cluster_of(ap, args, args.out)
     names = args.controller
     ensure_built()
+    engine_choice.refuse(ap, args.engine, robot_montecarlo.systems(names) if args.robot
+                         else montecarlo.systems(names))
     if args.robot:
-        cases = robot_montecarlo.cases(args.samples, args.seed, names, args.stop)
+        cases = robot_montecarlo.cases(args.samples, args.seed, names, args.stop,
+                                       engine=args.engine)
         rows = cluster.run_study(robot_montecarlo.run_sample, cases, where, args.out)
         summary = robot_montecarlo.summarise(rows, names)
         measure = robot_montecarlo.MEASURE
         settings = {"robot": True, "samples": args.samples, "seed": args.seed,
                     "stop": args.stop, "step": robot_montecarlo.STEP,
-                    "bound": robot_montecarlo.BOUND}
+                    "bound": robot_montecarlo.BOUND,
+                    **engine_choice.named({"engine": args.engine})}
     else:
-        cases = montecarlo.cases(args.samples, args.seed, names, args.stop)
+        cases = montecarlo.cases(args.samples, args.seed, names, args.stop, args.engine)
         rows = cluster.run_study(montecarlo.run_draw, cases, where, args.out)
         summary = montecarlo.summarise(rows, names)
         measure = montecarlo.CHAINED
-        settings = {"samples": args.samples, "seed": args.seed, "stop": args.stop}
+        settings = {"samples": args.samples, "seed": args.seed, "stop": args.stop,
+                    **engine_choice.named({"engine": args.engine})}
     print(json.dumps(summary, indent=2))
     if args.robot:
         print(robot_montecarlo.table(summary))

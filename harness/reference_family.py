@@ -3,19 +3,23 @@ channel's gain passes zero (harness/studies/reference_family.py).
 
     python harness/reference_family.py [--out DIR] [--controller MODEL ...]
                                        [--part start|sine ...] [--start X ...] [--stop S]
+                                       [--engine master|libcosim|ecos|reference]
                                        [--scheduler ADDRESS | --workers N] [--resume]
         writes DIR/reference_family.json, DIR/reference_family.png and the runs as they end,
         DIR/reference_family_cases.csv (and .parquet)
 
 Each member runs 20 s at 1 ms under our master, on a Dask cluster (harness/studies/cluster.py):
 the scheduler at ADDRESS, or a local one of N workers (default: one per core).  The exit code is 1
-when the proposed controller misses a target on a member it ran (docs/results.md).
+when the proposed controller misses a target on a member it ran (docs/results.md).  --engine
+runs the members on libcosim, ecos or, for T3Controller alone (--controller T3Controller),
+the reference engine.
 """
 import argparse
 
+from harness.core.config import PAPER_CONFIG
 from harness.core.process import run_and_exit
-from harness.studies import cluster, reference_family as family
-from harness.studies.catalog import controllers, ensure_built
+from harness.studies import cluster, engine_choice, reference_family as family
+from harness.studies.catalog import case_system, controllers, ensure_built
 
 LOG = "reference_family_cases"
 
@@ -38,10 +42,11 @@ def main(argv=None):
     members = [m for m in family.members()
                if ("sine" if m.sine_amplitude else "start") in parts
                and (args.start is None or m.sine_amplitude or m.x1d_start in args.start)]
-    ensure_built()
     names = list(dict.fromkeys(args.controller or controllers()))      # each once
-    rows = family.run(names, members, args.stop,
-                      cluster=where, folder=args.out)
+    engine_choice.refuse(ap, args.engine, (case_system(PAPER_CONFIG, n) for n in names))
+    ensure_built()
+    rows = family.run(names, members, args.stop, cluster=where, folder=args.out,
+                      engine=args.engine)
     print(family.table(rows))
     verdicts = family.verdicts(rows)
     missed = [name for name, v in verdicts.items() if not v["ok"]]

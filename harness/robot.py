@@ -1,13 +1,15 @@
 """The proposed controller against Kanayama's on a differential-drive robot: three
 trajectories, four conditions, two communication steps (harness/studies/robot.py).
 
-    python harness/robot.py [--out DIR] [--step H ...] [--tune]
+    python harness/robot.py [--out DIR] [--step H ...] [--tune] [--engine master|libcosim|ecos]
                             [--scheduler ADDRESS | --workers N] [--resume]
         writes DIR/robot.json, and the runs as they end, DIR/robot_cases.csv (and .parquet);
         prints the tables
 
 The runs go to a Dask cluster (harness/studies/cluster.py): the scheduler at ADDRESS, or a
-local one of N workers (default: one per core).
+local one of N workers (default: one per core).  --engine runs them on libcosim or ecos
+instead of our master (their Jacobi coupling holds the plant one step behind the controller's
+command: docs/engines.md); the reference engine runs no robot.
 
 --tune runs the tuning procedure instead (nine candidates per controller on the three
 trajectories under slip and skid) and exits 1 when a controller's defaults are not its
@@ -22,7 +24,7 @@ from t3nwr.kanayama import KanayamaParams
 from t3nwr.unicycle import TwistLimits, robot_params
 
 from harness.core.process import run_and_exit
-from harness.studies import cluster, robot as study
+from harness.studies import cluster, engine_choice, robot as study
 from harness.studies.catalog import ensure_built
 
 # the issue's targets after 10 s: {shape: {condition: position [m]}}; heading on the circle
@@ -94,9 +96,10 @@ def main(argv=None):
     cluster.add_arguments(ap, LOG)
     args = ap.parse_args(argv)
     where = cluster.cluster_of(ap, args, args.out, study.TUNE_LOG if args.tune else LOG)
+    engine_choice.refuse(ap, args.engine, study.systems())
     ensure_built()
     if args.tune:
-        rows = study.tune(where, args.stop, args.out)
+        rows = study.tune(where, args.stop, args.out, args.engine)
         best = study.winners(rows)
         agree = study.defaults_are_winners(best, defaults())
         for controller, ok in agree.items():
@@ -106,7 +109,7 @@ def main(argv=None):
         print(f"wrote {study.write({'tuning': rows}, args.out)}")
         return 0 if all(agree.values()) else 1
     steps = tuple(dict.fromkeys(args.step or study.STEPS))             # each once
-    rows = study.compare(steps, args.stop, where, args.out)
+    rows = study.compare(steps, args.stop, where, args.out, args.engine)
     for step in steps:
         print(f"\ncommunication step {step} s: late (after 10 s) max position error [m], "
               "heading error [rad], peak |omega| [rad/s]\n" + study.table(rows, step))

@@ -1,7 +1,7 @@
 """Tune a controller's gains: the grid search behind every controller's defaults
 (harness/studies/tune.py), or an optimiser over random plants (harness/studies/optimise.py).
 
-    python harness/tune.py [--out DIR] [--stop S]
+    python harness/tune.py [--out DIR] [--stop S] [--engine master|libcosim|ecos]
         the grid search on the paper's scenario, for every controller: DIR/tuning.json;
         exit 1 when a default is not the grid's best
     python harness/tune.py --optimizer tpe|cmaes|de [--controller MODEL] [--trials N]
@@ -14,14 +14,16 @@
 
 Both run on a Dask cluster (harness/studies/cluster.py): the scheduler at --scheduler ADDRESS,
 or a local one of --workers N (default: one per core).  Each simulation is written as it ends
-(DIR/tune_cases.csv); --resume runs only those not there.
+(DIR/tune_cases.csv); --resume runs only those not there.  --engine runs the simulations on
+libcosim or ecos instead of our master; the reference engine runs neither search's systems
+(the grid's other controllers, the optimiser's sensor loop).
 """
 import argparse
 import json
 from pathlib import Path
 
 from harness.core.process import run_and_exit
-from harness.studies import cluster, optimise, tune
+from harness.studies import cluster, engine_choice, montecarlo, optimise, tune
 from harness.studies.catalog import controllers, ensure_built
 
 LOG = "tune_cases"
@@ -61,7 +63,7 @@ def main(argv=None):
     given = [name for name in OPTIMIZER_DEFAULTS if getattr(args, name) is not None]
     if given and not args.optimizer:
         ap.error(f"--{given[0]} is an option of --optimizer; the grid search takes --out, "
-                 "--stop and the cluster's options")
+                 "--stop, --engine and the cluster's options")
     for name, default in OPTIMIZER_DEFAULTS.items():
         if getattr(args, name) is None:
             setattr(args, name, default)
@@ -77,10 +79,12 @@ def main(argv=None):
     if refused:
         ap.error(refused)
     where = cluster.cluster_of(ap, args, args.out, LOG)
+    engine_choice.refuse(ap, args.engine, montecarlo.systems([args.controller])
+                         if args.optimizer else tune.systems())
     out = Path(args.out)
     if args.optimizer:
         return run_optimizer(args, where, out)
-    summary = tune.tune(args.stop, where, out)
+    summary = tune.tune(args.stop, where, out, args.engine)
     print(tune.report(summary))
     out.mkdir(parents=True, exist_ok=True)
     (out / "tuning.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -93,7 +97,7 @@ def run_optimizer(args, where, out):
     ensure_built()
     tuning = optimise.Tuning(args.optimizer, args.controller, args.trials, args.batch,
                              args.train, args.heldout, args.seed, args.stop,
-                             tuple(args.span))
+                             tuple(args.span), args.engine)
     log = cluster.CaseLog(out, LOG)
     try:
         with cluster.open_client(where.scheduler, where.workers) as client:

@@ -21,7 +21,8 @@ from .paper import PLANT_X0, REFERENCE_X0, STEP, STOP
 
 @dataclass
 class Result:
-    """The record of one run.
+    """The record of one run: its rows and how it ended (its figures, such as the RMSE of
+    Table 2, are the caller's to compute).
 
     Parameters
     ----------
@@ -43,38 +44,6 @@ class Result:
     wall_s: float
     ok: bool = True
     message: str = ""
-
-    def rmse(self):
-        """Root-mean-square tracking errors over all communication points (Table 2).
-
-        Returns
-        -------
-        dict
-            ``{"x1e": ..., "x2e": ..., "x3e": ...}``: the RMSE of e1, e2, e3 (an overflow
-            gives inf, not an error).
-        """
-        with np.errstate(over="ignore"):
-            return {f"x{i}e": float(np.sqrt(np.mean(self.columns[f"e{i}"] ** 2)))
-                    for i in (1, 2, 3)}
-
-    def max_abs_error(self, t_from=10.0):
-        """Largest tracking error after the transient.
-
-        Parameters
-        ----------
-        t_from : float
-            Start of the window [s]; the communication points at or after it count.
-
-        Returns
-        -------
-        float
-            max |e_i| over i = 1, 2, 3 and the window, or NaN when the run failed or ended
-            before t_from.
-        """
-        late = self.time >= t_from
-        if not self.ok or not late.any():
-            return float("nan")
-        return max(float(np.max(np.abs(self.columns[f"e{i}"][late]))) for i in (1, 2, 3))
 
 
 # The columns of simulate's Result: the plant state, then the controller's outputs.

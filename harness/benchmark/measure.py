@@ -49,7 +49,7 @@ from harness.benchmark import parallel
 from harness.core.config import PAPER_CONFIG, ROOT, load_config
 from harness.core.experiment import steps_for
 from harness.core.fmu import FmuInstance, value_refs
-from harness.engines.libcosim import LibcosimEngine
+from harness.engines.execution import run
 from harness.engines.master import MasterEngine
 from harness.studies.catalog import DIST, ensure_built
 
@@ -125,7 +125,9 @@ def floor(noop, calls):
 # --- 2. and 3.: co-simulation and the direct-call baseline -------------------------------------
 def cosim(algorithm, stop, step, settings=None, on_row=None, native=True):
     """One run of our master on the paper's system; wall and per-FMU call times.  native
-    False: its Python loop throughout (harness/core/stepping.py)."""
+    False: its Python loop throughout (harness/core/stepping.py).  The engine is driven
+    here, not through harness.run, because the figures are of its FMUs' calls (their step
+    and get/set times), which a Result does not hold."""
     system = load_config(PAPER_CONFIG)
     engine = MasterEngine(system, stop, step, algorithm, echo=None, native=native)
     rows = np.empty((steps_for(stop, step) + 1, len(engine.columns))) if on_row is None else None
@@ -363,15 +365,11 @@ def standalone_figures(stop):
     return out
 
 
-def libcosim_wall(stop, step):
-    """Wall time of the libcosim engine's loop (its steps and the reading of every output
-    from its observer, as our master reads them) on the same FMUs."""
-    engine = LibcosimEngine(load_config(PAPER_CONFIG), stop, step)
-    try:
-        engine.initialise({})
-        return engine.run(lambda t, row: None)
-    finally:
-        engine.free()
+def engine_wall(engine, stop, step):
+    """Wall time of an engine's loop on the paper's system, run through harness.run: for
+    libcosim its steps and the reading of every output from its observer, as our master
+    reads them, on the same FMUs; for the reference engine the integration alone."""
+    return run(load_config(PAPER_CONFIG), engine, stop, step, echo=None).check().wall_s
 
 
 # --- 4. growth -------------------------------------------------------------------------------
@@ -423,8 +421,8 @@ def paper_case(stop, step, repeats):
                "python loop": lambda: (cosim("gauss-seidel", stop, step, native=False)[0], None),
                "direct": rows_of(lambda: DirectLoop().run(stop, step)),
                "slaves": rows_of(lambda: SlaveLoop().run(stop, step)),
-               "reference": lambda: ({"wall_s": simulate(stop=stop, step=step).wall_s}, None),
-               "libcosim": lambda: ({"wall_s": libcosim_wall(stop, step)}, None)}
+               "reference": lambda: ({"wall_s": engine_wall("reference", stop, step)}, None),
+               "libcosim": lambda: ({"wall_s": engine_wall("libcosim", stop, step)}, None)}
     runs = {name: [] for name in engines}
     for _ in range(repeats):
         for name, run in engines.items():

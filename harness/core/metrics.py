@@ -5,7 +5,8 @@ every study, the bench and the tests take their figures from here.
 
 A result is a ``harness.core.result.Result`` (what ``harness.run`` returns); the functions
 read only its ``time`` and ``columns``, the system's ``tracking`` or ``robot`` view, and its
-stop time, so a ``t3nwr.simulate`` result serves too, with ``tracking`` and ``stop`` given.
+stop time, so a ``t3nwr.simulate`` result serves too, with ``tracking`` given
+(SIMULATE_TRACKING; its stop is its last row's time unless ``stop`` is given).
 
     summary = tracking_summary(result, bound=0.2)   # {"rmse": {...}, "late_max_abs_e": ...}
 """
@@ -118,6 +119,16 @@ def tracking_summary(result, bound=None, tracking=None, stop=None):
     return summary
 
 
+def simulate_summary(result):
+    """The figures of a ``t3nwr.simulate`` result, with how it ended: ``ok``, ``ended``,
+    ``rmse`` and ``late_max_abs_e`` (:func:`tracking_summary` of SIMULATE_TRACKING; the late
+    error NaN for a run that diverged)."""
+    summary = tracking_summary(result, tracking=SIMULATE_TRACKING)
+    if not result.ok:
+        summary["late_max_abs_e"] = math.nan
+    return {"ok": result.ok, "ended": result.message, **summary}
+
+
 def _column(columns, name):
     try:
         return np.asarray(columns[name], float)
@@ -156,7 +167,7 @@ def _max_abs(a):
 
 
 def _rms(a):
-    return float(np.sqrt(np.mean(np.square(a)))) if a.size else None
+    return float(rmse(a)) if a.size else None
 
 
 def robot_metrics(result, robot=None, stop=None):
@@ -180,9 +191,9 @@ def robot_metrics(result, robot=None, stop=None):
         are the RMS errors, for a run without rows) and ``t_late`` [s].
     """
     robot = robot or result.system.robot
-    t_late = late_start(_stop_of(result, stop))
+    stop = _stop_of(result, stop)
     err = robot_errors(result.columns, robot)
-    late = np.asarray(result.time, float) >= t_late
+    late = late_window(result.time, stop)
     v, omega = (_column(result.columns, n) for n in robot.command)
     return {
         "late_max_position_error": _max_abs(err["position"][late]),
@@ -191,7 +202,7 @@ def robot_metrics(result, robot=None, stop=None):
         "rmse_heading": _rms(err["e_theta"]),
         "peak_v": _max_abs(v),
         "peak_omega": _max_abs(omega),
-        "t_late": float(t_late),
+        "t_late": float(late_start(stop)),
     }
 
 

@@ -1,13 +1,16 @@
 """Ablations of the proposed controller in the reference simulation (paper scenario, 20 s at
 1 ms): the worth of each part as a measured number.
 
-Command: harness/ablations.py (writes DIR/ablations.json).
+Command: harness/ablations.py (writes DIR/ablations.json).  On an FMU engine
+(``--engine master``, ...) the variants that are parameters of T3Controller.fmu
+(FMU_SETTINGS) run as a co-simulation of the paper's loop instead; the one that is not (the
+T3-FLS without the reference prior) is left out, and the command says so before it starts.
 """
 from t3nwr.control import ControllerParams
 from t3nwr.controller import T3Controller
 from t3nwr.simulate import simulate
 
-from harness.studies.metrics import result_summary
+from harness.core.metrics import simulate_summary
 
 VARIANTS = {
     "proposed (defaults)": ({}, "reference"),
@@ -17,10 +20,14 @@ VARIANTS = {
     "printed surface psi1 = x2e + x3e": ({"printed_surface": True}, "reference"),
     "paper's + s in psi3": ({"s_weight": 1.0}, "reference"),
 }
+# the variants as parameters of the controller FMU (T3Controller.fmu), for the FMU engines:
+# its prior of f is the reference model's, so the variant without it is the reference's alone
+FMU_SETTINGS = {name: {("controller", k): v for k, v in overrides.items()}
+                for name, (overrides, prior) in VARIANTS.items() if prior == "reference"}
 
 
 def run_case(name):
     """(name, summary) of one variant, in the reference simulation."""
     overrides, prior = VARIANTS[name]
     r = simulate(T3Controller(ControllerParams(**overrides), f_prior=prior), stop=20.0, step=1e-3)
-    return name, result_summary(r)
+    return name, simulate_summary(r)

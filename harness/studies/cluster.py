@@ -23,7 +23,7 @@ process extracts an FMU once (harness.core.fmu) and frees its instances after ea
 
 :func:`run_study` is what each study's command calls: its cases, logged in its output folder,
 on the cluster its :class:`Cluster` names (:func:`add_arguments` gives every command the same
-options).
+options, the engine that runs the cases among them: harness/studies/engine_choice.py).
 """
 import contextlib
 import csv
@@ -43,6 +43,7 @@ from distributed import Client, LocalCluster, WorkerPlugin, as_completed
 from distributed.scheduler import KilledWorker
 from tqdm import tqdm
 
+from harness.studies import engine_choice
 from harness.studies.catalog import FMU_FOLDER_VARIABLE, fmu_folder
 
 # a case that kills the worker running it is run once more, then logged as crashed
@@ -277,9 +278,14 @@ def run_cases(client, function, cases, log, progress=True):
     return log.rows
 
 
-def add_arguments(ap, name="cases"):
-    """The options every study's command takes: --scheduler, --workers, --resume and
-    --no-progress (`name`: the study's log, DIR/<name>.csv, as the help says it)."""
+def add_arguments(ap, name="cases", engine=engine_choice.DEFAULT):
+    """The options every study's command takes: --engine, --scheduler, --workers, --resume
+    and --no-progress (`name`: the study's log, DIR/<name>.csv, as the help says it;
+    `engine`: the study's default engine)."""
+    ap.add_argument("--engine", choices=engine_choice.CHOICES, default=engine,
+                    help=f"what runs each case (default {engine}): master, our master on "
+                         "fmpy's FMI API ('fmpy' is its old name); libcosim; ecos; reference, "
+                         "the paper's loop in one process, no FMUs")
     where = ap.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="address of a running dask scheduler (default: a local cluster)")
@@ -292,7 +298,9 @@ def add_arguments(ap, name="cases"):
 
 def cluster_of(ap, args, out, name="cases"):
     """The Cluster of parsed arguments; refuses (ap.error) a bad --workers, and an existing
-    log in `out` without --resume."""
+    log in `out` without --resume.  An old engine name in args.engine is replaced by its
+    new one, with a note."""
+    args.engine = engine_choice.chosen(args.engine)
     if args.workers is not None and args.workers < 1:
         ap.error("--workers must be at least 1")
     log = Path(out) / f"{name}.csv"

@@ -20,6 +20,7 @@ import numpy as np
 from t3nwr.paper import TABLE2
 
 from harness.studies.cluster import Cluster, outcome, run_study
+from harness.studies.engine_choice import DEFAULT as DEFAULT_ENGINE
 from harness.studies.runs import case, pool, run_case
 
 PAPER_ROW = {"T3Controller": "proposed", "T3FLCController": "T3-FLC [40]",
@@ -35,29 +36,32 @@ CASES = {
 }
 
 
-def run_paper(names, stop, master, repeats):
+def run_paper(names, stop, master, repeats, engine=DEFAULT_ENGINE):
     """The paper case, every controller `repeats` times, one run at a time; returns one row
-    per controller with the first run's errors and the medians of the timings."""
+    per controller with the first run's errors and the medians of the timings (the
+    controller's step time None on an engine that does not time it)."""
     rows = []
     with pool(1) as one:
         for name in names:
-            runs = [one.submit(run_case, case(name, "paper", {}, stop, master, i == 0).params
-                               ).result() for i in range(repeats)]
+            runs = [one.submit(run_case, case(name, "paper", {}, stop, master, i == 0,
+                                              engine).params).result()
+                    for i in range(repeats)]
             row = runs[0]
             if row["ended"] == "completed":
                 done = [r for r in runs if r["ended"] == "completed"]
                 row["wall_s_runs"] = [r["wall_s"] for r in done]
                 row["wall_s"] = statistics.median(row["wall_s_runs"])
-                row["controller_step_us"] = statistics.median(
-                    r["controller_step_us"] for r in done)
+                steps = [r["controller_step_us"] for r in done]
+                row["controller_step_us"] = (statistics.median(steps)
+                                             if None not in steps else None)
             rows.append(row)
     return rows
 
 
-def run_cases(names, stop, master, cluster=Cluster(), folder=None):
+def run_cases(names, stop, master, cluster=Cluster(), folder=None, engine=DEFAULT_ENGINE):
     """The harder cases of every controller, on the cluster, logged in
     folder/compare_cases.csv."""
-    cases = [case(name, label, settings, stop, master)
+    cases = [case(name, label, settings, stop, master, engine=engine)
              for label, settings in CASES.items() for name in names]
     return [outcome(row) for row in run_study(run_case, cases, cluster, folder,
                                               "compare_cases")]
@@ -78,8 +82,10 @@ def paper_table(rows):
         if r["ended"] != "completed":
             lines.append(f"| {r['controller']} | {r['ended']} |" + " |" * 10)
             continue
+        step_us = r["controller_step_us"]
         lines.append(f"| {r['controller']} | {fmt(r, 'x1e')} | {fmt(r, 'x2e')} | "
-                     f"{fmt(r, 'x3e')} | {r['wall_s']:.2f} | {r['controller_step_us']:.0f} | "
+                     f"{fmt(r, 'x3e')} | {r['wall_s']:.2f} | "
+                     f"{'-' if step_us is None else f'{step_us:.0f}'} | "
                      f"{r['late_max_abs_e']:.3g} | " + " | ".join(str(v) for v in p) + " |")
     return "\n".join(lines)
 
@@ -123,11 +129,12 @@ def plot(rows, path):
     plt.close(fig)
 
 
-def write(rows, cases, out, master, stop, repeats):
+def write(rows, cases, out, master, stop, repeats, engine=DEFAULT_ENGINE):
     """DIR/compare.json, .csv and compare_errors.png; returns their paths."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    summary = {"master": master, "step": 1e-3, "stop": stop, "repeats": repeats,
+    summary = {**({} if engine == DEFAULT_ENGINE else {"engine": engine}),
+               "master": master, "step": 1e-3, "stop": stop, "repeats": repeats,
                "machine": {"processor": platform.processor() or platform.machine(),
                            "python": platform.python_version(),
                            "cpus": multiprocessing.cpu_count()},

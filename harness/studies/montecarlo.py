@@ -14,8 +14,9 @@ initial state offsets     U(-1, 1) added to each of x1(0), x2(0), x3(0)
 sensor noise              sd U(0, 0.01), the sensor's seed drawn too
 ========================  ==========================================================
 
-Every controller runs every sample: 20 s at 1 ms, Gauss-Seidel.  A run succeeds when it
-completes and its largest true |e| after 10 s stays below 0.1.  The report gives per
+Every controller runs every sample: 20 s at 1 ms, Gauss-Seidel, on our master or the engine
+the cases are given (harness/studies/engine_choice.py).  A run succeeds when it completes and
+its largest true |e| after 10 s (harness/core/metrics.py's late window) stays below 0.1.  The report gives per
 controller the success rate with its 95 % Wilson interval, quantiles of the late error and of
 the RMSE, and an ECDF plot of the late error.  The robot's study
 (harness/studies/robot_montecarlo.py) reports with the same functions, by its own
@@ -30,10 +31,10 @@ import numpy as np
 from t3nwr.paper import PLANT_X0
 
 from harness.core.errors import CosimError
-from harness.engines.master import simulate_system
+from harness.core.metrics import tracking_summary
+from harness.studies import engine_choice
 from harness.studies.catalog import SENSOR_ACTUATOR_CONFIG, case_system
 from harness.studies.cluster import Case
-from harness.studies.metrics import tracking_summary
 
 BOUND = 0.1                 # the late error a run that succeeds stays below
 QUANTILES = (0.05, 0.5, 0.95)
@@ -90,30 +91,35 @@ def draw(seed):
             + [["sensor", k, v] for k, v in sensor.items()])
 
 
-def cases(samples, seed, names, stop=20.0):
+def cases(samples, seed, names, stop=20.0, engine=engine_choice.DEFAULT):
     """The study's cases: every controller in `names` on every sample's draw (sample i is
-    drawn from the seed sequence of `seed`, its i-th child)."""
+    drawn from the seed sequence of `seed`, its i-th child), on `engine`."""
     seeds = np.random.SeedSequence(seed).spawn(samples)
     draws = [draw(s) for s in seeds]
-    return [Case(f"{name}/{i}", {"controller": name, "sample": i, "settings": draws[i],
-                                 "stop": stop})
+    return [Case(engine_choice.keyed(f"{name}/{i}", engine), engine_choice.with_engine(
+                {"controller": name, "sample": i, "settings": draws[i], "stop": stop}, engine))
             for i in range(samples) for name in names]
+
+
+def systems(names):
+    """The study's systems: the sensor loop with each controller of `names` (nothing
+    built)."""
+    return (case_system(SENSOR_ACTUATOR_CONFIG, name) for name in names)
 
 
 def run_draw(params):
     """One case (Case.params) -> its figures; runs on a worker."""
     system = case_system(SENSOR_ACTUATOR_CONFIG, params["controller"])
     settings = {(fmu, name): value for fmu, name, value in params["settings"]}
-    stop = params["stop"]
     try:
-        t, cols, wall = simulate_system(system, "gauss-seidel", stop, 1e-3, settings)
+        result = engine_choice.completed_run(system, params, params["stop"], 1e-3, settings)
     except CosimError as exc:       # the FMU's message, with its name and time
         return {"ended": f"error: {exc}", "success": False}
-    _, summary = tracking_summary(t, cols, system.tracking, stop, BOUND)
+    summary = tracking_summary(result, BOUND)
     rmse = summary["rmse"]
     return {"ended": "completed", "success": bool(summary["tracks"]),
             "late_max_abs_e": summary["late_max_abs_e"],
-            "rmse_max": float(max(rmse.values())), "rmse": rmse, "wall_s": wall}
+            "rmse_max": float(max(rmse.values())), "rmse": rmse, "wall_s": result.wall_s}
 
 
 def wilson(successes, n):

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
-from harness.studies import montecarlo, tune
+from harness.studies import engine_choice, montecarlo, tune
 from harness.studies.cluster import Case, run_cases
 
 OPTIMIZERS = ("tpe", "cmaes", "de")
@@ -111,20 +111,25 @@ class Evaluator:
         Each simulation's stop time [s].
     progress : bool
         Show a progress bar: the simulations done, those found in the log included.
+    engine : str
+        What runs each simulation (harness/studies/engine_choice.py).
     """
 
-    def __init__(self, client, log, controller, stop, progress=False):
+    def __init__(self, client, log, controller, stop, progress=False,
+                 engine=engine_choice.DEFAULT):
         self.client, self.log, self.controller = client, log, controller
-        self.stop = stop
+        self.stop, self.engine = stop, engine
         self.progress = tqdm(unit="simulation", disable=not progress)
         self.simulations = 0            # run here: not found in the log
 
     def cases(self, gains, plants, label):
         """The simulations of one candidate on each plant of a set."""
         extra = [["controller", name, value] for name, value in gains.items()]
-        return [Case(f"{label}/{self.controller}/{tune.gains_key(gains)}/{i}",
-                     {"controller": self.controller, "sample": i, "gains": gains,
-                      "settings": plant + extra, "stop": self.stop})
+        return [Case(engine_choice.keyed(
+                    f"{label}/{self.controller}/{tune.gains_key(gains)}/{i}", self.engine),
+                     engine_choice.with_engine(
+                         {"controller": self.controller, "sample": i, "gains": gains,
+                          "settings": plant + extra, "stop": self.stop}, self.engine))
                 for i, plant in enumerate(plants)]
 
     def results(self, candidates, plants, label):
@@ -248,6 +253,7 @@ class Tuning:
     seed: int = 0
     stop: float = 20.0
     span: tuple = SPAN
+    engine: str = engine_choice.DEFAULT
 
 
 def run_tuning(tuning, client, log, progress=False):
@@ -255,7 +261,7 @@ def run_tuning(tuning, client, log, progress=False):
     on the held-out plants; returns the report as a dict."""
     space = Space.of(tuning.controller, tuning.span)
     plants = PlantSets.draw(tuning.seed, tuning.training, tuning.heldout)
-    evaluator = Evaluator(client, log, tuning.controller, tuning.stop, progress)
+    evaluator = Evaluator(client, log, tuning.controller, tuning.stop, progress, tuning.engine)
 
     def evaluate(candidates):
         return evaluator.objectives(candidates, plants.training)

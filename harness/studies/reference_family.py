@@ -10,7 +10,8 @@ zero (docs/paper-deviations.md, "The channel gain passes zero"):
 * sine: the paper's start and offset, u1d = 1 - exp(-2 t) + A sin(w t) with A from 0.5 to 2
   and w from 0.3 to 2 rad/s.
 
-Each member runs 20 s at 1 ms under our master with default parameters; a run's figures are
+Each member runs 20 s at 1 ms under our master (or the engine it is given,
+harness/studies/engine_choice.py) with default parameters; a run's figures are
 those of `harness.studies.runs.run_case`: the RMSE of the true errors, the largest |e| after
 10 s and the largest |u1|, |u2| over every step.  TARGETS are what the proposed controller
 has to meet on every member.
@@ -22,6 +23,7 @@ from pathlib import Path
 from t3nwr.paper import PLANT_X0, REFERENCE_X0
 
 from harness.studies.cluster import Cluster, outcome, run_study
+from harness.studies.engine_choice import DEFAULT as DEFAULT_ENGINE
 from harness.studies.runs import case, run_case
 
 OFFSET = tuple(x - xd for x, xd in zip(PLANT_X0, REFERENCE_X0))      # (0.5, 0.5, 0.5)
@@ -78,11 +80,13 @@ def members():
     return starts + sines
 
 
-def run(names, family, stop=20.0, master="gauss-seidel", cluster=Cluster(), folder=None):
-    """Every controller on every member, on the cluster (logged in
+def run(names, family, stop=20.0, master="gauss-seidel", cluster=Cluster(), folder=None,
+        engine=DEFAULT_ENGINE):
+    """Every controller on every member, on the cluster on `engine` (logged in
     folder/reference_family_cases.csv); one row per run (with the member's fields beside
     run_case's)."""
-    cases = [case(name, m.name, m.settings(), stop, master) for m in family for name in names]
+    cases = [case(name, m.name, m.settings(), stop, master, engine=engine)
+             for m in family for name in names]
     rows = [outcome(row) for row in run_study(run_case, cases, cluster, folder,
                                               "reference_family_cases")]
     by_name = {m.name: m for m in family}

@@ -5,9 +5,11 @@ Command: harness/robot.py (writes DIR/robot.json).
 
 Each case is one of the configs harness/configs/diffdrive_{circle,figure8,lane}.toml (the
 robot 0.3 m ahead, 0.2 m to the left and 0.2 rad off the reference's start; 40 s) with a
-controller and a condition of the plant, run by our master (controller-first Gauss-Seidel) at
-a communication step of 0.01 s and of 0.001 s.  The figures are the robot's true errors after
-10 s, from the plant's pose and the trajectory's outputs (harness/studies/robot_figures.py).
+controller and a condition of the plant, run by our master (controller-first Gauss-Seidel), or
+the engine the cases are given (harness/studies/engine_choice.py), at a communication step of
+0.01 s and of 0.001 s.  The figures are the robot's true errors after 10 s (the late window of
+harness/core/metrics.py: from stop / 2 in runs shorter than 20 s), from the plant's pose and
+the trajectory's outputs.
 
 The conditions:
 - nominal: the default robot (wheels up to 40 rad/s, no lag, no slip);
@@ -37,11 +39,11 @@ from t3nwr.diffdrive import DiffDriveParams
 
 from harness.core.config import CONFIGS
 from harness.core.errors import CosimError
-from harness.engines.master import simulate_system
+from harness.core.metrics import robot_metrics
 from harness.core.system import split_name
-from harness.studies import cluster
+from harness.studies import cluster, engine_choice
 from harness.studies.catalog import case_system, controller_instance
-from harness.studies.robot_figures import late_robot_metrics, wheel_limit
+from harness.studies.robot_figures import wheel_limit
 
 SHAPES = ("circle", "figure8", "lane")
 CONTROLLERS = ("T3UnicycleController", "KanayamaController")
@@ -90,60 +92,80 @@ class Case:
         {"fmu.variable": value} on top of the config's parameters.
     step, stop : float
         Communication step and stop time [s].
+    engine : str
+        What runs it (harness/studies/engine_choice.py).
     """
     controller: str
     shape: str
     settings: dict
     step: float
     stop: float = STOP
+    engine: str = engine_choice.DEFAULT
 
     def key(self):
-        """The case's name in a study's log."""
+        """The case's name in a study's log (with '@engine' off the master)."""
         settings = ",".join(f"{k}={v!r}" for k, v in sorted(self.settings.items()))
-        return f"{self.controller}/{self.shape}/{self.step!r}/{self.stop!r}/{settings}"
+        return engine_choice.keyed(
+            f"{self.controller}/{self.shape}/{self.step!r}/{self.stop!r}/{settings}",
+            self.engine)
+
+    def params(self):
+        """The case's fields as a study's log keeps them (the engine off the master only,
+        so that logs written before there was a choice resume)."""
+        fields = asdict(self)
+        return engine_choice.with_engine(fields, fields.pop("engine"))
+
+
+def config_path(shape):
+    """The robot study's config of a trajectory."""
+    return CONFIGS / f"diffdrive_{shape}.toml"
+
+
+def systems(controllers=CONTROLLERS, shapes=SHAPES):
+    """The study's systems: each trajectory's config with each controller (nothing built)."""
+    return (case_system(config_path(shape), controller)
+            for shape in shapes for controller in controllers)
 
 
 def run_case(case):
     """A Case's row of robot metrics (a Case, or its fields as a dict); runs on a worker."""
     if isinstance(case, dict):
         case = Case(**case)
-    system = case_system(CONFIGS / f"diffdrive_{case.shape}.toml", case.controller)
+    system = case_system(config_path(case.shape), case.controller)
     values = {split_name(k, "setting"): float(v) for k, v in case.settings.items()}
     row = {"controller": case.controller, "shape": case.shape, "settings": case.settings,
-           "step": case.step}
-    step_us = {}
+           "step": case.step, **engine_choice.named(case.params())}
     try:
-        t, cols, wall = simulate_system(system, "gauss-seidel", case.stop, case.step, values,
-                                        step_us)
+        result = engine_choice.completed_run(system, case.params(), case.stop, case.step,
+                                             values)
     except CosimError as exc:
         return {**row, "ended": f"error: {exc}"}
-    robot = system.robot
-    metrics = late_robot_metrics(t, cols, robot)
-    wheels = np.abs(np.stack([cols[n] for n in robot.wheel_speeds]))
+    wheels = np.abs(np.stack([result[n] for n in system.robot.wheel_speeds]))
     limit = wheel_limit(system, values)
-    row.update(ended="completed", wall_s=wall, controller_step_us=step_us[
-               controller_instance(system)],
+    row.update(ended="completed", wall_s=result.wall_s,
+               controller_step_us=result.step_us.get(controller_instance(system)),
                wheels_at_limit=float(np.mean(np.any(wheels >= limit * (1 - 1e-9), axis=0))),
-               **metrics)
+               **robot_metrics(result))
     return row
 
 
 def run(jobs, where=cluster.Cluster(), folder=None, name="robot_cases"):
     """The rows of the jobs (Cases), on the cluster `where`, logged in folder/<name>.csv."""
-    cases = [cluster.Case(job.key(), asdict(job)) for job in jobs]
+    cases = [cluster.Case(job.key(), job.params()) for job in jobs]
     rows = cluster.run_study(run_case, cases, where, folder, name)
     return [cluster.outcome(row) for row in rows]
 
 
-def comparison_jobs(steps=STEPS, stop=STOP):
+def comparison_jobs(steps=STEPS, stop=STOP, engine=engine_choice.DEFAULT):
     """The comparison's jobs, each with its condition's name beside it."""
-    return [(Case(controller, shape, CONDITIONS[condition], step, stop), condition)
+    return [(Case(controller, shape, CONDITIONS[condition], step, stop, engine), condition)
             for controller, shape, condition, step in cases(steps)]
 
 
-def compare(steps=STEPS, stop=STOP, where=cluster.Cluster(), folder=None):
-    """Every case of the comparison: its rows, each with its condition."""
-    jobs = comparison_jobs(steps, stop)
+def compare(steps=STEPS, stop=STOP, where=cluster.Cluster(), folder=None,
+            engine=engine_choice.DEFAULT):
+    """Every case of the comparison, on `engine`: its rows, each with its condition."""
+    jobs = comparison_jobs(steps, stop, engine)
     rows = run([job for job, _ in jobs], where, folder)
     for row, (_, condition) in zip(rows, jobs, strict=True):
         row["condition"] = condition
@@ -161,15 +183,16 @@ def grid(controller):
         yield gains
 
 
-def tune(where=cluster.Cluster(), stop=STOP, folder=None):
-    """The tuning's rows: per controller and candidate, the three trajectories' runs."""
+def tune(where=cluster.Cluster(), stop=STOP, folder=None, engine=engine_choice.DEFAULT):
+    """The tuning's rows: per controller and candidate, the three trajectories' runs, on
+    `engine`."""
     jobs, keys = [], []
     slip = CONDITIONS["slip and skid"]
     for controller in CONTROLLERS:
         for gains in grid(controller):
             for shape in SHAPES:
                 settings = {**slip, **{f"controller.{k}": v for k, v in gains.items()}}
-                jobs.append(Case(controller, shape, settings, 0.01, stop))
+                jobs.append(Case(controller, shape, settings, 0.01, stop, engine))
                 keys.append((controller, gains))
     rows = run(jobs, where, folder, TUNE_LOG)
     for row, (controller, gains) in zip(rows, keys, strict=True):

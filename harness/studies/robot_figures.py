@@ -1,7 +1,8 @@
 """PNG plots and an animated GIF of a wheeled robot's run, from a results.csv.
 
-The robot's tracking error is taken in the reference's frame: with dx = x - x_r,
-dy = y - y_r, c = cos(theta_r) and s = sin(theta_r),
+The robot's tracking error is taken in the reference's frame (harness/core/metrics.py's
+robot_errors, where the robot's figures are computed too): with dx = x - x_r, dy = y - y_r,
+c = cos(theta_r) and s = sin(theta_r),
 
     e_along = c dx + s dy,   e_cross = -s dx + c dy,   e_theta = wrap(theta - theta_r),
 
@@ -18,8 +19,7 @@ from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.patches import Polygon
 from PIL import Image
 
-from t3nwr.frames import reference_frame_errors
-
+from harness.core.metrics import robot_errors
 from harness.core.system import split_name
 
 from .figures import read_results, stacked_panels
@@ -71,76 +71,6 @@ def _column(columns, name):
         return np.asarray(columns[name], float)
     except KeyError:
         raise KeyError(f"no column {name!r} in the results; they are {sorted(columns)}") from None
-
-
-def robot_errors(columns, robot):
-    """The robot's tracking error in the reference's frame, at every row.
-
-    Parameters
-    ----------
-    columns : mapping of str to numpy.ndarray
-        The results' columns by name, as `read_results` gives them.
-    robot : harness.core.system.RobotView
-        Which columns hold the pose and the reference.
-
-    Returns
-    -------
-    dict of str to numpy.ndarray
-        ``e_along`` and ``e_cross`` [m], the robot's position relative to the reference
-        along and to the left of the reference's heading; ``e_theta`` [rad], the heading
-        error theta - theta_r wrapped to (-pi, pi]; ``position`` [m], hypot(e_along,
-        e_cross).
-    """
-    e_along, e_cross, e_theta = reference_frame_errors(
-        [_column(columns, n) for n in robot.pose], [_column(columns, n) for n in robot.reference])
-    return {"e_along": e_along, "e_cross": e_cross, "e_theta": e_theta,
-            "position": np.hypot(e_along, e_cross)}
-
-
-def _max_abs(a):
-    return float(np.max(np.abs(a))) if a.size else None
-
-
-def _rms(a):
-    return float(np.sqrt(np.mean(np.square(a)))) if a.size else None
-
-
-def late_robot_metrics(time, columns, robot, t_late=10.0):
-    """The robot's late tracking error, its RMS error and its peak commands.
-
-    Parameters
-    ----------
-    time : numpy.ndarray
-        The time of each row [s].
-    columns : mapping of str to numpy.ndarray
-        The results' columns by name, as `read_results` gives them.
-    robot : harness.core.system.RobotView
-        Which columns hold the pose, the reference and the commands.
-    t_late : float, optional
-        The time from which the run counts as late [s]: the rows with time >= t_late.
-
-    Returns
-    -------
-    dict
-        Plain floats: ``late_max_position_error`` [m] and ``late_max_heading_error`` [rad]
-        (the largest position error and |e_theta| of the late rows; None if no row is
-        late), ``rmse_position`` [m] and ``rmse_heading`` [rad] over the whole run,
-        ``peak_v`` [m/s] and ``peak_omega`` [rad/s] (the largest |v| and |omega|; None, as
-        are the RMS errors, for a run without rows) and ``t_late`` [s].
-    """
-    time = np.asarray(time, float)
-    err = robot_errors(columns, robot)
-    late = time >= t_late
-    v, omega = (_column(columns, n) for n in robot.command)
-    return {
-        "late_max_position_error": _max_abs(err["position"][late]),
-        "late_max_heading_error": _max_abs(err["e_theta"][late]),
-        "rmse_position": _rms(err["position"]),
-        "rmse_heading": _rms(err["e_theta"]),
-        "peak_v": _max_abs(v),
-        "peak_omega": _max_abs(omega),
-        "t_late": float(t_late),
-    }
 
 
 def _read(results_csv):

@@ -24,9 +24,10 @@ config's start values, so the robot starts up to about 1.1 m and 0.7 rad off.  T
 controllers keep their defaults (the proposed one is not told the wheel limit).
 
 Every controller runs every sample: 40 s (the robot study's) at a communication step of
-0.01 s, controller-first Gauss-Seidel.  A run succeeds when it completes and its late
-position error (harness/studies/robot_figures.py, from 10 s on; from stop / 2 in runs shorter
-than 20 s, as the chained-form study's late window) stays below 0.1 m.  The report
+0.01 s, controller-first Gauss-Seidel on our master, or on the engine the cases are given
+(harness/studies/engine_choice.py).  A run succeeds when it completes and its late position
+error (harness/core/metrics.py's robot_metrics, from 10 s on; from stop / 2 in runs shorter
+than 20 s, the project's one late window) stays below 0.1 m.  The report
 (harness/studies/montecarlo.py's, by :data:`MEASURE`) gives per controller the success rate
 with its 95 % Wilson interval, quantiles of the late position and heading errors and of
 their RMSEs, the successes per trajectory, and an ECDF plot of the late position error.
@@ -37,15 +38,14 @@ from functools import cache
 import numpy as np
 from t3nwr.diffdrive import DiffDriveParams
 
-from harness.core.config import CONFIGS, load_config
+from harness.core.config import load_config
 from harness.core.errors import CosimError
-from harness.engines.master import simulate_system
-from harness.studies import montecarlo
+from harness.core.metrics import robot_metrics
+from harness.studies import engine_choice, montecarlo
 from harness.studies.catalog import case_system
 from harness.studies.cluster import Case
-from harness.studies.metrics import T_LATE
-from harness.studies.robot import ADMISSIBLE, SHAPES, STOP, WHEEL_LIMIT
-from harness.studies.robot_figures import late_robot_metrics, wheel_limit
+from harness.studies.robot import ADMISSIBLE, SHAPES, STOP, WHEEL_LIMIT, config_path
+from harness.studies.robot_figures import wheel_limit
 
 STEP = 0.01                 # s: the communication step, the robot's 100 Hz
 BOUND = ADMISSIBLE          # m: the late position error a run that succeeds stays below
@@ -113,11 +113,6 @@ def draw(seed):
                 dtheta=float(rng.uniform(-0.5, 0.5)))
 
 
-def config_path(shape):
-    """The robot study's config of a trajectory."""
-    return CONFIGS / f"diffdrive_{shape}.toml"
-
-
 @cache
 def config_start(shape):
     """{x_start, y_start, theta_start: value} of a trajectory's config."""
@@ -125,17 +120,23 @@ def config_start(shape):
     return {name: parameters[("plant", name)] for name in START}
 
 
-def cases(samples, seed, names, stop=STOP, step=STEP):
+def cases(samples, seed, names, stop=STOP, step=STEP, engine=engine_choice.DEFAULT):
     """The study's cases: every controller in `names` on every sample's draw (sample i is
-    drawn from the seed sequence of `seed`, its i-th child).  A case's params hold the draw
-    and the plant's settings it makes, as [fmu, variable, value] lists."""
+    drawn from the seed sequence of `seed`, its i-th child), on `engine`.  A case's params
+    hold the draw and the plant's settings it makes, as [fmu, variable, value] lists."""
     draws = [draw(s) for s in np.random.SeedSequence(seed).spawn(samples)]
-    return [Case(f"{name}/{i}", {
+    return [Case(engine_choice.keyed(f"{name}/{i}", engine), engine_choice.with_engine({
                 "controller": name, "sample": i, "shape": d.shape, "draw": asdict(d),
                 "settings": [["plant", k, v]
                              for k, v in d.plant_settings(config_start(d.shape)).items()],
-                "stop": stop, "step": step})
+                "stop": stop, "step": step}, engine))
             for i, d in enumerate(draws) for name in names]
+
+
+def systems(names):
+    """The study's systems: each trajectory's config with each controller of `names`
+    (nothing built)."""
+    return (case_system(config_path(shape), name) for shape in SHAPES for name in names)
 
 
 def run_sample(params):
@@ -143,21 +144,16 @@ def run_sample(params):
     catalog.fmu_folder()."""
     system = case_system(config_path(params["shape"]), params["controller"])
     settings = {(fmu, name): value for fmu, name, value in params["settings"]}
-    stop = params["stop"]
     try:
-        t, cols, wall = simulate_system(system, "gauss-seidel", stop, params["step"], settings)
+        result = engine_choice.completed_run(system, params, params["stop"], params["step"],
+                                             settings)
     except CosimError as exc:       # the FMU's message, with its name and time
         return {"ended": f"error: {exc}", "success": False}
-    metrics = late_robot_metrics(t, cols, system.robot, late_from(stop))
+    metrics = robot_metrics(result)
     position = metrics["late_max_position_error"]
     return {"ended": "completed", "success": bool(position is not None and position < BOUND),
-            **metrics, "wheels_at_limit": at_limit(cols, system, settings), "wall_s": wall}
-
-
-def late_from(stop):
-    """The time the late window starts at [s], that of harness/studies/metrics.py: T_LATE,
-    or stop / 2 in runs shorter than 2 T_LATE."""
-    return min(T_LATE, stop / 2)
+            **metrics, "wheels_at_limit": at_limit(result.columns, system, settings),
+            "wall_s": result.wall_s}
 
 
 def at_limit(columns, system, settings):

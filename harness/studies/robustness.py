@@ -4,8 +4,10 @@ of the project over one grid, 20 s at 1 ms, Gauss-Seidel (harness/configs/sensor
 
 Errors are the true tracking errors of the system's tracked variables (plant state minus
 reference; the controller's own e_i outputs see the noise).  A controller loses tracking where
-the run fails or its largest |e| after 10 s reaches 0.1.  The saturation rows clip at multiples
-of the largest |u| of the nominal run.  Command: harness/robustness.py.
+the run fails or its largest |e| after 10 s (harness/core/metrics.py's late window) reaches
+0.1.  The saturation rows clip at multiples of the largest |u| of the nominal run.  Every case
+runs on the engine it is given (harness/studies/engine_choice.py; default our master).
+Command: harness/robustness.py.
 """
 import csv
 import json
@@ -14,12 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from harness.core.errors import CosimError
-from harness.engines.master import simulate_system
+from harness.core.metrics import late_window, tracking_summary
+from harness.core.system import split_name
+from harness.studies import engine_choice
 from harness.studies.catalog import (SENSOR_ACTUATOR_CONFIG as CONFIG, case_system,
                                      controllers, ensure_built)
-from harness.core.system import split_name
 from harness.studies.cluster import Case, Cluster, outcome, run_study
-from harness.studies.metrics import late, tracking_summary
 
 BOUND = 0.1
 
@@ -50,11 +52,14 @@ CONDITIONS = {
 }
 
 
-def case(controller, condition, settings, stop):
-    """The Case of a controller under a condition ({(fmu, variable): value} settings)."""
-    return Case(f"{controller}/{condition}", {
-        "controller": controller, "condition": condition, "stop": stop,
-        "settings": {f"{fmu}.{var}": value for (fmu, var), value in settings.items()}})
+def case(controller, condition, settings, stop, engine=engine_choice.DEFAULT):
+    """The Case of a controller under a condition ({(fmu, variable): value} settings), keyed
+    'controller/condition' (with '@engine' off the master)."""
+    return Case(engine_choice.keyed(f"{controller}/{condition}", engine),
+                engine_choice.with_engine({
+                    "controller": controller, "condition": condition, "stop": stop,
+                    "settings": {f"{fmu}.{var}": value
+                                 for (fmu, var), value in settings.items()}}, engine))
 
 
 def run_case(params):
@@ -62,18 +67,18 @@ def run_case(params):
     controller, condition, stop = params["controller"], params["condition"], params["stop"]
     settings = {split_name(k, "setting"): float(v) for k, v in params["settings"].items()}
     system = case_system(CONFIG, controller)
-    row = {"controller": controller, "condition": condition}
+    row = {"controller": controller, "condition": condition, **engine_choice.named(params)}
     try:
-        t, cols, wall = simulate_system(system, "gauss-seidel", stop, 1e-3, settings)
+        result = engine_choice.completed_run(system, params, stop, 1e-3, settings)
     except CosimError as exc:
         return {**row, "ended": f"error: {exc}", "tracks": False}
-    _, summary = tracking_summary(t, cols, system.tracking, stop, BOUND)
-    x3d_rate = np.abs(np.gradient(cols["controller.x3d"], t))[late(t, stop)].max()
-    return {**row, "ended": "completed", **summary,
-            "peak_u1": float(np.abs(cols["actuator.u1"]).max()),
-            "peak_u2": float(np.abs(cols["actuator.u2"]).max()),
+    t = result.time
+    x3d_rate = np.abs(np.gradient(result["controller.x3d"], t))[late_window(t, stop)].max()
+    return {**row, "ended": "completed", **tracking_summary(result, BOUND),
+            "peak_u1": float(np.abs(result["actuator.u1"]).max()),
+            "peak_u2": float(np.abs(result["actuator.u2"]).max()),
             "delay_times_x3d_rate": float(x3d_rate * settings.get(("sensor", "delay"), 0.0)),
-            "wall_s": wall}
+            "wall_s": result.wall_s}
 
 
 def resolve(settings, nominal):
@@ -86,10 +91,15 @@ def resolve(settings, nominal):
     return out
 
 
-def run_grid(stop=20.0, cluster=Cluster(), folder=None):
+def systems():
+    """The grid's systems: the sensor-actuator loop with each controller (nothing built)."""
+    return (case_system(CONFIG, c) for c in controllers())
+
+
+def run_grid(stop=20.0, cluster=Cluster(), folder=None, engine=engine_choice.DEFAULT):
     """Every controller's nominal run first (the saturation rows need its peaks), then all
-    other runs, on the cluster (logged in folder/robustness_cases.csv); rows in controller,
-    condition order."""
+    other runs, on the cluster on `engine` (logged in folder/robustness_cases.csv); rows in
+    controller, condition order."""
     ensure_built()
     names = controllers()
 
@@ -97,7 +107,7 @@ def run_grid(stop=20.0, cluster=Cluster(), folder=None):
         return [outcome(row) for row in run_study(run_case, cases, cluster, folder,
                                                   "robustness_cases")]
 
-    nominal = dict(zip(names, run([case(c, "nominal", {}, stop) for c in names])))
+    nominal = dict(zip(names, run([case(c, "nominal", {}, stop, engine) for c in names])))
     rows, cases = {}, []
     for c in names:
         for name, settings in CONDITIONS.items():
@@ -107,7 +117,7 @@ def run_grid(stop=20.0, cluster=Cluster(), folder=None):
                 rows[(c, name)] = {"controller": c, "condition": name, "tracks": False,
                                    "ended": f"not run: its nominal run {nominal[c]['ended']}"}
             else:
-                cases.append(case(c, name, resolve(settings, nominal[c]), stop))
+                cases.append(case(c, name, resolve(settings, nominal[c]), stop, engine))
     rows.update({(r["controller"], r["condition"]): r for r in run(cases)})
     return [row for c in names for row in [nominal[c]] + [rows[(c, name)] for name in CONDITIONS
                                                            if name != "nominal"]]

@@ -18,7 +18,9 @@ from t3nwr.baselines import SMCParams, T3FLCParams
 from t3nwr.control import ControllerParams
 from t3nwr.mpc import MPCParams
 
-from harness.studies.catalog import ensure_built
+from harness.core.config import PAPER_CONFIG
+from harness.studies import engine_choice
+from harness.studies.catalog import case_system, ensure_built
 from harness.studies.cluster import Cluster, outcome, run_study
 from harness.studies.runs import BOUND, case, run_case
 
@@ -57,15 +59,22 @@ def defaults(controller):
     return {name: params[name] for name in FIRST_CUT[controller][1]}
 
 
-def tune(stop=20.0, cluster=Cluster(), folder=None):
-    """Every controller's grid, on the cluster (logged in folder/tune_cases.csv): its runs,
-    its best, its defaults."""
+def systems():
+    """The systems the grid search runs: the paper's loop with each controller (nothing
+    built)."""
+    return (case_system(PAPER_CONFIG, controller) for controller in FIRST_CUT)
+
+
+def tune(stop=20.0, cluster=Cluster(), folder=None, engine=engine_choice.DEFAULT):
+    """Every controller's grid, on the cluster on `engine` (logged in folder/tune_cases.csv):
+    its runs, its best, its defaults."""
     ensure_built()
     cases, candidates = [], []
     for controller in FIRST_CUT:
         for gains in grid(controller):
             settings = {("controller", k): v for k, v in gains.items()}
-            cases.append(case(controller, f"paper/{gains_key(gains)}", settings, stop))
+            cases.append(case(controller, f"paper/{gains_key(gains)}", settings, stop,
+                              engine=engine))
             candidates.append((controller, gains))
     rows = [outcome(row) for row in run_study(run_case, cases, cluster, folder, "tune_cases")]
     results = {}

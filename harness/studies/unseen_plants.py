@@ -1,13 +1,16 @@
 """The proposed controller, default parameters, on plants it was not tuned for
 (t3nwr.scenarios): RMSE and the largest |e_i| after 10 s, in the reference simulation.
 
-Command: harness/unseen_plants.py (writes DIR/unseen_plants.json).
+Command: harness/unseen_plants.py (writes DIR/unseen_plants.json).  On an FMU engine
+(``--engine master``, ...) the plants that are parameters of NWRPlant.fmu (FMU_SETTINGS) run
+as a co-simulation of the paper's loop instead; the one that is not (the sum of two sines:
+the FMU has one sine term) is left out, and the command says so before it starts.
 """
 from t3nwr.controller import T3Controller
 from t3nwr.scenarios import unseen_plants
 from t3nwr.simulate import simulate
 
-from harness.studies.metrics import result_summary
+from harness.core.metrics import simulate_summary
 
 
 # The same cases as parameters of the plant FMU (NWRPlant.fmu), for the FMU engines
@@ -27,4 +30,4 @@ FMU_SETTINGS = {
 def run_case(name):
     """(name, summary) of one unseen plant, in the reference simulation."""
     plant, x0 = unseen_plants()[name]
-    return name, result_summary(simulate(T3Controller(), plant, x0=x0, stop=20.0, step=1e-3))
+    return name, simulate_summary(simulate(T3Controller(), plant, x0=x0, stop=20.0, step=1e-3))
