@@ -161,6 +161,22 @@ def test_no_module_edits_sys_path_when_imported():
     assert found == {}
 
 
+def test_the_mathematics_imports_nothing_of_the_harness():
+    """t3nwr (fmu_src/t3nwr), the mathematics the harness runs, stands alone: it imports no
+    module of the harness (the harness computes the figures of its runs)."""
+    found = {}
+    for path in sorted((ROOT / "fmu_src" / "t3nwr").rglob("*.py")):
+        tree = ast.parse(path.read_text())
+        names = [alias.name for node in ast.walk(tree) if isinstance(node, ast.Import)
+                 for alias in node.names]
+        names += [node.module for node in ast.walk(tree)
+                  if isinstance(node, ast.ImportFrom) and not node.level and node.module]
+        harness = [n for n in names if n == "harness" or n.startswith("harness.")]
+        if harness:
+            found[path.name] = harness
+    assert found == {}
+
+
 # ---- the checks can fail -----------------------------------------------------------------
 
 def test_the_cycle_finder_finds_cycles():

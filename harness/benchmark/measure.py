@@ -49,7 +49,7 @@ from harness.benchmark import parallel
 from harness.core.config import PAPER_CONFIG, ROOT, load_config
 from harness.core.experiment import steps_for
 from harness.core.fmu import FmuInstance, value_refs
-from harness.engines.execution import run
+from harness.engines import execution
 from harness.engines.master import MasterEngine
 from harness.studies.catalog import DIST, ensure_built
 
@@ -369,7 +369,7 @@ def engine_wall(engine, stop, step):
     """Wall time of an engine's loop on the paper's system, run through harness.run: for
     libcosim its steps and the reading of every output from its observer, as our master
     reads them, on the same FMUs; for the reference engine the integration alone."""
-    return run(load_config(PAPER_CONFIG), engine, stop, step, echo=None).check().wall_s
+    return execution.run(load_config(PAPER_CONFIG), engine, stop, step, echo=None).check().wall_s
 
 
 # --- 4. growth -------------------------------------------------------------------------------

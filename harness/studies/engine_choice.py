@@ -24,12 +24,12 @@ CHOICES = ENGINES + tuple(RENAMED)      # the option's choices: the old name is 
 REFERENCE_LOOP = {"plant": "NWRPlant", "controller": "T3Controller"}
 
 
-def chosen(name, note=sys.stderr):
+def chosen(name, note=None):
     """The engine a command's ``--engine`` names: an old name replaced by its new one, with
-    a note to `note` (as harness/cosim.py does)."""
+    a note to `note` (default: standard error), as harness/cosim.py does."""
     if name in RENAMED:
         print(f"note: --engine {name} is now --engine {RENAMED[name]}; the old name will go",
-              file=note)
+              file=note or sys.stderr)
         return RENAMED[name]
     return name
 

@@ -10,7 +10,7 @@ from harness.core.errors import CosimError
 from harness.core.master import MASTERS, Master
 from harness.core.stepping import CHUNK
 from harness.core.system import System
-from harness.engines.master import simulate_system
+from harness.engines.execution import run
 
 
 @pytest.fixture(scope="module")
@@ -22,8 +22,8 @@ def test_masters_differ_in_the_control_the_plant_holds(system):
     """Jacobi steps the plant with u(t), Gauss-Seidel (controller first) with u(t + h):
     x1' = u1 makes that exact in x1 after one step."""
     h = 1e-3
-    _, jac, _ = simulate_system(system, "jacobi", 2 * h, h)
-    _, gs, _ = simulate_system(system, "gauss-seidel", 2 * h, h)
+    jac = run(system, "master", 2 * h, h, master="jacobi", echo=None).check().columns
+    gs = run(system, "master", 2 * h, h, master="gauss-seidel", echo=None).check().columns
     assert jac["plant.x1"][1] == pytest.approx(2.5 + h * jac["controller.u1"][0], abs=1e-14)
     assert gs["plant.x1"][1] == pytest.approx(2.5 + h * gs["controller.u1"][1], abs=1e-14)
     assert gs["controller.u1"][1] != gs["controller.u1"][0]

@@ -1,14 +1,16 @@
 """harness/engines/master.py: the fmpy engine, our masters (harness/core/master.py) on the
 controller and plant FMUs, against the in-process reference simulation of the same
-mathematics; the sample lead it sets from the stepping order; simulate_system and
-MasterEngine."""
+mathematics; the sample lead it sets from the stepping order; MasterEngine, and its runs
+through harness.run."""
 import numpy as np
 import pytest
 
 from harness.core.config import PAPER_CONFIG, load_config
 from harness.core.errors import CosimError
 from harness.core.master import MASTERS
-from harness.engines.master import MasterEngine, sample_leads, simulate_system
+from harness.core.metrics import SIMULATE_TRACKING, tracking_rmse
+from harness.engines.execution import run
+from harness.engines.master import MasterEngine, sample_leads
 from t3nwr.paper import TABLE2
 from t3nwr.simulate import simulate
 
@@ -27,6 +29,13 @@ def late_max(t, cols, t_from=10.0):
     return float(np.abs(errors(cols)[t >= t_from]).max())
 
 
+def on_master(system, master, stop, step, settings=None):
+    """(time, columns, wall) of a run on our master that completes."""
+    result = run(system, "master", stop, step, master=master, settings=settings,
+                 echo=None).check()
+    return result.time, result.columns, result.wall_s
+
+
 @pytest.fixture(scope="module")
 def system(dist):
     paper = load_config(PAPER_CONFIG, dist)
@@ -37,7 +46,7 @@ def system(dist):
 def paper_runs(system):
     """20 s at 1 ms: the reference simulation and each master."""
     ref = simulate(stop=20.0, step=1e-3)
-    return ref, {m: simulate_system(system, m, 20.0, 1e-3) for m in MASTERS}
+    return ref, {m: on_master(system, m, 20.0, 1e-3) for m in MASTERS}
 
 
 @pytest.mark.parametrize("master", MASTERS)
@@ -47,7 +56,8 @@ def test_cosim_rmse_within_2_percent_of_reference(paper_runs, master):
     assert t[-1] == pytest.approx(20.0) and len(t) == 20001
     rmse = np.sqrt(np.mean(errors(cols) ** 2, axis=0))
     for i, key in enumerate(("x1e", "x2e", "x3e")):
-        assert rmse[i] == pytest.approx(ref.rmse()[key], rel=0.02), key
+        assert rmse[i] == pytest.approx(tracking_rmse(ref, SIMULATE_TRACKING)[key],
+                                        rel=0.02), key
 
 
 @pytest.mark.parametrize("master", MASTERS)
@@ -75,7 +85,7 @@ def plant_first(dist):
 
 def test_plant_first_gauss_seidel_tracks(dist):
     """Our master tells the controller that its input is the plant state at t + h."""
-    t, cols, _ = simulate_system(plant_first(dist), "gauss-seidel", 12.0, 1e-3)
+    t, cols, _ = on_master(plant_first(dist), "gauss-seidel", 12.0, 1e-3)
     assert late_max(t, cols) < 0.1
 
 
@@ -83,7 +93,7 @@ def test_plant_first_without_the_sample_lead_shows_the_timing_error(dist):
     """docs/paper-deviations.md, defect 7: a measurement one step ahead of the reference gives a false x3
     error of about x3d' h, which the loop turns into a real one (x3d' ~ -0.65 per ms at 6 s)."""
     settings = {("controller", "input_sample_lead"): 0.0}
-    t, cols, _ = simulate_system(plant_first(dist), "gauss-seidel", 7.0, 1e-3, settings)
+    t, cols, _ = on_master(plant_first(dist), "gauss-seidel", 7.0, 1e-3, settings)
     assert np.abs(cols["controller.e3"][t >= 5.0]).max() > 0.2
 
 
@@ -101,7 +111,7 @@ def test_sample_lead_is_one_when_every_source_steps_first(dist, order, algorithm
     try:
         assert sample_leads(engine.master) == {("controller", "input_sample_lead"): lead}
         assert engine.columns[:3] == ["plant.x1", "plant.x2", "plant.x3"]
-        assert (engine.name, engine.info) == ("fmpy", {})
+        assert (engine.name, engine.info) == ("master", {})
     finally:
         engine.free()
 
@@ -109,29 +119,32 @@ def test_sample_lead_is_one_when_every_source_steps_first(dist, order, algorithm
 def test_a_setting_overrides_the_system_which_overrides_the_sample_lead(dist):
     system = load_config(PAPER_CONFIG, dist)
     system.parameters[("plant", "x1_start")] = 3.0
-    _, cols, _ = simulate_system(system, "gauss-seidel", 2e-3, 1e-3)
-    _, overridden, _ = simulate_system(system, "gauss-seidel", 2e-3, 1e-3,
-                                       {("plant", "x1_start"): 2.0})
+    _, cols, _ = on_master(system, "gauss-seidel", 2e-3, 1e-3)
+    _, overridden, _ = on_master(system, "gauss-seidel", 2e-3, 1e-3,
+                                 {("plant", "x1_start"): 2.0})
     assert cols["plant.x1"][0] == 3.0 and overridden["plant.x1"][0] == 2.0
 
 
-def test_simulate_system_gives_every_row_and_each_fmus_step_time(dist):
+def test_a_run_gives_every_row_and_each_fmus_step_time(dist):
     system = load_config(PAPER_CONFIG, dist)
-    step_us = {}
-    t, cols, wall = simulate_system(system, "jacobi", 0.01, 1e-3, step_us=step_us)
-    assert np.array_equal(t, np.arange(11) * 1e-3) and wall > 0
-    assert all(len(c) == 11 for c in cols.values()) and "controller.psi3" in cols
-    assert sorted(step_us) == ["controller", "plant"] and all(v > 0 for v in step_us.values())
+    result = run(system, "master", 0.01, 1e-3, master="jacobi", echo=None)
+    assert result.completed and np.array_equal(result.time, np.arange(11) * 1e-3)
+    assert result.wall_s > 0 and result.start.algorithm == "jacobi"
+    assert all(len(c) == 11 for c in result.columns.values())
+    assert "controller.psi3" in result.columns
+    assert sorted(result.step_us) == ["controller", "plant"]
+    assert all(v > 0 for v in result.step_us.values())
 
 
-def test_a_failed_run_frees_the_fmus_and_raises_after_filling_step_us(dist):
+def test_a_failed_run_ends_in_the_fmus_error_with_its_rows_and_step_times(dist):
     system = load_config(PAPER_CONFIG, dist)
-    step_us = {}
-    with pytest.raises(CosimError, match="FMU controller: fmi2DoStep returned discard at "
-                                         "t = 0 s"):
-        simulate_system(system, "gauss-seidel", 0.01, 1e-3, {("controller", "k"): -1.0},
-                        step_us=step_us)
-    assert sorted(step_us) == ["controller", "plant"]
+    result = run(system, "master", 0.01, 1e-3, settings={("controller", "k"): -1.0},
+                 echo=None)
+    assert result.ended.startswith("error: FMU controller: fmi2DoStep returned discard at "
+                                   "t = 0 s")
+    assert result.rows == 1 and sorted(result.step_us) == ["controller", "plant"]
+    with pytest.raises(CosimError, match="FMU controller: fmi2DoStep returned discard"):
+        result.check()
 
 
 def test_a_bad_time_grid_is_refused_before_any_fmu_loads(tmp_path):

@@ -42,11 +42,11 @@ def test_in_process_loop_is_the_fmu_loop(dist):
     """One piece of mathematics: simulate_sampled is the FMU loop under controller-first
     Gauss-Seidel, step for step."""
     from harness.core.config import load_config
-    from harness.engines.master import simulate_system
+    from harness.engines.execution import run
 
     system = load_config(dist=dist)
     system.fmus["controller"] = dist / "SMCController.fmu"
-    t, cols, _ = simulate_system(system, "gauss-seidel", 2.0, 1e-3)
+    cols = run(system, "master", 2.0, 1e-3, echo=None).check().columns
     direct = simulate_sampled(SMCController(), stop=2.0)
     for name in ("x1", "x2", "x3"):
         np.testing.assert_allclose(cols[f"plant.{name}"], direct.columns[name], rtol=0, atol=1e-9)

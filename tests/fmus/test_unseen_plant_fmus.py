@@ -5,14 +5,15 @@ import numpy as np
 import pytest
 
 from harness.core.config import PAPER_CONFIG, load_config
-from harness.engines.master import simulate_system
+from harness.engines.execution import run
 from harness.studies.unseen_plants import FMU_SETTINGS
 
 
 @pytest.mark.parametrize("name", list(FMU_SETTINGS))
 def test_unseen_plant_fmus_are_tracked_with_default_gains(dist, name):
     system = load_config(PAPER_CONFIG, dist)
-    t, cols, _ = simulate_system(system, "gauss-seidel", 20.0, 1e-3, FMU_SETTINGS[name])
+    result = run(system, "master", 20.0, 1e-3, settings=FMU_SETTINGS[name], echo=None).check()
+    t, cols = result.time, result.columns
     e = np.stack([cols[f"controller.e{i}"] for i in (1, 2, 3)], axis=1)
     assert np.all(np.isfinite(e)) and t[-1] == pytest.approx(20.0)
     assert np.abs(e[t >= 10.0]).max() < 0.1, name

@@ -31,7 +31,7 @@ def test_run_case_simulates_the_variant_for_20_s(monkeypatch):
         return "result"
 
     monkeypatch.setattr(ablations, "simulate", fake_simulate)
-    monkeypatch.setattr(ablations, "result_summary", lambda r: {"of": r})
+    monkeypatch.setattr(ablations, "simulate_summary", lambda r: {"of": r})
     assert ablations.run_case("without T3-FLS") == ("without T3-FLS", {"of": "result"})
     assert (seen["stop"], seen["step"]) == (20.0, 1e-3)
     assert seen["controller"].p.use_fuzzy is False

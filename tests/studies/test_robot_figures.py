@@ -1,5 +1,5 @@
-"""harness/studies/robot_figures.py: a wheeled robot's errors in the reference's frame, its
-late metrics, PNG plots and an animated GIF, from small synthetic results.csv files.
+"""harness/studies/robot_figures.py: a wheeled robot's PNG plots and an animated GIF, from
+small synthetic results.csv files (its errors and metrics: tests/core/test_metrics.py).
 
 The reference runs on a circle of radius 2, x_r = 2 cos(0.25 t), y_r = 2 sin(0.25 t),
 theta_r = pi/2 + 0.25 t (unwrapped: it passes pi at t = 2 pi), and the robot is put at a
@@ -7,21 +7,13 @@ known offset (along, across, heading) in the reference's frame, its heading wrap
 (-pi, pi].
 """
 import csv
-import json
 import math
 
-import numpy as np
 import pytest
 from PIL import Image
 
-from harness.studies.figures import read_results
 from harness.core.system import RobotView
-from harness.studies.robot_figures import (
-    animate_robot,
-    late_robot_metrics,
-    plot_robot,
-    robot_errors,
-)
+from harness.studies.robot_figures import animate_robot, plot_robot
 
 ROBOT = RobotView(pose=("plant.x", "plant.y", "plant.theta"),
                   reference=("trajectory.x_ref", "trajectory.y_ref", "trajectory.theta_ref"),
@@ -63,77 +55,6 @@ def constant(tk):
 
 def decaying(tk):
     return 0.1 * math.exp(-tk), -0.05 * math.exp(-tk), 0.02 * math.exp(-tk)
-
-
-def test_the_errors_are_the_offset_in_the_reference_frame_at_every_row(tmp_path):
-    d = read_results(write_run(tmp_path / "r.csv", times(12.0, 0.05), constant))
-    # the test covers both headings: the reference's unwrapped past pi, the robot's wrapped
-    assert d["trajectory.theta_ref"].max() > 4.0
-    assert np.all(np.abs(d["plant.theta"]) <= math.pi) and d["plant.theta"].min() < -1.0
-    err = robot_errors(d, ROBOT)
-    assert set(err) == {"e_along", "e_cross", "e_theta", "position"}
-    assert all(err[k].shape == (241,) for k in err)
-    np.testing.assert_allclose(err["e_along"], 0.1, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(err["e_cross"], -0.05, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(err["e_theta"], 0.02, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(err["position"], math.hypot(0.1, 0.05), rtol=0, atol=1e-12)
-
-
-def test_the_heading_error_is_wrapped_to_minus_pi_exclusive_pi_inclusive():
-    pi = math.pi
-    theta = np.array([0.0, -pi, pi, 0.3, 0.0, 0.0, 1.0])
-    theta_r = np.array([pi, 0.0, -pi, 0.3 + 6 * pi, pi - 0.1, -pi + 0.1, 1.0 - 5 * pi / 2])
-    zeros = np.zeros_like(theta)
-    columns = {"plant.x": zeros, "plant.y": zeros, "plant.theta": theta,
-               "trajectory.x_ref": zeros, "trajectory.y_ref": zeros,
-               "trajectory.theta_ref": theta_r}
-    e_theta = robot_errors(columns, ROBOT)["e_theta"]
-    assert e_theta[0] == pi and e_theta[1] == pi  # exactly -pi maps to +pi
-    np.testing.assert_allclose(e_theta[2:], [0.0, 0.0, -pi + 0.1, pi - 0.1, pi / 2],
-                               rtol=0, atol=1e-12)
-    assert np.all((e_theta > -pi) & (e_theta <= pi))
-
-
-def test_the_late_metrics_of_a_decaying_offset(tmp_path):
-    t = times(12.0, 0.05)
-    v = [0.5] * len(t)
-    omega = [0.25 + 0.05 * math.sin(tk) for tk in t]
-    v[37], omega[101] = -0.8, -0.6  # the peaks are of |command|
-    d = read_results(write_run(tmp_path / "r.csv", t, decaying, v, omega))
-    m = late_robot_metrics(d["time"], d, ROBOT, t_late=10.0)
-    assert list(m) == ["late_max_position_error", "late_max_heading_error", "rmse_position",
-                       "rmse_heading", "peak_v", "peak_omega", "t_late"]
-    assert all(type(value) is float for value in m.values())
-    json.dumps(m)
-    # the offset decays, so its late maximum is its value at the first late row, t = 10.0;
-    # the error is recovered from coordinates of size <= RADIUS + 0.1, and heading
-    # differences of angles <= pi/2 + 3, each to a few ulps of those
-    eps = np.finfo(float).eps
-    tol_position = 16 * eps * (RADIUS + 0.1)
-    tol_heading = 16 * eps * (math.pi / 2 + 3.0)
-    assert m["late_max_position_error"] == pytest.approx(
-        math.hypot(0.1, 0.05) * math.exp(-10.0), rel=0, abs=tol_position)
-    assert m["late_max_heading_error"] == pytest.approx(0.02 * math.exp(-10.0), rel=0,
-                                                        abs=tol_heading)
-    # far below the value one row earlier (t = 9.95), which a "time > t_late" would miss
-    assert m["late_max_position_error"] < math.hypot(0.1, 0.05) * math.exp(-9.96)
-    decay = np.exp(-np.array(t))
-    assert m["rmse_position"] == pytest.approx(
-        math.hypot(0.1, 0.05) * math.sqrt(np.mean(decay ** 2)), rel=1e-9)
-    assert m["rmse_heading"] == pytest.approx(0.02 * math.sqrt(np.mean(decay ** 2)), rel=1e-9)
-    assert m["peak_v"] == 0.8 and m["peak_omega"] == 0.6 and m["t_late"] == 10.0
-
-
-def test_no_late_metrics_for_a_run_shorter_than_t_late(tmp_path):
-    d = read_results(write_run(tmp_path / "r.csv", times(4.0, 0.05), constant))
-    m = late_robot_metrics(d["time"], d, ROBOT)
-    assert m["t_late"] == 10.0
-    assert m["late_max_position_error"] is None and m["late_max_heading_error"] is None
-    assert m["rmse_position"] == pytest.approx(math.hypot(0.1, 0.05), abs=1e-12)
-    assert m["rmse_heading"] == pytest.approx(0.02, abs=1e-12)
-    json.dumps(m)
-    later = late_robot_metrics(d["time"], d, ROBOT, t_late=4.0)  # the last row is late
-    assert later["late_max_position_error"] == pytest.approx(math.hypot(0.1, 0.05), abs=1e-12)
 
 
 def test_plot_robot_writes_the_three_figures_with_and_without_wheel_speeds(tmp_path):

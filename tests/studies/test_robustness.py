@@ -11,9 +11,10 @@ import pytest
 
 from harness.core.config import load_config
 from harness.core.errors import CosimError
-from harness.engines.master import simulate_system
+from harness.core.result import Result, RunStart
 from harness.core.tracking import true_errors
-from harness.studies import robustness
+from harness.engines.execution import run
+from harness.studies import engine_choice, robustness
 from harness.studies.robustness import CONFIG
 from t3nwr.simulate import simulate
 
@@ -27,25 +28,31 @@ def true_late_max(system, t, cols, t_from=10.0):
     return float(np.abs(true_errors(cols, system.tracking)[t >= t_from]).max())
 
 
+def simulated(system, stop, settings):
+    """(time, columns) of a run on our master that completes."""
+    result = run(system, "master", stop, 1e-3, settings=settings, echo=None).check()
+    return result.time, result.columns
+
+
 def test_noise_and_saturation_keep_the_bound(system):
     """Sensor noise sd 0.01 and actuator saturation at 2.5 times the nominal peak |u|."""
     nominal = simulate(stop=20.0, step=1e-3)
     peak = [float(np.abs(nominal.columns[u]).max()) for u in ("u1", "u2")]
     settings = {("sensor", "noise_std"): 0.01, ("actuator", "u1_limit"): 2.5 * peak[0],
                 ("actuator", "u2_limit"): 2.5 * peak[1]}
-    t, cols, _ = simulate_system(system, "gauss-seidel", 20.0, 1e-3, settings)
+    t, cols = simulated(system, 20.0, settings)
     assert true_late_max(system, t, cols) < 0.1
     assert np.abs(cols["actuator.u2"]).max() <= 2.5 * peak[1]
 
 
 def test_without_the_measurement_filter_noise_breaks_the_bound(system):
     settings = {("sensor", "noise_std"): 0.01, ("controller", "measurement_filter_rate"): 0.0}
-    t, cols, _ = simulate_system(system, "gauss-seidel", 12.0, 1e-3, settings)
+    t, cols = simulated(system, 12.0, settings)
     assert true_late_max(system, t, cols) > 0.1
 
 
 def test_a_sensor_delay_costs_about_x3d_rate_times_the_delay(system):
-    t, cols, _ = simulate_system(system, "gauss-seidel", 12.0, 1e-3, {("sensor", "delay"): 1e-3})
+    t, cols = simulated(system, 12.0, {("sensor", "delay"): 1e-3})
     late = t >= 10.0
     x3d_rate = np.abs(np.gradient(cols["controller.x3d"], t))[late].max()
     assert true_late_max(system, t, cols) == pytest.approx(x3d_rate * 1e-3, rel=0.2)
@@ -109,7 +116,7 @@ def test_run_case_reports_a_failed_run_as_not_tracking(monkeypatch):
     def failing(*args, **kwargs):
         raise CosimError("FMU plant: fmi2DoStep returned discard at t = 1 s")
 
-    monkeypatch.setattr(robustness, "simulate_system", failing)
+    monkeypatch.setattr(engine_choice, "completed_run", failing)
     got = robustness.run_case(
         robustness.case("SMCController", "disturbance x4", {}, 20.0).params)
     assert got == {"controller": "SMCController", "condition": "disturbance x4",
@@ -128,15 +135,19 @@ def test_run_case_measures_the_true_error_and_the_peaks(monkeypatch):
             "actuator.u1": 3.0 * np.sin(t), "actuator.u2": -7.0 * np.ones_like(t)}
     seen = {}
 
-    def fake(system, master, stop, step, settings):
-        seen.update(fmus=dict(system.fmus), master=master, settings=settings)
-        return t, cols, 1.5
+    def fake(system, params, stop, step, settings):
+        seen.update(fmus=dict(system.fmus), engine=engine_choice.engine_of(params),
+                    settings=settings)
+        start = RunStart(system, "libcosim", "jacobi", tuple(cols), stop, step, len(t) - 1)
+        return Result(t, cols, "completed", start, wall_s=1.5)
 
-    monkeypatch.setattr(robustness, "simulate_system", fake)
+    monkeypatch.setattr(engine_choice, "completed_run", fake)
     got = robustness.run_case(robustness.case("SMCController", "sensor delay 1 ms",
-                                              {("sensor", "delay"): 1e-3}, 20.0).params)
+                                              {("sensor", "delay"): 1e-3}, 20.0,
+                                              "libcosim").params)
     assert seen["fmus"]["controller"].name == "SMCController.fmu"
-    assert seen["master"] == "gauss-seidel"
+    assert seen["engine"] == "libcosim" and got["engine"] == "libcosim"
+    assert seen["settings"] == {("sensor", "delay"): 1e-3}
     assert got["ended"] == "completed" and got["late_max_abs_e"] == pytest.approx(0.05)
     assert got["tracks"] is True and got["wall_s"] == 1.5
     assert got["peak_u1"] == pytest.approx(3.0, abs=1e-6) and got["peak_u2"] == 7.0

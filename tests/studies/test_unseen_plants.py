@@ -37,7 +37,7 @@ def test_run_case_is_the_study_of_one_named_plant(monkeypatch):
         return "result"
 
     monkeypatch.setattr(study, "simulate", fake_simulate)
-    monkeypatch.setattr(study, "result_summary", lambda r: {"summary of": r})
+    monkeypatch.setattr(study, "simulate_summary", lambda r: {"summary of": r})
     name, summary = study.run_case("disturbance x2")
     plant, x0 = unseen_plants()["disturbance x2"]
     assert (name, summary) == ("disturbance x2", {"summary of": "result"})

@@ -9,13 +9,24 @@ from t3nwr.baselines import (SMCController, SMCParams, T3FLCController, T3FLCPar
 from t3nwr.model import Reference
 from t3nwr.simulate import simulate_sampled
 
+from harness.core.metrics import SIMULATE_TRACKING, tracking_summary
+
+
+def late_max(result):
+    """The largest |e| of a 20 s run after 10 s."""
+    return tracking_summary(result, tracking=SIMULATE_TRACKING)["late_max_abs_e"]
+
+
+def x3e_rmse(result):
+    return tracking_summary(result, tracking=SIMULATE_TRACKING)["rmse"]["x3e"]
+
 
 def test_smc_integral_removes_the_offset_a_plain_surface_leaves():
     """phi is unknown to the SMC: without the integral its x3e settles near phi / lambda."""
     plain = simulate_sampled(SMCController(SMCParams(surface_integral_gain=0.0)), stop=20.0)
     full = simulate_sampled(SMCController(), stop=20.0)
     assert plain.ok and full.ok
-    assert full.max_abs_error() < 0.5 * plain.max_abs_error()
+    assert late_max(full) < 0.5 * late_max(plain)
 
 
 def test_t3flc_learning_reduces_the_error():
@@ -24,8 +35,8 @@ def test_t3flc_learning_reduces_the_error():
     frozen = simulate_sampled(T3FLCController(T3FLCParams(learning_rate=0.0)), stop=20.0)
     learning = simulate_sampled(T3FLCController(), stop=20.0)
     assert frozen.ok and learning.ok
-    assert learning.rmse()["x3e"] < 0.9 * frozen.rmse()["x3e"]
-    assert learning.max_abs_error() < 0.9 * frozen.max_abs_error()
+    assert x3e_rmse(learning) < 0.9 * x3e_rmse(frozen)
+    assert late_max(learning) < 0.9 * late_max(frozen)
 
 
 def test_sat_clips_to_the_boundary_layer():

@@ -1,5 +1,6 @@
-"""t3nwr.simulate: the reference simulation's record (Result) and its checks, and the closed
-loop on the paper scenario with the controller's default parameters."""
+"""t3nwr.simulate: the reference simulation's checks, and the closed loop on the paper
+scenario with the controller's default parameters (its figures from harness/core/metrics.py,
+tested in tests/core/test_metrics.py)."""
 import numpy as np
 import pytest
 
@@ -8,7 +9,9 @@ from t3nwr.control import ControllerParams
 from t3nwr.controller import InitialState, T3Controller
 from t3nwr.model import Plant
 from t3nwr.paper import TABLE2_PROPOSED
-from t3nwr.simulate import COLUMNS, Result, simulate, simulate_sampled
+from t3nwr.simulate import COLUMNS, simulate, simulate_sampled
+
+from harness.core.metrics import SIMULATE_TRACKING, tracking_rmse
 
 PAPER = TABLE2_PROPOSED
 
@@ -18,31 +21,7 @@ def late_max(result, t_from=10.0):
     return [float(np.max(np.abs(result.columns[f"e{i}"][m]))) for i in (1, 2, 3)]
 
 
-# --- Result and the checks of simulate -----------------------------------------------------
-def known_result(ok=True):
-    time = np.arange(5) * 5.0                                  # 0, 5, 10, 15, 20
-    columns = {"e1": np.array([3.0, -4.0, 0.0, 1.0, -2.0]),
-               "e2": np.array([0.0, 0.0, 0.5, -0.5, 0.5]),
-               "e3": np.array([10.0, 1.0, -0.1, 0.2, 0.0])}
-    return Result(time, columns, 1.0, ok)
-
-
-def test_rmse_of_a_known_record():
-    rmse = known_result().rmse()
-    assert rmse == pytest.approx({"x1e": np.sqrt(30.0 / 5), "x2e": np.sqrt(0.75 / 5),
-                                  "x3e": np.sqrt(101.05 / 5)}, rel=1e-15)
-
-
-def test_max_abs_error_counts_from_t_from_on():
-    result = known_result()
-    assert result.max_abs_error() == 2.0                # t >= 10: e1 reaches -2
-    assert result.max_abs_error(t_from=0.0) == 10.0
-    assert result.max_abs_error(t_from=15.0) == 2.0
-    assert result.max_abs_error(t_from=17.0) == 2.0     # the point at 20 s alone
-    assert np.isnan(result.max_abs_error(t_from=25.0))  # ended before
-    assert np.isnan(known_result(ok=False).max_abs_error())
-
-
+# --- the checks of simulate -----------------------------------------------------
 @pytest.mark.parametrize("stop,step", [(0.0105, 1e-3), (1.0, 0.3), (0.0, 1e-3)])
 def test_a_stop_that_is_not_a_whole_number_of_steps_is_refused(stop, step):
     with pytest.raises(ValueError, match="whole number of steps"):
@@ -97,7 +76,7 @@ def test_paper_scenario_controls_bounded(paper_run):
 
 
 def test_paper_scenario_beats_table2_proposed_row(paper_run):
-    rmse = paper_run.rmse()
+    rmse = tracking_rmse(paper_run, SIMULATE_TRACKING)
     for key, target in PAPER.items():
         assert rmse[key] <= target, (key, rmse[key], target)
 
@@ -118,7 +97,8 @@ def test_printed_surface_diverges():
 def test_observer_feedforward_is_what_makes_x3e_small(paper_run):
     r = simulate(T3Controller(ControllerParams(feedforward_observer=False)), stop=20.0)
     assert r.ok
-    assert r.rmse()["x3e"] > 1.5 * paper_run.rmse()["x3e"]
+    assert (tracking_rmse(r, SIMULATE_TRACKING)["x3e"]
+            > 1.5 * tracking_rmse(paper_run, SIMULATE_TRACKING)["x3e"])
     assert late_max(r)[2] > 2.0 * late_max(paper_run)[2]
 
 
@@ -131,4 +111,4 @@ def test_reference_through_zero_channel_gain_tracks():
     g_d = (1.0 - np.exp(-2.0 * r.time)) + 3.0 * (1.0 - r.columns["x1d"] ** 2)
     assert g_d[0] > 0 > g_d[-1]
     assert max(np.abs(r.columns["u1"]).max(), np.abs(r.columns["u2"]).max()) < 50.0
-    assert r.max_abs_error(10.0) < 0.01
+    assert max(late_max(r)) < 0.01
