@@ -16,7 +16,7 @@ STUDY_LOGS = {"ablations.py": "ablations_cases", "compare.py": "compare_cases",
               "montecarlo.py": "cases", "reference_family.py": "reference_family_cases",
               "robot.py": "robot_cases", "robustness.py": "robustness_cases",
               "tune.py": "tune_cases", "unseen_plants.py": "unseen_plants_cases"}
-CLUSTER = ("--scheduler", "--workers", "--resume", "--no-progress")
+CLUSTER = ("--engine", "--scheduler", "--workers", "--resume", "--no-progress")
 # command -> (its options, [(bad arguments, what it says), ...])
 COMMANDS = {
     "ablations.py": (("--out",), [
@@ -31,8 +31,9 @@ COMMANDS = {
         (["--repeats", "0"], "--repeats must be at least 1"),
         (["--master", "newton"], "argument --master: invalid choice: 'newton'"),
         (["--stop", "soon"], "argument --stop: invalid float value: 'soon'")]),
-    "convergence.py": (("--stop",), [
+    "convergence.py": (("--stop", "--engine"), [
         (["--bogus"], "unrecognized arguments: --bogus"),
+        (["--engine", "fmi"], "argument --engine: invalid choice: 'fmi'"),
         (["--stop", "soon"], "argument --stop: invalid float value: 'soon'"),
         (["--out", "x"], "unrecognized arguments: --out")]),
     "montecarlo.py": (("--samples", "--seed", "--out", "--controller", "--scheduler",
@@ -71,7 +72,8 @@ BAD = [(command, args, said) for command, (_, cases) in COMMANDS.items()
     for study in STUDY_LOGS for args, said in (
         (["--workers", "0"], "--workers must be at least 1"),
         (["--scheduler", "tcp://127.0.0.1:1", "--workers", "2"],
-         "argument --workers: not allowed with argument --scheduler"))]
+         "argument --workers: not allowed with argument --scheduler"),
+        (["--engine", "fmi"], "argument --engine: invalid choice: 'fmi'"))]
 
 
 def run(command, *args, timeout=120):

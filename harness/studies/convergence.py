@@ -40,8 +40,7 @@ def measure(system, stop=3.0, steps=STEPS, engine=DEFAULT_ENGINE):
             x = np.stack([result[t.actual] for t in system.tracking], axis=1)
             x = x[grid * int(round(GRID / h))]
             table = rmse(tracking_errors(result))
-            out[(label, h)] = (np.sqrt(np.mean((x - ref_x) ** 2, axis=0)), x,
-                               np.abs(table - ref_rmse))
+            out[(label, h)] = (rmse(x - ref_x), x, np.abs(table - ref_rmse))
     return out
 
 

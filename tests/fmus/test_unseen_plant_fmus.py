@@ -9,6 +9,7 @@ from harness.engines.execution import run
 from harness.studies.unseen_plants import FMU_SETTINGS
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(FMU_SETTINGS))
 def test_unseen_plant_fmus_are_tracked_with_default_gains(dist, name):
     system = load_config(PAPER_CONFIG, dist)

@@ -34,6 +34,7 @@ def simulated(system, stop, settings):
     return result.time, result.columns
 
 
+@pytest.mark.slow
 def test_noise_and_saturation_keep_the_bound(system):
     """Sensor noise sd 0.01 and actuator saturation at 2.5 times the nominal peak |u|."""
     nominal = simulate(stop=20.0, step=1e-3)
@@ -45,12 +46,14 @@ def test_noise_and_saturation_keep_the_bound(system):
     assert np.abs(cols["actuator.u2"]).max() <= 2.5 * peak[1]
 
 
+@pytest.mark.slow
 def test_without_the_measurement_filter_noise_breaks_the_bound(system):
     settings = {("sensor", "noise_std"): 0.01, ("controller", "measurement_filter_rate"): 0.0}
     t, cols = simulated(system, 12.0, settings)
     assert true_late_max(system, t, cols) > 0.1
 
 
+@pytest.mark.slow
 def test_a_sensor_delay_costs_about_x3d_rate_times_the_delay(system):
     t, cols = simulated(system, 12.0, {("sensor", "delay"): 1e-3})
     late = t >= 10.0
