@@ -90,3 +90,36 @@ def test_run_paper_takes_the_medians_of_the_timings(monkeypatch):
     (row,) = compare.run_paper(["T3Controller"], 2.0, "jacobi", 3)
     assert row["keep"] is True                   # the first run keeps its trajectory
     assert row["wall_s_runs"] == [3.0, 1.0, 2.0] and row["wall_s"] == pytest.approx(2.0)
+
+
+def test_on_another_engine_the_paper_case_has_no_step_time_and_says_its_engine(monkeypatch,
+                                                                              tmp_path):
+    """libcosim, ecos and the reference engine do not time the FMUs' steps: the median is
+    None and the table prints '-'; the cases carry the engine to their worker."""
+    seen = []
+
+    def fake_run_case(params):
+        seen.append(params)
+        return {**paper_row(params["controller"]), "controller_step_us": None,
+                "engine": params["engine"]}
+
+    class Inline:
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def submit(self, fn, job):
+            result = fn(job)
+            return type("Done", (), {"result": lambda self: result})()
+
+    monkeypatch.setattr(compare, "run_case", fake_run_case)
+    monkeypatch.setattr(compare, "pool", lambda workers: Inline())
+    (row,) = compare.run_paper(["T3Controller"], 2.0, "gauss-seidel", 2, "libcosim")
+    assert [p["engine"] for p in seen] == ["libcosim", "libcosim"]
+    assert row["controller_step_us"] is None and row["engine"] == "libcosim"
+    cells = [c.strip() for c in compare.paper_table([row]).splitlines()[2].split("|")[1:-1]]
+    assert cells[5] == "-"
+    compare.write([row], [], tmp_path, "gauss-seidel", 2.0, 2, "libcosim")
+    assert json.loads((tmp_path / "compare.json").read_text())["engine"] == "libcosim"
