@@ -20,14 +20,16 @@ def cosim(*args, timeout=600):
                           capture_output=True, text=True, timeout=timeout)
 
 
-def late_errors(out):
-    """The late position and heading errors computed here from results.csv."""
+def late_errors(out, t_late=6.0):
+    """The late position and heading errors computed here from results.csv, from t_late on
+    (6 s: the second half of the 12 s runs here, the late window of a run shorter than
+    20 s)."""
     rows = csv_rows((out / "results.csv").read_bytes())
     header, body = rows[0], [list(map(float, r)) for r in rows[1:]]
     col = {name: i for i, name in enumerate(header)}
     position = heading = 0.0
     for r in body:
-        if r[0] >= 10.0:
+        if r[0] >= t_late:
             dx, dy = r[col["plant.x"]] - r[col["trajectory.x_ref"]], \
                 r[col["plant.y"]] - r[col["trajectory.y_ref"]]
             dth = r[col["plant.theta"]] - r[col["trajectory.theta_ref"]]
@@ -49,7 +51,7 @@ def test_a_robot_run_reports_its_late_errors_from_the_config_s_experiment(ours):
     m = json.loads((out / "metrics.json").read_text())
     assert (m["stop"], m["step"], m["steps"]) == (12.0, 0.01, 1200)     # the config's step
     position, heading, rows = late_errors(out)
-    assert rows == 1201
+    assert rows == 1201 and m["robot"]["t_late"] == 6.0
     assert m["robot"]["late_max_position_error"] == pytest.approx(position, rel=1e-9)
     assert m["robot"]["late_max_heading_error"] == pytest.approx(heading, rel=1e-9, abs=1e-15)
     assert position < 0.02 and heading < 0.02
