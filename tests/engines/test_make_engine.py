@@ -12,12 +12,12 @@ from harness.engines.reference import ReferenceEngine
 
 
 def test_the_engines_and_those_that_run_fmus():
-    assert ENGINES == ("fmpy", "reference", "libcosim", "ecos")
+    assert ENGINES == ("master", "reference", "libcosim", "ecos")
     assert set(FMU_ENGINES) == set(ENGINES) - {"reference"}
 
 
 def test_an_unknown_engine_is_refused_naming_the_choices(tmp_path):
-    with pytest.raises(CosimError, match="unknown engine 'fmu'; choose from fmpy, reference, "
+    with pytest.raises(CosimError, match="unknown engine 'fmu'; choose from master, reference, "
                                          "libcosim, ecos"):
         make_engine("fmu", load_config(PAPER_CONFIG, tmp_path), 1.0, 1e-3)
 
@@ -27,6 +27,17 @@ def test_every_engine_refuses_a_bad_time_grid(name, tmp_path):
     fmu = fake_fmu(tmp_path / "A.fmu", [("y", "output", "Real", [])])
     with pytest.raises(CosimError, match="stop 0.0105 s is not a whole number of steps"):
         make_engine(name, System({"a": fmu}, [], ["a"]), 0.0105, 1e-3)
+
+
+def test_the_old_name_of_our_master_gives_it_with_a_deprecation_warning(dist):
+    system = System({"plant": dist / "NWRPlant.fmu"}, [], ["plant"])
+    with pytest.warns(DeprecationWarning, match="engine 'fmpy' is now called 'master'"):
+        engine = make_engine("fmpy", system, 0.01, 1e-3)
+    try:
+        assert engine.name == "master" and engine.columns == ["plant.x1", "plant.x2",
+                                                               "plant.x3"]
+    finally:
+        engine.free()
 
 
 def test_make_engine_gives_the_engine_named(tmp_path):
