@@ -19,7 +19,6 @@ import argparse
 import math
 import signal
 import sys
-import time
 import tomllib
 from pathlib import Path
 
@@ -227,10 +226,10 @@ def main(argv=None):
         print(f"run ended early: {ended}; results kept: {kept}", file=sys.stderr)
     csv_path = Path(args.out) / "results.csv"
     if not args.no_plots and result.rows > 1 and (robot is not None or system.tracking):
-        write_figures(csv_path, system, args.out,
+        write_figures(result, system, args.out,
                       wheel_limit(system, settings) if robot is not None else None)
     if args.animate and robot is not None and result.rows > 1:
-        gif = animate_robot(csv_path, Path(args.out) / "robot.gif", robot)
+        gif = animate_robot(result, Path(args.out) / "robot.gif", robot)
         print(f"wrote {gif}")
     print(f"wrote {csv_path} and {Path(args.out) / 'metrics.json'}")
     return 0 if result.completed else 1
@@ -249,12 +248,13 @@ def robot_table(figures):
             "rad/s")
 
 
-def write_figures(csv_path, system, out, max_wheel_speed=None):
-    """The PNG figures: a robot's (path, errors, commands), else the tracked pairs'."""
+def write_figures(result, system, out, max_wheel_speed=None):
+    """The PNG figures of the run: a robot's (path, errors, commands), else the tracked
+    pairs'."""
     if system.robot is not None:
-        paths = plot_robot(csv_path, out, system.robot, max_wheel_speed=max_wheel_speed)
+        paths = plot_robot(result, out, system.robot, max_wheel_speed=max_wheel_speed)
     else:
-        paths = plot_all(csv_path, out, system.tracking)
+        paths = plot_all(result, out, system.tracking)
     for path in paths:
         print(f"wrote {path}")
 

@@ -1,4 +1,5 @@
-"""PNG plots in the layout of the paper's Figures 5-8, from a results.csv."""
+"""PNG plots in the layout of the paper's Figures 5-8, of a run (a Result) or of its
+results.csv."""
 import csv
 from pathlib import Path
 
@@ -19,6 +20,14 @@ def read_results(path):
     header = rows[0]
     body = np.array(rows[1:], float) if len(rows) > 1 else np.empty((0, len(header)))
     return {name: body[:, i] for i, name in enumerate(header)}
+
+
+def columns_of(run):
+    """{name: array} with ``time`` of a run: a harness Result, or the path of a
+    results.csv, read back."""
+    if isinstance(run, (str, Path)):
+        return read_results(run)
+    return {"time": run.time, **run.columns}
 
 
 def stacked_panels(t, panels, title, path):
@@ -47,19 +56,20 @@ def stacked_panels(t, panels, title, path):
     plt.close(fig)
 
 
-def plot_all(results_csv, out_dir, tracking):
-    """Write fig5_trajectories.png ... fig8_surfaces.png of a results.csv; returns the paths.
+def plot_all(run, out_dir, tracking):
+    """Write fig5_trajectories.png ... fig8_surfaces.png of a run; returns the paths.
 
     Parameters
     ----------
-    results_csv : str or pathlib.Path
+    run : harness.core.result.Result, or str or pathlib.Path
+        The run, or its results.csv.
     out_dir : str or pathlib.Path
     tracking : sequence of harness.core.tracking.Tracked
         The system's tracked quantities: Fig. 5 shows each actual against its reference,
         Fig. 6 their true errors; Figs. 7 and 8 show the controls u1, u2 and the sliding
         surfaces of the FMU that outputs the references (the controller), where it has them.
     """
-    d = read_results(results_csv)
+    d = columns_of(run)
     t = d["time"]
     out = Path(out_dir)
     written = []

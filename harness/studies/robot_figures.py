@@ -1,4 +1,4 @@
-"""PNG plots and an animated GIF of a wheeled robot's run, from a results.csv.
+"""PNG plots and an animated GIF of a wheeled robot's run (a Result, or its results.csv).
 
 The robot's tracking error is taken in the reference's frame (harness/core/metrics.py's
 robot_errors, where the robot's figures are computed too): with dx = x - x_r, dy = y - y_r,
@@ -22,7 +22,7 @@ from PIL import Image
 from harness.core.metrics import robot_errors
 from harness.core.system import split_name
 
-from .figures import read_results, stacked_panels
+from .figures import columns_of, stacked_panels
 
 # no screen: pyplot resolves its backend at the first figure, so choosing it here, after the
 # imports, holds
@@ -73,10 +73,10 @@ def _column(columns, name):
         raise KeyError(f"no column {name!r} in the results; they are {sorted(columns)}") from None
 
 
-def _read(results_csv):
-    d = read_results(results_csv)
+def _read(run):
+    d = columns_of(run)
     if d["time"].size == 0:
-        raise ValueError(f"{results_csv} has no rows")
+        raise ValueError(f"{run if isinstance(run, (str, Path)) else 'the run'} has no rows")
     return d["time"], d
 
 
@@ -99,13 +99,13 @@ def _extent(*xs):
     return (xs_all.min(), xs_all.max()), (ys_all.min(), ys_all.max()), span
 
 
-def plot_robot(results_csv, out_dir, robot, every=5.0, max_wheel_speed=None):
+def plot_robot(run, out_dir, robot, every=5.0, max_wheel_speed=None):
     """Write path.png, robot_errors.png and commands.png of a robot's run; returns the paths.
 
     Parameters
     ----------
-    results_csv : str or pathlib.Path
-        The results, first column ``time``.
+    run : harness.core.result.Result, or str or pathlib.Path
+        The run, or its results.csv (first column ``time``).
     out_dir : str or pathlib.Path
         The folder the PNG files are written to (made if missing).
     robot : harness.core.system.RobotView
@@ -124,7 +124,7 @@ def plot_robot(results_csv, out_dir, robot, every=5.0, max_wheel_speed=None):
         axis, against time) and commands.png (v, omega and, if the run has them, the wheel
         speeds with the +-limit lines).
     """
-    t, d = _read(results_csv)
+    t, d = _read(run)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     x, y, theta = (_column(d, n) for n in robot.pose)
@@ -239,7 +239,7 @@ def _frame_rows(t, fps, duration):
     return np.unique(np.round(np.linspace(0, len(t) - 1, n)).astype(int))
 
 
-def animate_robot(results_csv, out_path, robot, fps=20, duration=None):
+def animate_robot(run, out_path, robot, fps=20, duration=None):
     """Write an animated GIF of a robot's run; returns its path.
 
     The reference path is drawn whole, the robot's trail grows, and the current poses of
@@ -247,8 +247,8 @@ def animate_robot(results_csv, out_path, robot, fps=20, duration=None):
 
     Parameters
     ----------
-    results_csv : str or pathlib.Path
-        The results, first column ``time``.
+    run : harness.core.result.Result, or str or pathlib.Path
+        The run, or its results.csv (first column ``time``).
     out_path : str or pathlib.Path
         The GIF file to write (its folder is made if missing).
     robot : harness.core.system.RobotView
@@ -265,7 +265,7 @@ def animate_robot(results_csv, out_path, robot, fps=20, duration=None):
     pathlib.Path
         `out_path`.
     """
-    t, d = _read(results_csv)
+    t, d = _read(run)
     out = Path(out_path)
     out.parent.mkdir(parents=True, exist_ok=True)
     x, y, theta = (_column(d, n) for n in robot.pose)

@@ -62,3 +62,19 @@ def test_the_controls_are_those_of_the_fmu_of_the_references(tmp_path):
 def test_no_figures_without_tracking(tmp_path):
     assert plot_all(write_results(tmp_path / "results.csv", STATES), tmp_path, []) == []
     assert list(tmp_path.glob("*.png")) == []
+
+
+def test_a_run_plots_as_its_results_csv_does(tmp_path):
+    """plot_all takes a Result as it takes the run's results.csv: the same figures."""
+    from types import SimpleNamespace
+
+    path = write_results(tmp_path / "results.csv", STATES)
+    d = read_results(path)
+    run = SimpleNamespace(time=d.pop("time"), columns=d)
+    (tmp_path / "csv").mkdir()
+    (tmp_path / "run").mkdir()
+    from_csv = plot_all(path, tmp_path / "csv", TRACKING)
+    from_run = plot_all(run, tmp_path / "run", TRACKING)
+    assert [p.name for p in from_csv] == [p.name for p in from_run] and from_run
+    for a, b in zip(from_csv, from_run):
+        assert a.read_bytes() == b.read_bytes()
