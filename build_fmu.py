@@ -1,14 +1,19 @@
 """Build every FMU of the project into dist/ (or --out DIR) and validate each.
 
     python build_fmu.py [--out DIR] [--force] [--standalone] [--model NAME ...]
+    t3nwr build [--out DIR] [--force] [--standalone] [--model NAME ...]    (installed)
+
+dist/ is the checkout's in a checkout, else that of the current folder (default_out).
 
 --standalone builds FMUs that carry their own Python runtime in resources/python/ (the
 build's libpython, its standard library and the packages the FMU imports:
 fmu_src/native/standalone.py), into dist/standalone/ by default; a host with no Python runs
 them.  --model builds only the FMUs named.
 
-Each FMU is built by pythonfmu from its script in fmu_src/ with the algorithm package t3nwr
-and the shared wrapper base bundled in its resources.  Then the model description gets what
+Each FMU is built by pythonfmu from its script in fmu_src/, with the modules the scripts
+share (the package fmu_src, those modules only) and the mathematics (t3nwr) bundled in its
+resources beside the script, where the script imports them as it does from an installed
+t3nwr.  Then the model description gets what
 pythonfmu leaves out: unit definitions and units on every Real, and
 ModelStructure/InitialUnknowns.  `fmpy validate` must then report no problem.  An FMU whose
 bundled sources match fmu_src/ (a hash kept in its resources) is not rebuilt.
@@ -16,31 +21,44 @@ bundled sources match fmu_src/ (a hash kept in its resources) is not rebuilt.
 import argparse
 import hashlib
 import importlib
-import importlib.util
 import os
+import shutil
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
+import fmu_src
+import t3nwr
+from fmu_src.native import loader as native_loader
+from fmu_src.native import standalone as standalone_runtime
+
 ROOT = Path(__file__).resolve().parent
-SRC = ROOT / "fmu_src"
+# the sources, wherever this t3nwr is: a checkout (fmu_src/t3nwr inside fmu_src/) or an
+# installed wheel (fmu_src/ and t3nwr/ side by side in site-packages)
+SRC = Path(fmu_src.__file__).resolve().parent
+T3NWR = Path(t3nwr.__file__).resolve().parent
+# a source checkout: pyproject.toml beside this file (an installed wheel has none)
+CHECKOUT = (ROOT / "pyproject.toml").is_file()
 
 
-def _load_native(name):
-    """fmu_src/native/<name>.py, by path (fmu_src is not a package on sys.path)."""
-    spec = importlib.util.spec_from_file_location(f"t3nwr_native_{name}",
-                                                  SRC / "native" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def default_out():
+    """Where the FMUs are built and looked up when no folder is named: dist/ of the checkout
+    in a checkout, as always; an installed t3nwr, whose own folder is site-packages and never
+    written, uses dist/ of the current folder.
+
+    The current folder, not a user cache: the FMUs are what a user hands to other tools, so
+    they go where the user sees them, as the results do (--out); and each records the Python
+    that built it (native/loader.py), so one cache shared by every environment would have them
+    rebuild each other's FMUs.  A run from another folder builds its own once; --out (and
+    cosim's --fmus, or T3NWR_FMU_FOLDER) name one folder for all.
+    """
+    return ROOT / "dist" if CHECKOUT else Path.cwd() / "dist"
 
 
-native_loader = _load_native("loader")
-standalone_runtime = _load_native("standalone")
-STANDALONE_DIST = ROOT / "dist" / "standalone"
-DIST = ROOT / "dist"
+DIST = default_out()
+STANDALONE_DIST = DIST / "standalone"
 # script in fmu_src -> model name (the class pythonfmu finds in it)
 FMUS = {"t3_controller_fmu.py": "T3Controller", "nwr_plant_fmu.py": "NWRPlant",
         "sensor_fmu.py": "Sensor", "actuator_fmu.py": "Actuator",
@@ -51,7 +69,9 @@ FMUS = {"t3_controller_fmu.py": "T3Controller", "nwr_plant_fmu.py": "NWRPlant",
         "diffdrive_plant_fmu.py": "DiffDrivePlant", "trajectory_fmu.py": "Trajectory"}
 # the FMUs of the robot's loop (pose and twist), apart from the chained-form loop's
 ROBOT_MODELS = ("T3UnicycleController", "KanayamaController", "DiffDrivePlant", "Trajectory")
-SHARED = ("t3nwr", "nwr_fmu_base.py", "sampled_controller_base.py", "value_cache.py",
+# the modules of the fmu_src package that every FMU carries beside its script (as
+# resources/fmu_src/), with the mathematics (resources/t3nwr/)
+SHARED = ("__init__.py", "nwr_fmu_base.py", "sampled_controller_base.py", "value_cache.py",
           "t3_parameters.py", "robot_fmu_base.py")
 HASH_ENTRY = "resources/source_hash.txt"
 # the SI base-unit exponents of the units our FMUs use
@@ -62,14 +82,30 @@ UNITS = {"1": {}, "s": {"s": "1"}, "1/s": {"s": "-1"}, "1/s2": {"s": "-2"}, "s2"
          "1/m": {"m": "-1"}, "1/m2": {"m": "-2"}}
 
 
+def t3nwr_files():
+    """{path inside t3nwr/: file} of the mathematics' modules."""
+    return {path.relative_to(T3NWR).as_posix(): path for path in sorted(T3NWR.rglob("*.py"))}
+
+
+def hashed_files():
+    """[(name, file)] of every file that goes into the FMUs, and of this build script, each
+    named by its place in a checkout (fmu_src/t3nwr/...), so that a checkout and an installed
+    wheel, whose t3nwr/ is beside fmu_src/, hash alike."""
+    files = [(f"fmu_src/{name}", SRC / name) for name in FMUS]
+    files.append(("build_fmu.py", Path(__file__).resolve()))
+    files += [(f"fmu_src/t3nwr/{name}", path) for name, path in t3nwr_files().items()]
+    files += [(f"fmu_src/{name}", SRC / name) for name in SHARED]
+    files += [(f"fmu_src/native/{path.name}", path)
+              for path in sorted((SRC / "native").glob("*.[chp]*"))]
+    return files
+
+
 def source_hash():
-    """Hash of every file that goes into the FMUs (and of this build script)."""
+    """Hash of every file that goes into the FMUs (and of this build script), and of the
+    Python that builds them."""
     digest = hashlib.sha256()
-    files = [SRC / name for name in FMUS] + [Path(__file__).resolve()]
-    files += sorted((SRC / "t3nwr").rglob("*.py")) + [SRC / name for name in SHARED[1:]]
-    files += sorted((SRC / "native").glob("*.[chp]*"))
-    for path in files:
-        digest.update(path.relative_to(ROOT).as_posix().encode())
+    for name, path in hashed_files():
+        digest.update(name.encode())
         digest.update(path.read_bytes())
     # the loader records the Python that builds: another interpreter means another build
     digest.update(repr(sorted(native_loader.python_runtime().items())).encode())
@@ -87,13 +123,27 @@ def is_current(fmu_path, digest):
 def slave_info(script):
     """The slave of a script as its add_real calls describe it: ({variable: unit},
     {output: [inputs it depends on directly]})."""
-    sys.path.insert(0, str(SRC))
-    try:
-        module = importlib.import_module(Path(script).stem)
-        slave = getattr(module, FMUS[script])(instance_name="build")
-        return slave.units, slave.depends
-    finally:
-        sys.path.remove(str(SRC))
+    module = importlib.import_module(f"fmu_src.{Path(script).stem}")
+    slave = getattr(module, FMUS[script])(instance_name="build")
+    return slave.units, slave.depends
+
+
+def stage_sources(script, folder):
+    """Lay out in `folder` the FMU's own files as its resources hold them: the script, the
+    shared modules as fmu_src/ and the mathematics as t3nwr/ (only their .py files, as
+    hashed, wherever this t3nwr is installed); returns `folder`."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(SRC / script, folder / script)
+    for name in SHARED:
+        target = folder / "fmu_src" / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(SRC / name, target)
+    for name, path in t3nwr_files().items():
+        target = folder / "t3nwr" / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(path, target)
+    return folder
 
 
 def complete_model_description(xml_bytes, units, depends, standalone=False):
@@ -134,8 +184,9 @@ def build_one(script, out_dir, digest, standalone=False):
     from pythonfmu import FmuBuilder
 
     with tempfile.TemporaryDirectory(prefix="t3nwr_build_") as tmp:
-        raw = FmuBuilder.build_FMU(SRC / script, dest=tmp,
-                                   project_files=[SRC / name for name in SHARED],
+        staged = stage_sources(script, Path(tmp) / "sources")
+        raw = FmuBuilder.build_FMU(SRC / script, dest=Path(tmp) / "raw",
+                                   project_files=[staged / "fmu_src", staged / "t3nwr"],
                                    canGetAndSetFMUstate=True,
                                    # the loader serialises a state by the slave's
                                    # _fmu_state_to_bytes (JSON): docs/fmi-notes.md
@@ -152,7 +203,7 @@ def build_one(script, out_dir, digest, standalone=False):
         # the Linux binary becomes a loader that finds the Python runtime itself
         files = native_loader.replace_linux_binary(files, FMUS[script], standalone=standalone)
         if standalone:
-            files.update(standalone_runtime.runtime_files(SRC / script, SRC))
+            files.update(standalone_runtime.runtime_files(staged / script, staged))
         files[HASH_ENTRY] = digest.encode()
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as dst:
             for name, data in files.items():

@@ -9,7 +9,7 @@ import numpy as np
 
 from harness.core.master import MASTERS
 from harness.core.process import run_and_exit
-from harness.studies.catalog import prepared
+from harness.studies.catalog import ensure_built, prepared
 from harness.studies.convergence import STEPS, measure, observed_order
 
 
@@ -18,6 +18,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop", type=float, default=3.0, help="stop time [s] (default 3)")
     args = ap.parse_args(argv)
+    ensure_built()
     out = measure(prepared(), args.stop)
     print("| master | h [s] | RMS dev. x1, x2, x3 | abs. RMSE diff. x1e, x2e, x3e |")
     print("| --- | --- | --- | --- |")

@@ -2,11 +2,12 @@
 
     python harness/cosim.py [--engine fmpy|reference|libcosim|ecos] [--master gauss-seidel|jacobi]
                             [--config FILE.toml|FILE.ssp] [--controller MODEL] [--stop S]
-                            [--step H] [--out DIR] [--set-file FILE.toml]
+                            [--step H] [--out DIR] [--fmus DIR] [--set-file FILE.toml]
                             [--set fmu.var=value ...] [--no-plots] [--export-ssp FILE.ssp]
+    t3nwr cosim [the same options]                  (installed: docs/install.md)
 
-engine fmpy (default): the system's FMUs (the project's built into dist/ when missing or
-stale) co-simulated by our master on fmpy's FMI 2.0 API; libcosim: the same FMUs under the
+engine fmpy (default): the system's FMUs (the project's built first into --fmus DIR, dist/ by
+default, when missing or stale) co-simulated by our master on fmpy's FMI 2.0 API; libcosim: the same FMUs under the
 Open Simulation Platform's libcosim; ecos: the same FMUs run as an SSP by the native ecos
 program; reference: the same mathematics in one process, integrated by RK4 with continuous
 coupling (harness/engines/).  --export-ssp writes the system that would run (config,
@@ -32,7 +33,7 @@ from harness.core.master import MASTERS
 from harness.core.process import run_and_exit
 from harness.core.recorder import ResultWriter, rmse_table
 from harness.engines import ENGINES, FMU_ENGINES, make_engine
-from harness.studies.catalog import controllers, prepared
+from harness.studies.catalog import build_needed, controllers, fmu_folder, prepared
 from harness.studies.figures import plot_all, read_results
 from harness.studies.robot_figures import animate_robot, late_robot_metrics, plot_robot, \
     wheel_limit
@@ -131,7 +132,7 @@ def export(args, settings):
     if args.engine not in FMU_ENGINES:
         raise CosimError(f"--export-ssp needs an FMU engine ({', '.join(FMU_ENGINES)}), "
                          f"not --engine {args.engine}")
-    system = prepared(args.config, args.controller)
+    system = prepared(args.config, args.controller, args.fmus)
     path = ssp.export_ssp(system, settings, args.export_ssp, args.stop, args.step)
     print(f"wrote {path} (SSP 1.0: {args.stop:g} s at {args.step:g} s; run it with "
           f"python harness/cosim.py --config {path})")
@@ -145,7 +146,7 @@ def run(args, settings, info):
     if args.engine == "reference":          # its FMUs are not run: none to build
         system = load_config(args.config)
     else:
-        system = prepared(args.config, args.controller)
+        system = prepared(args.config, args.controller, args.fmus)
     if not system.tracking:
         print("note: the system names no tracked variables ([[tracking]] tables in a TOML "
               "file, the org.t3nwr.tracking annotation in an SSP): the run has no RMSE and no "
@@ -202,6 +203,10 @@ def parser():
                     help="communication step [s] (default: an .ssp's DefaultExperiment, "
                          "else 1e-3)")
     ap.add_argument("--out", default="out", help="output folder (default out/)")
+    ap.add_argument("--fmus", metavar="DIR", type=Path, default=fmu_folder(),
+                    help="the folder of the project's FMUs, built there first when missing "
+                         "or stale (default: $T3NWR_FMU_FOLDER, else dist/: the checkout's, "
+                         "or the current folder's for an installed t3nwr)")
     ap.add_argument("--set-file", metavar="FILE.toml",
                     help="parameters from the [parameters.<fmu>] tables of a TOML file")
     ap.add_argument("--set", action="append", default=[], metavar="FMU.VAR=VALUE",
@@ -238,6 +243,8 @@ def main(argv=None):
             "settings": {f"{f}.{v}": x for (f, v), x in settings.items()},
             "paper_rmse": TABLE2_PROPOSED}
     try:
+        if args.engine in FMU_ENGINES:      # building is explicit, before the system loads
+            build_needed(args.config, args.controller, args.fmus)
         if args.export_ssp:
             return export(args, settings)
         system, writer, ended, figures = run(args, settings, info)

@@ -29,7 +29,6 @@ import os
 import platform
 import statistics
 import subprocess
-import sys
 import tempfile
 import time
 import xml.etree.ElementTree as ET
@@ -46,7 +45,7 @@ from t3nwr.paper import PLANT_X0
 from t3nwr.simulate import simulate
 
 from harness.benchmark import parallel
-from harness.core.config import PAPER_CONFIG, ROOT, load_config
+from harness.core.config import PAPER_CONFIG, load_config
 from harness.core.experiment import steps_for
 from harness.core.fmu import FmuInstance, value_refs
 from harness.engines.libcosim import LibcosimEngine
@@ -54,7 +53,6 @@ from harness.engines.master import MasterEngine
 from harness.studies.catalog import DIST, ensure_built
 
 NOOP_SCRIPT = Path(__file__).resolve().with_name("noop_fmu.py")
-FMU_SOURCES = ROOT / "fmu_src"
 PLANT_MAX_STEP = 2.5e-4        # NWRPlant.fmu's default max_internal_step
 CONTROLLER_MAX_STEP = 1e-3     # T3Controller.fmu's default max_internal_step
 TARGETS = {"cosim / direct": 1.25, "master overhead": 0.10, "controller step [us]": 50.0,
@@ -191,11 +189,8 @@ class DirectLoop:
 
 
 def slave_class(script, name):
-    """The slave class `name` of an FMU script of fmu_src/, imported as the FMU imports it:
-    beside the modules it shares with the other scripts (fmu_src is not a package)."""
-    if str(FMU_SOURCES) not in sys.path:
-        sys.path.append(str(FMU_SOURCES))
-    return getattr(importlib.import_module(script), name)
+    """The slave class `name` of the FMU script fmu_src/<script>.py."""
+    return getattr(importlib.import_module(f"fmu_src.{script}"), name)
 
 
 class SlaveLoop:

@@ -28,8 +28,11 @@ harness/core/ssp.py instead.
 Reading a file builds and checks no FMU: the command line builds the project's own FMUs
 (harness/studies/catalog.py) and an engine reports a file that is missing or not an FMU.
 """
+import os
 from pathlib import Path
 import tomllib
+
+from build_fmu import CHECKOUT, DIST
 
 from harness.core import ssp
 from harness.core.errors import CosimError
@@ -39,7 +42,19 @@ from harness.core.tracking import Tracked
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "harness" / "configs"
 PAPER_CONFIG = CONFIGS / "paper.toml"
-DIST = ROOT / "dist"
+# DIST: where the project's FMUs are built and looked up unless a folder is named (the
+# checkout's dist/, or an installed t3nwr's ./dist: build_fmu.default_out)
+
+
+def build_cache():
+    """Where the harness keeps what it compiles for itself (the masters' loop in C): dist/ of
+    the checkout in a checkout; for an installed t3nwr, whose site-packages is never written,
+    the user's cache ($XDG_CACHE_HOME/t3nwr, else ~/.cache/t3nwr).  A cache, not the current
+    folder: such a build depends on its C source alone, not on the Python, so one serves
+    every environment and folder."""
+    if CHECKOUT:
+        return DIST
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "t3nwr"
 TRACKING_KEYS = {"error", "actual", "reference", "measured"}
 
 

@@ -11,8 +11,9 @@ copies them in Python (Wire.transfer), and keeps the master in its Python loop. 
 loop leaves out is the Python loop's cost around each call (harness/bench.py measures it);
 the results are the same to the bit (tests/core/test_stepping.py).
 
-The library is compiled with cc on first use into dist/native/; without a compiler, or with
-T3NWR_NATIVE_LOOP=0 in the environment, the master runs its Python loop.
+The library is compiled with cc on first use into dist/native/ (an installed t3nwr: the user's
+cache, harness.core.config.build_cache); without a compiler, or with T3NWR_NATIVE_LOOP=0 in
+the environment, the master runs its Python loop.
 """
 import ctypes
 import functools
@@ -25,8 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.core.config import build_cache
+
 SOURCE = Path(__file__).resolve().with_name("native") / "stepping.c"
-BUILD = Path(__file__).resolve().parents[2] / "dist" / "native"
+BUILD = build_cache() / "native"
 GET, SET, STEP = 0, 1, 2          # a call's kind, as stepping.c's CALL_*
 CHUNK = 128                       # iterations per run_iterations (rows passed on in between)
 
@@ -39,7 +42,7 @@ class Call(ctypes.Structure):
 
 @functools.cache
 def library():
-    """The loop's library, once per process: built into dist/native/ under the hash of its
+    """The loop's library, once per process: built into BUILD under the hash of its
     source and compile flags when no build of them is there; None without cc."""
     if os.environ.get("T3NWR_NATIVE_LOOP", "1") == "0":
         return None

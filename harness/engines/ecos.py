@@ -28,7 +28,6 @@ algorithm/fixed_step_algorithm.cpp, and runs of it):
   step and fmi2Terminate).  It includes ecos writing its CSV rows, which our masters' wall_s
   leaves out.  ecos_process_s is the whole process: start-up, unzipping, Python start-up.
 """
-import importlib.util
 import os
 import re
 import shutil
@@ -42,6 +41,7 @@ from datetime import datetime
 from pathlib import Path
 
 from harness.core.errors import CosimError
+from harness.core.extras import MissingExtra, find
 from harness.core.experiment import steps_for
 from harness.core.fmu import read_description
 from harness.core.ssp import export_ssp
@@ -63,9 +63,9 @@ LOADER_ERROR = re.compile(r"^t3nwr FMU loader: (.+?): (.*)")
 def ecos_program():
     """The `ecos` program inside the installed ecospy package (found without importing it:
     ecospy loads its native library at import)."""
-    spec = importlib.util.find_spec("ecospy")
-    if spec is None or not spec.submodule_search_locations:
-        raise CosimError("the ecos engine needs the ecospy package: pip install ecospy")
+    spec = find("ecospy", "engines", "the ecos engine")
+    if not spec.submodule_search_locations:
+        raise MissingExtra("the ecos engine", "ecospy", "engines")
     program = Path(list(spec.submodule_search_locations)[0]) / "binaries" / "ecos"
     if not program.is_file():
         raise CosimError(f"ecospy has no ecos program for this platform at {program}")

@@ -49,6 +49,7 @@ from pathlib import Path
 
 from harness.core.errors import CosimError
 from harness.core.experiment import steps_for
+from harness.core.extras import requires
 from harness.core.fmu import read_description
 from harness.core.ssp import export_ssp
 
@@ -59,7 +60,8 @@ _KEPT = []              # executions are never destroyed, see free()
 
 def samples_function():
     """libcosimc's cosim_observer_slave_get_real_samples, as a ctypes function of our own."""
-    from libcosimpy._internal import libcosimc
+    with requires("engines", "the libcosim engine"):
+        from libcosimpy._internal import libcosimc
 
     function = libcosimc()["cosim_observer_slave_get_real_samples"]
     function.restype = ctypes.c_int64
@@ -70,11 +72,12 @@ def samples_function():
 
 
 def libcosim():
-    """libcosimpy's modules, imported on first use (a core dependency, but a large library)."""
-    from libcosimpy import CosimEnums, CosimLogging
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy._internal import get_last_error_message
+    """libcosimpy's modules, imported on first use (of the extra [engines])."""
+    with requires("engines", "the libcosim engine"):
+        from libcosimpy import CosimEnums, CosimLogging
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimObserver import CosimObserver
+        from libcosimpy._internal import get_last_error_message
 
     CosimLogging.log_output_level(CosimLogging.CosimLogLevel.WARNING)
     return CosimExecution, CosimObserver, CosimEnums, get_last_error_message

@@ -1,9 +1,11 @@
 """The project's own FMUs: their names, where they are built, which are controllers, and the
 systems of the studies.
 
-A system whose FMUs are the project's, looked up in dist/, gets them built there first when
-they are missing or stale (build_fmu.py).  `--controller MODEL` swaps one controller FMU of
-the project for another in a system that has exactly one.
+Loading a system builds nothing: `prepared` takes the project's FMUs as built and refuses one
+that is missing or stale, naming the command that builds it.  Building is the build
+command's job (build_fmu.py, `t3nwr build`); a command that offers to build first calls
+`build_needed` or `ensure_built` explicitly before it loads.  `--controller MODEL` swaps one
+controller FMU of the project for another in a system that has exactly one.
 """
 import os
 from pathlib import Path
@@ -54,6 +56,48 @@ def build_project_fmus(paths, dist=DIST):
             raise CosimError(f"building the FMUs into {dist} failed: {exc}") from None
 
 
+def build_needed(config=PAPER_CONFIG, controller=None, dist=None):
+    """Build the project's FMUs into `dist` (default: fmu_folder()) when missing or stale, if
+    the system of `config` (with `controller` swapped in) takes any of them from there: what
+    a command that runs one system builds before it loads it.
+
+    Raises
+    ------
+    CosimError
+        For a system file that cannot be read, or a build that fails.
+    """
+    dist = dist or fmu_folder()
+    system = load_config(config, dist)
+    if controller:
+        with_controller(system, controller, dist)
+    build_project_fmus(system.fmus.values(), dist)
+
+
+def check_built(paths, dist=DIST):
+    """Refuse any of `paths` that is one of the project's FMUs in `dist` and is missing or
+    stale (built from other sources, or by another Python: build_fmu.source_hash).
+
+    Raises
+    ------
+    CosimError
+        Naming each such FMU and the command that builds them.
+    """
+    dist = Path(dist)
+    own = {fmu_path(model, dist) for model in build_fmu.FMUS.values()}
+    wanted = sorted(own & {Path(p) for p in paths})
+    if not wanted:
+        return
+    digest = build_fmu.source_hash()
+    problems = [f"{path.name} is missing" if not path.exists() else
+                f"{path.name} is stale (built from other sources, or by another Python)"
+                for path in wanted if not (build_fmu.is_current(path, digest) or
+                                           build_fmu.is_current(path, digest + "-standalone"))]
+    if problems:
+        raise CosimError(f"the project's FMUs in {dist}: {', '.join(problems)}; build them "
+                         f"with `t3nwr build --out {dist}` (from a checkout: "
+                         f"`python build_fmu.py --out {dist}`)")
+
+
 def ensure_built(dist=None):
     """Build every FMU of the project into `dist` (default: fmu_folder()) when missing or
     stale."""
@@ -94,10 +138,17 @@ def case_system(config, controller):
 
 def prepared(config=PAPER_CONFIG, controller=None, dist=DIST):
     """The system of a system file, with `controller` swapped in (a model name, or None),
-    the project's FMUs built, and every FMU file there."""
+    its FMUs taken as built: every file there, the project's current (check_built).
+
+    Raises
+    ------
+    CosimError
+        For a system that cannot be read, a file that is missing, or a project FMU that is
+        missing or stale (with the command that builds it).
+    """
     system = load_config(config, dist)
     if controller:
         with_controller(system, controller, dist)
-    build_project_fmus(system.fmus.values(), dist)
+    check_built(system.fmus.values(), dist)
     system.check_files()
     return system

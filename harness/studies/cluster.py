@@ -36,14 +36,16 @@ import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
-import dask
-import pyarrow as pa
-import pyarrow.parquet as pq
-from distributed import Client, LocalCluster, WorkerPlugin, as_completed
-from distributed.scheduler import KilledWorker
-from tqdm import tqdm
-
+from harness.core.extras import requires
 from harness.studies.catalog import FMU_FOLDER_VARIABLE, fmu_folder
+
+with requires("studies", "the studies' Dask cluster"):
+    import dask
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    from distributed import Client, LocalCluster, WorkerPlugin, as_completed
+    from distributed.scheduler import KilledWorker
+    from tqdm import tqdm
 
 # a case that kills the worker running it is run once more, then logged as crashed
 ALLOWED_FAILURES = 1

@@ -33,10 +33,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from tqdm import tqdm
 
+from harness.core.extras import requires
 from harness.studies import montecarlo, tune
 from harness.studies.cluster import Case, run_cases
+
+with requires("studies", "the tuning"):
+    from tqdm import tqdm
 
 OPTIMIZERS = ("tpe", "cmaes", "de")
 PENALTY = 10.0          # the objective of a failed run, and the most any run counts
@@ -154,7 +157,10 @@ class Evaluator:
 
 def optuna_search(name, space, trials, batch, seed, evaluate):
     """Optuna's TPE or CMA-ES in batches; returns [(gains, objective)] in proposal order."""
-    import optuna
+    with requires("studies", f"--optimizer {name}"):
+        import optuna
+        if name == "cmaes":
+            import cmaes  # noqa: F401 -- Optuna's CMA-ES sampler imports it when it samples
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     if name == "tpe":

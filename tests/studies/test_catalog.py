@@ -1,6 +1,7 @@
 """harness/studies/catalog.py: the project's FMUs (names, where they are built, which are
 controllers) and --controller, which swaps the one project controller of a system."""
 import re
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -85,11 +86,60 @@ def test_a_failed_build_is_a_cosim_error_with_the_reason(tmp_path, monkeypatch):
         catalog.ensure_built(tmp_path)
 
 
-def test_prepared_swaps_builds_and_checks_the_files(tmp_path, monkeypatch):
-    monkeypatch.setattr(build_fmu, "build_all", lambda *a, **k: None)    # builds nothing
-    with pytest.raises(CosimError, match="FMU file not found: .*NWRPlant.fmu"):
+def current_fmu(path, digest=None):
+    """A file that passes for the project's FMU built from these sources (its hash entry)."""
+    with zipfile.ZipFile(path, "w") as zf:
+        zf.writestr(build_fmu.HASH_ENTRY, digest or build_fmu.source_hash())
+    return path
+
+
+def no_build(*args, **kwargs):
+    raise AssertionError("loading a system must build nothing")
+
+
+def test_prepared_builds_nothing_and_names_the_command_for_missing_fmus(tmp_path, monkeypatch):
+    monkeypatch.setattr(build_fmu, "build_all", no_build)
+    with pytest.raises(CosimError) as raised:
         catalog.prepared(PAPER_CONFIG, "SMCController", tmp_path)
-    for model in ("NWRPlant", "SMCController"):
-        (tmp_path / f"{model}.fmu").write_bytes(b"")
+    assert str(raised.value) == (
+        f"the project's FMUs in {tmp_path}: NWRPlant.fmu is missing, SMCController.fmu is "
+        f"missing; build them with `t3nwr build --out {tmp_path}` (from a checkout: "
+        f"`python build_fmu.py --out {tmp_path}`)")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_prepared_refuses_a_stale_fmu(tmp_path, monkeypatch):
+    monkeypatch.setattr(build_fmu, "build_all", no_build)
+    current_fmu(tmp_path / "NWRPlant.fmu")
+    current_fmu(tmp_path / "T3Controller.fmu", "0" * 64)        # other sources
+    with pytest.raises(CosimError, match=re.escape(
+            f"FMUs in {tmp_path}: T3Controller.fmu is stale (built from other sources, or by "
+            "another Python); build them with `t3nwr build")):
+        catalog.prepared(PAPER_CONFIG, dist=tmp_path)
+
+
+def test_prepared_takes_current_fmus_plain_or_standalone(tmp_path, monkeypatch):
+    monkeypatch.setattr(build_fmu, "build_all", no_build)
+    current_fmu(tmp_path / "NWRPlant.fmu")
+    current_fmu(tmp_path / "SMCController.fmu", build_fmu.source_hash() + "-standalone")
     system = catalog.prepared(PAPER_CONFIG, "SMCController", tmp_path)
-    assert system.fmus["controller"] == tmp_path / "SMCController.fmu"
+    assert system.fmus == {"plant": tmp_path / "NWRPlant.fmu",
+                           "controller": tmp_path / "SMCController.fmu"}
+
+
+def test_prepared_checks_the_files_that_are_not_the_projects(tmp_path):
+    config = tmp_path / "other.toml"
+    config.write_text('[fmus]\nplant = "theirs/Plant.fmu"\n')
+    with pytest.raises(CosimError, match="FMU file not found: .*Plant.fmu"):
+        catalog.prepared(config, dist=tmp_path)
+
+
+def test_build_needed_builds_when_the_system_takes_the_projects_fmus(tmp_path, monkeypatch):
+    built = []
+    monkeypatch.setattr(build_fmu, "build_all", lambda *a, **k: built.append(a))
+    catalog.build_needed(PAPER_CONFIG, "MPCController", tmp_path / "fmus")
+    assert built == [(tmp_path / "fmus",)]
+    other = tmp_path / "other.toml"
+    other.write_text('[fmus]\nplant = "theirs/Plant.fmu"\n')
+    catalog.build_needed(other, None, tmp_path / "fmus")
+    assert built == [(tmp_path / "fmus",)]                       # nothing of ours: no build

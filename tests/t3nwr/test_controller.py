@@ -1,9 +1,7 @@
 """t3nwr.controller: the proposed controller's ODE, and its sampled step SampledStep (the
 controller FMU's) against the plain reference_step, which it must equal; SampledStep's
 buffers, and that a step allocates no arrays."""
-import sys
 import tracemalloc
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +14,6 @@ from t3nwr.integrate import rk4_over, rk4_step, substeps
 from t3nwr.paper import PLANT_X0
 
 RNG = np.random.default_rng(11)
-FMU_SRC = Path(__file__).resolve().parents[2] / "fmu_src"
 
 
 def random_law_state(law):
@@ -180,8 +177,7 @@ def test_a_step_that_raises_leaves_nothing_kept_for_the_next(monkeypatch):
     """The controller FMU's class: outputs read, then a step of two substeps that raises in its
     second (after k1's buffer and the kept T3-FLS were written over) is discarded; the retry
     from the same t, z and x must not reuse them (an injected exception)."""
-    sys.path.insert(0, str(FMU_SRC))
-    from t3_controller_fmu import T3Controller as ControllerSlave
+    from fmu_src.t3_controller_fmu import T3Controller as ControllerSlave
 
     def initialised():
         slave = ControllerSlave(instance_name="c", resources=None)

@@ -1,8 +1,7 @@
 """t3nwr.paper: the paper scenario's constants, and that the reference simulation, the
 package's defaults and every FMU's start values are taken from them."""
+import importlib
 import inspect
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,8 +12,6 @@ from t3nwr.fuzzy import T3FLS, T3FLSConfig
 from t3nwr.paper import (ETA_START, FUZZY_RANGES, PLANT_X0, REFERENCE_X0, STEP, STOP, TABLE2,
                          TABLE2_PROPOSED, U1_START, U2_START)
 from t3nwr.simulate import simulate, simulate_sampled
-
-FMU_SRC = Path(__file__).resolve().parents[2] / "fmu_src"
 
 
 def test_the_constants_are_the_paper_scenarios():
@@ -68,8 +65,7 @@ def test_the_reference_simulation_starts_from_the_constants():
 
 def slave(module, name):
     """An FMU's slave class, instantiated in this process as pythonfmu instantiates it."""
-    sys.path.insert(0, str(FMU_SRC))
-    cls = getattr(__import__(module), name)
+    cls = getattr(importlib.import_module(f"fmu_src.{module}"), name)
     return cls(instance_name=name, resources=None)
 
 
