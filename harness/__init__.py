@@ -8,5 +8,6 @@ Layers, each importing only those below it (tests/test_layers.py checks it):
 * ``harness.engines``: one interface over our masters, libcosim, ecos and the reference;
 * ``harness.studies`` and ``harness.benchmark``: the studies and the speed benchmark;
 * the commands ``harness/cosim.py``, ``compare.py``, ``robustness.py``, ``tune.py``,
-  ``convergence.py``, ``ablations.py``, ``unseen_plants.py``, ``bench.py``.
+  ``convergence.py``, ``ablations.py``, ``unseen_plants.py``, ``bench.py``, and over them
+  ``harness/cli.py``, the installed ``t3nwr`` command (docs/install.md).
 """
