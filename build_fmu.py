@@ -10,8 +10,8 @@ build's libpython, its standard library and the packages the FMU imports:
 fmu_src/native/standalone.py), into dist/standalone/ by default; a host with no Python runs
 them.  --model builds only the FMUs named.
 
-Each FMU is built by pythonfmu from its script in fmu_src/, with the modules the scripts
-share (the package fmu_src, those modules only) and the mathematics (t3nwr) bundled in its
+Each FMU is built by pythonfmu from its script in fmu_src/, with the packages it imports,
+the mathematics (t3nwr) and the slaves' shared code (t3nwr_fmu), bundled whole in its
 resources beside the script, where the script imports them as it does from an installed
 t3nwr.  Then the model description gets what
 pythonfmu leaves out: unit definitions and units on every Real, and
@@ -31,14 +31,17 @@ from pathlib import Path
 
 import fmu_src
 import t3nwr
+import t3nwr_fmu
 from fmu_src.native import loader as native_loader
 from fmu_src.native import standalone as standalone_runtime
 
 ROOT = Path(__file__).resolve().parent
-# the sources, wherever this t3nwr is: a checkout (fmu_src/t3nwr inside fmu_src/) or an
-# installed wheel (fmu_src/ and t3nwr/ side by side in site-packages)
+# the sources, wherever this t3nwr is: a checkout (t3nwr/ and t3nwr_fmu/ inside fmu_src/) or
+# an installed wheel (fmu_src/, t3nwr/ and t3nwr_fmu/ side by side in site-packages)
 SRC = Path(fmu_src.__file__).resolve().parent
-T3NWR = Path(t3nwr.__file__).resolve().parent
+# the packages every FMU carries whole in its resources, by name
+BUNDLED = {"t3nwr": Path(t3nwr.__file__).resolve().parent,
+           "t3nwr_fmu": Path(t3nwr_fmu.__file__).resolve().parent}
 # a source checkout: pyproject.toml beside this file (an installed wheel has none)
 CHECKOUT = (ROOT / "pyproject.toml").is_file()
 
@@ -69,10 +72,6 @@ FMUS = {"t3_controller_fmu.py": "T3Controller", "nwr_plant_fmu.py": "NWRPlant",
         "diffdrive_plant_fmu.py": "DiffDrivePlant", "trajectory_fmu.py": "Trajectory"}
 # the FMUs of the robot's loop (pose and twist), apart from the chained-form loop's
 ROBOT_MODELS = ("T3UnicycleController", "KanayamaController", "DiffDrivePlant", "Trajectory")
-# the modules of the fmu_src package that every FMU carries beside its script (as
-# resources/fmu_src/), with the mathematics (resources/t3nwr/)
-SHARED = ("__init__.py", "nwr_fmu_base.py", "sampled_controller_base.py", "value_cache.py",
-          "t3_parameters.py", "robot_fmu_base.py")
 HASH_ENTRY = "resources/source_hash.txt"
 # the SI base-unit exponents of the units our FMUs use
 UNITS = {"1": {}, "s": {"s": "1"}, "1/s": {"s": "-1"}, "1/s2": {"s": "-2"}, "s2": {"s": "2"},
@@ -82,9 +81,11 @@ UNITS = {"1": {}, "s": {"s": "1"}, "1/s": {"s": "-1"}, "1/s2": {"s": "-2"}, "s2"
          "1/m": {"m": "-1"}, "1/m2": {"m": "-2"}}
 
 
-def t3nwr_files():
-    """{path inside t3nwr/: file} of the mathematics' modules."""
-    return {path.relative_to(T3NWR).as_posix(): path for path in sorted(T3NWR.rglob("*.py"))}
+def bundled_files():
+    """{path in an FMU's resources: file} of the packages every FMU carries (BUNDLED), their
+    modules only."""
+    return {f"{name}/{path.relative_to(root).as_posix()}": path
+            for name, root in BUNDLED.items() for path in sorted(root.rglob("*.py"))}
 
 
 def hashed_files():
@@ -93,8 +94,7 @@ def hashed_files():
     wheel, whose t3nwr/ is beside fmu_src/, hash alike."""
     files = [(f"fmu_src/{name}", SRC / name) for name in FMUS]
     files.append(("build_fmu.py", Path(__file__).resolve()))
-    files += [(f"fmu_src/t3nwr/{name}", path) for name, path in t3nwr_files().items()]
-    files += [(f"fmu_src/{name}", SRC / name) for name in SHARED]
+    files += [(f"fmu_src/{name}", path) for name, path in bundled_files().items()]
     files += [(f"fmu_src/native/{path.name}", path)
               for path in sorted((SRC / "native").glob("*.[chp]*"))]
     return files
@@ -129,18 +129,14 @@ def slave_info(script):
 
 
 def stage_sources(script, folder):
-    """Lay out in `folder` the FMU's own files as its resources hold them: the script, the
-    shared modules as fmu_src/ and the mathematics as t3nwr/ (only their .py files, as
-    hashed, wherever this t3nwr is installed); returns `folder`."""
+    """Lay out in `folder` the FMU's own files as its resources hold them: the script and the
+    packages it carries (only their .py files, as hashed, wherever this t3nwr is installed);
+    returns `folder`."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(SRC / script, folder / script)
-    for name in SHARED:
-        target = folder / "fmu_src" / name
-        target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(SRC / name, target)
-    for name, path in t3nwr_files().items():
-        target = folder / "t3nwr" / name
+    for name, path in bundled_files().items():
+        target = folder / name
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(path, target)
     return folder
@@ -186,7 +182,7 @@ def build_one(script, out_dir, digest, standalone=False):
     with tempfile.TemporaryDirectory(prefix="t3nwr_build_") as tmp:
         staged = stage_sources(script, Path(tmp) / "sources")
         raw = FmuBuilder.build_FMU(SRC / script, dest=Path(tmp) / "raw",
-                                   project_files=[staged / "fmu_src", staged / "t3nwr"],
+                                   project_files=[staged / name for name in BUNDLED],
                                    canGetAndSetFMUstate=True,
                                    # the loader serialises a state by the slave's
                                    # _fmu_state_to_bytes (JSON): docs/fmi-notes.md

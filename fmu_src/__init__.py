@@ -1,10 +1,10 @@
-"""The FMUs' Python side: one pythonfmu slave script per FMU (``*_fmu.py``, thin classes
-over the mathematics of t3nwr) and the modules they share (``nwr_fmu_base``,
-``sampled_controller_base``, ``robot_fmu_base``, ``value_cache``, ``t3_parameters``).
+"""The FMUs' scripts: one pythonfmu slave script per FMU (``*_fmu.py``, thin classes over the
+mathematics of t3nwr and the shared slave code of t3nwr_fmu), and the build's native side
+(``fmu_src.native``: the loader that becomes each FMU's Linux binary, and the Python runtime a
+standalone FMU carries).
 
-Every FMU carries this package, holding the shared modules only, in its resources folder
-beside its script, so a slave imports them as ``fmu_src.<module>`` both inside an FMU and
-from an installed or checked-out t3nwr (build_fmu.py).  ``fmu_src.native`` is the build's
-side: the native loader and the standalone runtime, which no slave imports.  The package
-imports nothing itself: an FMU loads it in hosts of every kind.
+Importable as ``fmu_src.t3_controller_fmu`` and so on, for the build and the tests.  An FMU
+carries its own script (at the top of its resources folder, as pythonfmu names it), t3nwr and
+t3nwr_fmu, never this package.  (fmu_src/t3nwr and fmu_src/t3nwr_fmu are the packages t3nwr
+and t3nwr_fmu, installed beside it: pyproject.toml.)
 """

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from pythonfmu import Fmi2Causality
 
-from fmu_src.nwr_fmu_base import NWRSlave
+from t3nwr_fmu.nwr_fmu_base import NWRSlave
 from t3nwr.paper import U1_START, U2_START
 
 P, IN, OUT = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output

@@ -12,8 +12,8 @@ import math
 import numpy as np
 from pythonfmu import Fmi2Causality
 
-from fmu_src.nwr_fmu_base import NWRSlave
-from fmu_src.robot_fmu_base import ROBOT_EXPERIMENT
+from t3nwr_fmu.nwr_fmu_base import NWRSlave
+from t3nwr_fmu.robot_fmu_base import ROBOT_EXPERIMENT
 from t3nwr.diffdrive import DiffDrive, DiffDriveParams
 from t3nwr.frames import wrap
 

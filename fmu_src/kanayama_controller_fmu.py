@@ -13,7 +13,7 @@ import math
 
 from pythonfmu import Fmi2Causality
 
-from fmu_src.robot_fmu_base import RobotController
+from t3nwr_fmu.robot_fmu_base import RobotController
 from t3nwr.kanayama import KanayamaParams, kanayama_twist
 
 P = Fmi2Causality.parameter

@@ -2,7 +2,7 @@
 MPC solved by OSQP every step) as an FMI 2.0 co-simulation slave; see
 sampled_controller_base.py for the sampling and docs/baselines.md for the design.
 The host's Python needs the osqp package."""
-from fmu_src.sampled_controller_base import SampledController
+from t3nwr_fmu.sampled_controller_base import SampledController
 from t3nwr.mpc import MPCController as Law, MPCParams
 
 

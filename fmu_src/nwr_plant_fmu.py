@@ -11,7 +11,7 @@ import math
 import numpy as np
 from pythonfmu import Fmi2Causality
 
-from fmu_src.nwr_fmu_base import NWRSlave
+from t3nwr_fmu.nwr_fmu_base import NWRSlave
 from t3nwr.model import ChainedModel, Plant, paper_plus_sine
 from t3nwr.paper import PLANT_X0, U1_START, U2_START
 

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from pythonfmu import Fmi2Causality, Integer
 
-from fmu_src.nwr_fmu_base import NWRSlave
+from t3nwr_fmu.nwr_fmu_base import NWRSlave
 
 P, IN, OUT = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
 NAMES = ("x1", "x2", "x3")

@@ -18,8 +18,8 @@ import math
 import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Integer
 
-from fmu_src.nwr_fmu_base import NWRSlave
-from fmu_src.t3_parameters import MAX_SETS, MIN_SETS, PARAMETERS, SWITCHES
+from t3nwr_fmu.nwr_fmu_base import NWRSlave
+from t3nwr_fmu.t3_parameters import MAX_SETS, MIN_SETS, PARAMETERS, SWITCHES
 from t3nwr.control import ControllerParams
 from t3nwr.controller import InitialState, SampledStep, T3Controller as ControlLaw
 from t3nwr.fuzzy import T3FLS, T3FLSConfig

@@ -12,8 +12,8 @@ import math
 
 from pythonfmu import Boolean, Fmi2Causality, Integer
 
-from fmu_src.robot_fmu_base import RobotController
-from fmu_src.t3_parameters import MAX_SETS, MIN_SETS, PARAMETERS, SWITCHES
+from t3nwr_fmu.robot_fmu_base import RobotController
+from t3nwr_fmu.t3_parameters import MAX_SETS, MIN_SETS, PARAMETERS, SWITCHES
 from t3nwr.control import ControllerParams
 from t3nwr.unicycle import TurnInPlace, TwistLimits, UnicycleT3, robot_fuzzy, robot_params
 

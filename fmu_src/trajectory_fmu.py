@@ -6,7 +6,7 @@ import math
 
 from pythonfmu import Fmi2Causality, Integer
 
-from fmu_src.robot_fmu_base import ROBOT_EXPERIMENT, TRAJECTORY_OUTPUTS, BuiltBeforeInit
+from t3nwr_fmu.robot_fmu_base import ROBOT_EXPERIMENT, TRAJECTORY_OUTPUTS, BuiltBeforeInit
 from t3nwr.trajectory import Stopping, curve
 
 P, OUT = Fmi2Causality.parameter, Fmi2Causality.output

@@ -146,10 +146,12 @@ def test_an_fmus_resources_hold_its_staged_sources_and_each_is_hashed(dist, tmp_
     staged = build_fmu.stage_sources("t3_controller_fmu.py", tmp_path)
     files = {p.relative_to(staged).as_posix(): p.read_bytes()
              for p in staged.rglob("*") if p.is_file()}
-    assert {n for n in files if n.startswith("fmu_src/")} == \
-        {f"fmu_src/{name}" for name in build_fmu.SHARED}
+    assert set(files) == {"t3_controller_fmu.py", *build_fmu.bundled_files()}
+    assert {n.partition("/")[0] for n in files} == {"t3_controller_fmu.py", "t3nwr",
+                                                    "t3nwr_fmu"}
+    assert "t3nwr_fmu/nwr_fmu_base.py" in files and "t3nwr/controller.py" in files
     hashed = {name for name, _ in build_fmu.hashed_files()}
-    assert {("fmu_src/" + n if not n.startswith("fmu_src/") else n) for n in files} <= hashed
+    assert {f"fmu_src/{n}" for n in files} <= hashed
     with zipfile.ZipFile(dist / "T3Controller.fmu") as fmu:
         own = {n[len("resources/"):]: fmu.read(n) for n in fmu.namelist()
                if n.startswith("resources/") and not NOT_SOURCES.match(n)}
@@ -162,7 +164,7 @@ def test_an_fmu_imports_its_modules_from_its_own_resources(dist, tmp_path):
     code = ("import json, sys, fmpy; fmpy.extract(sys.argv[1], unzipdir=sys.argv[2]); "
             "fmpy.simulate_fmu(sys.argv[2], stop_time=0.002, step_size=1e-3); "
             "print(json.dumps({m: sys.modules[m].__file__ for m in "
-            "('fmu_src', 'fmu_src.nwr_fmu_base', 't3nwr', 't3_controller_fmu')}))")
+            "('t3nwr_fmu', 't3nwr_fmu.nwr_fmu_base', 't3nwr', 't3_controller_fmu')}))")
     r = subprocess.run([sys.executable, "-c", code, str(dist / "T3Controller.fmu"),
                         str(tmp_path / "unzipped")], capture_output=True, text=True,
                        cwd=tmp_path, timeout=120)
@@ -274,9 +276,9 @@ def test_the_wheel_holds_everything_the_commands_need(wheel):
                     "harness/benchmark/native/*.c"):
         wanted |= {p.relative_to(ROOT).as_posix() for p in ROOT.glob(pattern)
                    if "__pycache__" not in p.parts}
-    wanted |= {f"t3nwr/{name}" for name in build_fmu.t3nwr_files()}
+    wanted |= set(build_fmu.bundled_files())
     assert wanted <= names, sorted(wanted - names)
-    assert not any(n.startswith(("tests/", "fmu_src/t3nwr/", "dist/")) for n in names)
+    assert not any(n.startswith(("tests/", "fmu_src/t3nwr", "dist/")) for n in names)
     assert "t3nwr = harness.cli:main" in entry_points
 
 

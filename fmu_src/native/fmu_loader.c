@@ -23,7 +23,7 @@
  * The value cache: fmi2SetReal of inputs and fmi2GetReal of current outputs without Python.
  * A call into Python costs a GIL round trip, a list built, a method looked up, its log queue
  * read: 1.5 to 2.5 us, where a master makes 7 calls per step.  Our FMUs' Python class
- * (fmu_src/nwr_fmu_base.py) gives the loader, after initialisation, arrays it owns: a slot
+ * (t3nwr_fmu/nwr_fmu_base.py) gives the loader, after initialisation, arrays it owns: a slot
  * per Real input and per Real output that depends on no input, the slots' values, and whether
  * each output's value is current.  The loader then stores a set of inputs in their slots
  * (marking the inputs as set, which the class reads on its next call) and answers a get of

@@ -1,4 +1,4 @@
-"""The loader's value cache (fmu_src/native/fmu_loader.c, fmu_src/value_cache.py): sets of
+"""The loader's value cache (fmu_src/native/fmu_loader.c, t3nwr_fmu/value_cache.py): sets of
 inputs and gets of current outputs answered in C.  It must change nothing but the cost: random
 call sequences give the same statuses and values, bit for bit, with the cache and without it
 (T3NWR_VALUE_CACHE=0), and in a master's loop only doStep and the gets of outputs that an

@@ -22,7 +22,7 @@ import math
 import numpy as np
 from pythonfmu import Fmi2Causality, Integer
 
-from fmu_src.nwr_fmu_base import NWRSlave
+from t3nwr_fmu.nwr_fmu_base import NWRSlave
 from t3nwr.integrate import rk4_over
 from t3nwr.paper import PLANT_X0, REFERENCE_X0
 

@@ -22,7 +22,7 @@ from pythonfmu import (DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave,
 from pythonfmu.enums import Fmi2Status
 
 from t3nwr.paper import STEP, STOP
-from fmu_src.value_cache import INPUT, OUTPUT, ValueCache, loader_of
+from t3nwr_fmu.value_cache import INPUT, OUTPUT, ValueCache, loader_of
 
 # pythonfmu 0.7's fmi2Instantiate (its win64 binary; our Linux loader does not) releases one
 # reference to the slave module's globals that it does not own, once per process

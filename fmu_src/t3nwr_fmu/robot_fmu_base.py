@@ -8,7 +8,7 @@ errors in the reference robot's frame at the inputs set now (t3nwr.frames).
 """
 from pythonfmu import DefaultExperiment, Fmi2Causality
 
-from fmu_src.nwr_fmu_base import NWRSlave
+from t3nwr_fmu.nwr_fmu_base import NWRSlave
 from t3nwr.frames import reference_frame_error
 from t3nwr.trajectory import ReferenceState
 
