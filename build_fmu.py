@@ -10,13 +10,12 @@ build's libpython, its standard library and the packages the FMU imports:
 fmu_src/native/standalone.py), into dist/standalone/ by default; a host with no Python runs
 them.  --model builds only the FMUs named.
 
-Each FMU is built by pythonfmu from its script in fmu_src/, with the packages it imports,
-the mathematics (t3nwr) and the slaves' shared code (t3nwr_fmu), bundled whole in its
-resources beside the script, where the script imports them as it does from an installed
-t3nwr.  Then the model description gets what
-pythonfmu leaves out: unit definitions and units on every Real, and
-ModelStructure/InitialUnknowns.  `fmpy validate` must then report no problem.  An FMU whose
-bundled sources match fmu_src/ (a hash kept in its resources) is not rebuilt.
+Each FMU is built by pythonfmu from its script in fmu_src/, with the two packages the script
+imports, the mathematics (t3nwr) and the slaves' shared code (t3nwr_fmu), bundled whole in its
+resources beside it, where the script imports them as it does from an installed t3nwr.  Then
+the model description gets what pythonfmu leaves out: unit definitions and units on every
+Real, and ModelStructure/InitialUnknowns.  `fmpy validate` must then report no problem.  An
+FMU whose bundled sources match fmu_src/ (a hash kept in its resources) is not rebuilt.
 """
 import argparse
 import hashlib

@@ -7,14 +7,14 @@
     t3nwr cosim [the same options]                  (installed: docs/install.md)
 
 engine fmpy (default): the system's FMUs (the project's built first into --fmus DIR, dist/ by
-default, when missing or stale) co-simulated by our master on fmpy's FMI 2.0 API; libcosim: the same FMUs under the
-Open Simulation Platform's libcosim; ecos: the same FMUs run as an SSP by the native ecos
-program; reference: the same mathematics in one process, integrated by RK4 with continuous
-coupling (harness/engines/).  --export-ssp writes the system that would run (config,
---controller, --set, --stop, --step) as an SSP 1.0 package and exits without running it;
---config FILE.ssp runs one.  --set-file takes a TOML file of [parameters.<fmu>] tables (as a
-system file holds them; harness/tune.py writes one); --set overrides it.  Results:
-docs/interface.md, "Result files".
+default, when missing or stale) co-simulated by our master on fmpy's FMI 2.0 API; libcosim:
+the same FMUs under the Open Simulation Platform's libcosim; ecos: the same FMUs run as an SSP
+by the native ecos program; reference: the same mathematics in one process, integrated by
+RK4 with continuous coupling (harness/engines/).  --export-ssp writes the system that would
+run (config, --controller, --set, --stop, --step) as an SSP 1.0 package and exits without
+running it; --config FILE.ssp runs one.  --set-file takes a TOML file of [parameters.<fmu>]
+tables (as a system file holds them; harness/tune.py writes one); --set overrides it.
+Results: docs/interface.md, "Result files".
 """
 import argparse
 import math

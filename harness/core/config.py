@@ -44,6 +44,7 @@ CONFIGS = ROOT / "harness" / "configs"
 PAPER_CONFIG = CONFIGS / "paper.toml"
 # DIST: where the project's FMUs are built and looked up unless a folder is named (the
 # checkout's dist/, or an installed t3nwr's ./dist: build_fmu.default_out)
+TRACKING_KEYS = {"error", "actual", "reference", "measured"}
 
 
 def build_cache():
@@ -55,7 +56,6 @@ def build_cache():
     if CHECKOUT:
         return DIST
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "t3nwr"
-TRACKING_KEYS = {"error", "actual", "reference", "measured"}
 
 
 def load_config(path=PAPER_CONFIG, dist=DIST):
