@@ -18,8 +18,8 @@ import math
 import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Integer
 
-from nwr_fmu_base import NWRSlave
-from t3_parameters import MAX_SETS, MIN_SETS, PARAMETERS, SWITCHES
+from t3nwr_fmu.nwr_fmu_base import NWRSlave
+from t3nwr_fmu.t3_parameters import MAX_SETS, MIN_SETS, PARAMETERS, SWITCHES
 from t3nwr.control import ControllerParams
 from t3nwr.controller import (ETA, MEASUREMENT_FILTER, U1, U2, X1D, X2D, X3D, InitialState,
                              SampledStep, T3Controller as ControlLaw)

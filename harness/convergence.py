@@ -12,7 +12,7 @@ import argparse
 import numpy as np
 
 from harness.core.process import run_and_exit
-from harness.studies.catalog import prepared
+from harness.studies.catalog import ensure_built, prepared
 from harness.studies.convergence import STEPS, couplings, measure, observed_order
 from harness.studies.engine_choice import CHOICES, DEFAULT, chosen, refuse
 
@@ -25,6 +25,7 @@ def main(argv=None):
                     help="what runs the system (default master: both of its couplings)")
     args = ap.parse_args(argv)
     args.engine = chosen(args.engine)
+    ensure_built()
     system = prepared()
     refuse(ap, args.engine, [system])
     out = measure(system, args.stop, engine=args.engine)

@@ -73,6 +73,7 @@ from pathlib import Path
 
 from harness.core.errors import CosimError
 from harness.core.experiment import steps_for
+from harness.core.extras import requires
 from harness.core.fmu import access_type, read_description, recorded_outputs, typed_value, \
     unrecorded_outputs
 from harness.core.ssp import export_ssp
@@ -88,7 +89,8 @@ CHILD = "import sys; from harness.engines.libcosim import serve; serve(int(sys.a
 def samples_function(kind):
     """libcosimc's cosim_observer_slave_get_<kind>_samples (kind "real" or "integer"), as a
     ctypes function of our own."""
-    from libcosimpy._internal import libcosimc
+    with requires("engines", "the libcosim engine"):
+        from libcosimpy._internal import libcosimc
 
     function = libcosimc()[f"cosim_observer_slave_get_{kind}_samples"]
     value = ctypes.c_double if kind == "real" else ctypes.c_int
@@ -100,11 +102,12 @@ def samples_function(kind):
 
 
 def libcosim():
-    """libcosimpy's modules, imported on first use (a core dependency, but a large library)."""
-    from libcosimpy import CosimEnums, CosimLogging
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy._internal import get_last_error_message
+    """libcosimpy's modules, imported on first use (of the extra [engines])."""
+    with requires("engines", "the libcosim engine"):
+        from libcosimpy import CosimEnums, CosimLogging
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimObserver import CosimObserver
+        from libcosimpy._internal import get_last_error_message
 
     CosimLogging.log_output_level(CosimLogging.CosimLogLevel.WARNING)
     return CosimExecution, CosimObserver, CosimEnums, get_last_error_message
