@@ -18,7 +18,7 @@ the reference engine runs T3Controller's loop alone, not the comparison's.
 import argparse
 
 from harness.core.config import PAPER_CONFIG
-from harness.core.master import MASTERS
+from harness.core.algorithm import MASTERS
 from harness.core.process import run_and_exit
 from harness.studies import cluster, compare, engine_choice
 from harness.studies.catalog import case_system, controllers, ensure_built

@@ -28,7 +28,7 @@ from t3nwr.paper import TABLE2, TABLE2_PROPOSED
 from harness.core import ssp
 from harness.core.config import PAPER_CONFIG, load_config
 from harness.core.errors import CosimError
-from harness.core.master import MASTERS
+from harness.core.algorithm import MASTERS
 from harness.core.observers import CsvWriter, LiveMetrics, ProgressBar
 from harness.core.process import run_and_exit
 from harness.engines import ENGINES, FMU_ENGINES, RENAMED

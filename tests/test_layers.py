@@ -191,7 +191,7 @@ def test_the_cycle_finder_finds_cycles():
 def test_an_upward_import_is_found():
     fake = {"harness.core.config": {"harness.studies.catalog"},
             "harness.studies.catalog": {"harness.core.config"},
-            "harness.engines.master": {"harness.core.master"},
+            "harness.engines.master": {"harness.core.algorithm"},
             "harness.studies.runs": {"harness.benchmark.measure", "harness.engines.master"},
             "harness.engines.ecos": {"harness.cosim"}}
     assert upward_imports(fake) == [("harness.core.config", "harness.studies.catalog"),

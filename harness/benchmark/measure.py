@@ -275,11 +275,11 @@ def robot_controller_replay(stop, step):
     """Microseconds per controller step of T3UnicycleController.fmu and of T3Controller.fmu
     at the same communication step and internal step (one RK4 substep each), on inputs
     recorded beforehand: the robot's on the circle from the configs' start (the package's
-    loop, t3nwr.robot), the paper's plant's.  A step is what a master calls per step: set
+    loop, t3nwr.robot_loop), the paper's plant's.  A step is what a master calls per step: set
     the inputs, get the outputs, fmi2DoStep (T3Controller's doStep reuses the evaluation its
     outputs made).  Timed in turns, so that a machine whose speed drifts slows both alike."""
     from t3nwr.diffdrive import DiffDrive
-    from t3nwr.robot import offset_pose, simulate_robot
+    from t3nwr.robot_loop import offset_pose, simulate_robot
     from t3nwr.trajectory import Circle
     from t3nwr.unicycle import UnicycleT3
 

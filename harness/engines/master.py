@@ -1,4 +1,4 @@
-"""The master engine: our Jacobi and Gauss-Seidel masters (harness/core/master.py) on fmpy's
+"""The master engine: our Jacobi and Gauss-Seidel masters (harness/core/algorithm.py) on fmpy's
 FMI API, behind the engine interface.
 
 The project's controller FMUs declare the parameter ``input_sample_lead``: when the x set
@@ -10,7 +10,7 @@ stepping order (docs/fmi-notes.md), and a setting of the user's overrides it.
 import sys
 
 from harness.core.experiment import steps_for
-from harness.core.master import Master
+from harness.core.algorithm import Master
 
 SAMPLE_LEAD = "input_sample_lead"
 

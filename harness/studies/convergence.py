@@ -6,7 +6,7 @@ harness/convergence.py).
 import numpy as np
 from t3nwr.simulate import simulate
 
-from harness.core.master import MASTERS
+from harness.core.algorithm import MASTERS
 from harness.core.metrics import SIMULATE_TRACKING, rmse, tracking_errors
 from harness.engines.execution import run
 from harness.studies.engine_choice import DEFAULT as DEFAULT_ENGINE

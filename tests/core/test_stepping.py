@@ -12,7 +12,7 @@ import pytest
 from harness.core import stepping
 from harness.core.config import PAPER_CONFIG, load_config
 from harness.core.errors import CosimError
-from harness.core.master import MASTERS, Master
+from harness.core.algorithm import MASTERS, Master
 
 SENSOR_ACTUATOR = Path(PAPER_CONFIG).with_name("sensor_actuator.toml")
 

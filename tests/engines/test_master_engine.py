@@ -1,4 +1,4 @@
-"""harness/engines/master.py: the master engine, our masters (harness/core/master.py) on the
+"""harness/engines/master.py: the master engine, our masters (harness/core/algorithm.py) on the
 controller and plant FMUs, against the in-process reference simulation of the same
 mathematics; the sample lead it sets from the stepping order; MasterEngine, and its runs
 through harness.run."""
@@ -7,7 +7,7 @@ import pytest
 
 from harness.core.config import PAPER_CONFIG, load_config
 from harness.core.errors import CosimError
-from harness.core.master import MASTERS
+from harness.core.algorithm import MASTERS
 from harness.core.metrics import SIMULATE_TRACKING, tracking_rmse
 from harness.engines.execution import run
 from harness.engines.master import MasterEngine, sample_leads

@@ -1,6 +1,6 @@
 """The baseline controllers of Table 2 (SMC, MPC, T3-FLC): their FMUs under a master written in
 the tests (tests/fmus/fmu_child.py) and under ours.  Their mathematics in the package is tested
-in tests/t3nwr/test_baselines_math.py and tests/t3nwr/test_mpc.py, harness/compare.py in
+in tests/mathematics/test_baselines_math.py and tests/mathematics/test_mpc.py, harness/compare.py in
 tests/test_compare_cli.py."""
 import numpy as np
 import pytest

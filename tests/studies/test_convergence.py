@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from harness.core.config import PAPER_CONFIG, load_config
-from harness.core.master import MASTERS
+from harness.core.algorithm import MASTERS
 from harness.studies.convergence import FINE, GRID, STEPS, measure, observed_order
 
 

@@ -1,4 +1,4 @@
-/* The stepping loop of harness/core/master.py, in C (harness/core/stepping.py builds and
+/* The stepping loop of harness/core/algorithm.py, in C (harness/core/stepping.py builds and
  * drives it).
  *
  * Once the master has seen that two iterations of its loop make the same FMI calls (fixed

@@ -10,7 +10,7 @@ import pytest
 from t3nwr.controller import N_FIXED
 from t3nwr.diffdrive import DiffDrive
 from t3nwr.frames import reference_frame_error, wrap
-from t3nwr.robot import offset_pose, simulate_robot
+from t3nwr.robot_loop import offset_pose, simulate_robot
 from t3nwr.trajectory import Circle, Curve, FigureEight, Lane, ReferenceState, Stopping
 from t3nwr.unicycle import FrameReference, TurnInPlace, TwistLimits, UnicycleT3
 

@@ -1,4 +1,4 @@
-"""harness/core/master.py: the Jacobi and Gauss-Seidel masters: how each couples the FMUs,
+"""harness/core/algorithm.py: the Jacobi and Gauss-Seidel masters: how each couples the FMUs,
 what they refuse (an unknown master, an algebraic loop, a setting of no FMU), and the order
 facts the engine's sample lead is made of.  (The loop in C: tests/core/test_stepping.py; the
 engine and its runs of the paper's loop: tests/engines/test_master_engine.py.)"""
@@ -7,7 +7,7 @@ import pytest
 
 from harness.core.config import PAPER_CONFIG, load_config
 from harness.core.errors import CosimError
-from harness.core.master import MASTERS, Master
+from harness.core.algorithm import MASTERS, Master
 from harness.core.stepping import CHUNK
 from harness.core.system import System
 from harness.engines.execution import run
