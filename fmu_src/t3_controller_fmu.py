@@ -1,4 +1,4 @@
-"""T3Controller.fmu: the paper's proposed controller (t3nwr.controller.T3Controller) as an
+"""T3Controller.fmu: the paper's proposed controller (the law t3nwr.controller.T3Law) as an
 FMI 2.0 co-simulation slave.  Variable names follow docs/interface.md; the start values are
 the paper scenario's (t3nwr.paper).
 
@@ -22,7 +22,7 @@ from t3nwr_fmu.nwr_fmu_base import NWRSlave
 from t3nwr_fmu.t3_parameters import MAX_SETS, MIN_SETS, PARAMETERS, SWITCHES
 from t3nwr.control import ControllerParams
 from t3nwr.controller import (ETA, MEASUREMENT_FILTER, U1, U2, X1D, X2D, X3D, InitialState,
-                             SampledStep, T3Controller as ControlLaw)
+                             SampledStep, T3Law)
 from t3nwr.fuzzy import T3FLS, T3FLSConfig
 from t3nwr.paper import ETA_START, PLANT_X0, U1_START, U2_START
 
@@ -114,7 +114,7 @@ class T3Controller(NWRSlave):
         if not MIN_SETS <= n <= MAX_SETS:
             raise ValueError(f"parameter fuzzy_sets_per_input = {n} must be in "
                              f"{MIN_SETS}..{MAX_SETS}")
-        return ControlLaw(self.params(), fuzzy=T3FLS(T3FLSConfig(sets_per_input=n)),
+        return T3Law(self.params(), fuzzy=T3FLS(T3FLSConfig(sets_per_input=n)),
                           reference=self.reference())
 
     def configure(self):
@@ -168,10 +168,10 @@ class T3Controller(NWRSlave):
         if name in ERROR_OUTPUTS:
             entry = ERROR_OUTPUTS[name]
             return getattr(self, f"x{name[1]}") - float(self.z[entry])
-        return self.evaluated_outputs()[ControlLaw.OUTPUTS.index(name)]
+        return self.evaluated_outputs()[T3Law.OUTPUTS.index(name)]
 
     def evaluated_outputs(self):
-        """The OUTPUTS' values (a list in ControlLaw.OUTPUTS' order) at the instance's time
+        """The OUTPUTS' values (a list in T3Law.OUTPUTS' order) at the instance's time
         and inputs, from one evaluation of the law where the next step's first stage
         evaluates (kept until time, inputs or state change; a step of the last step's length
         reuses it)."""
@@ -206,13 +206,13 @@ class T3Controller(NWRSlave):
         return [values[i] for i in where]
 
     def _output_positions(self, vrs):
-        """(where in ControlLaw.OUTPUTS each of vrs is, None if they are all of them in
+        """(where in T3Law.OUTPUTS each of vrs is, None if they are all of them in
         order; whether they need an evaluation), or False if vrs are not all outputs."""
         names = self._output_of_vr
         if not self._output_vrs.issuperset(vrs):
             return False
-        where = [ControlLaw.OUTPUTS.index(names[vr]) for vr in vrs]
-        return (None if where == list(range(len(ControlLaw.OUTPUTS))) else where,
+        where = [T3Law.OUTPUTS.index(names[vr]) for vr in vrs]
+        return (None if where == list(range(len(T3Law.OUTPUTS))) else where,
                 not self._unevaluated_vrs.issuperset(vrs))
 
     def stepped_outputs(self, vrs):

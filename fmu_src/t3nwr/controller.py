@@ -19,7 +19,7 @@ which uses only the reference model of eq. 54, never the plant's f (docs/paper-d
 
 The controller FMU's step is RK4 of this ODE over a communication step with the sampled
 tracking error held.  `reference_step` is that step written plainly, RK4 of
-`T3Controller.evaluate`; `SampledStep` computes the same into buffers made once, with the
+`T3Law.evaluate`; `SampledStep` computes the same into buffers made once, with the
 T3-FLS of two RK4 stages in one evaluation.  The tests pin the two to each other.
 """
 from dataclasses import dataclass
@@ -63,8 +63,10 @@ class InitialState:
     xd: tuple = REFERENCE_X0
 
 
-class T3Controller:
-    """The proposed controller as the right-hand side of one ODE, dz/dt = F(t, z, x).
+class T3Law:
+    """The proposed controller's law as the right-hand side of one ODE, dz/dt = F(t, z, x).
+
+    (The FMU that runs it is ``T3Controller``, fmu_src/t3_controller_fmu.py.)
 
     The state z lives outside this class (the FMU, the reference simulation), which holds
     only the law.  z = [u1, u2, eta, x1d, x2d, x3d, phi_lag, x1_hat, x2_hat, theta...]
@@ -300,13 +302,13 @@ def reference_step(law, t, z, x, h, max_step, lead):
     The tracking error is sampled once, e = x - xd(t + lead h), and held: inside the step the
     measurement is taken as xd(tau) + e, so that measurement and reference stay at the same
     instant while the reference moves (docs/paper-deviations.md, defect 7).  The step is
-    classical RK4 of `T3Controller.evaluate` over [t, t + h] by equal substeps of at most
+    classical RK4 of `T3Law.evaluate` over [t, t + h] by equal substeps of at most
     max_step (`t3nwr.integrate.rk4_over`).  `SampledStep.step` computes the same, to
     rounding, without allocating.
 
     Parameters
     ----------
-    law : T3Controller
+    law : T3Law
         The control law.
     t : float
         Start of the step [s].
@@ -360,7 +362,7 @@ class SampledStep:
 
     Parameters
     ----------
-    law : T3Controller
+    law : T3Law
         The control law; its state length and T3-FLS size the buffers.
     """
 
@@ -396,7 +398,7 @@ class SampledStep:
         Returns
         -------
         tuple of float
-            The values of `T3Controller.OUTPUTS`, with e_i = x_i - xd_i.
+            The values of `T3Law.OUTPUTS`, with e_i = x_i - xd_i.
         """
         x1d, x2d, x3d = z[REFERENCE].tolist()
         error = (x[0] - x1d, x[1] - x2d, x[2] - x3d)

@@ -60,6 +60,14 @@ class RobotRun:
     columns: dict
     wall_s: float
 
+    def late_max(self, t_late):
+        """(position error [m], |heading error| [rad]), their maxima from t_late [s] on (the
+        harness's late window is harness.core.metrics.late_start)."""
+        late = self.time >= t_late
+        c = self.columns
+        return (float(np.max(np.hypot(c["e_along"][late], c["e_cross"][late]))),
+                float(np.max(np.abs(c["e_theta"][late]))))
+
 
 def simulate_robot(controller, robot, trajectory, stop=40.0, step=0.01, max_step=1e-3):
     """Run a controller and a robot in the sampled loop (module docstring).

@@ -1,6 +1,6 @@
 """Reference simulation: plant and controller integrated together in one process.
 
-`simulate` integrates the proposed controller (`t3nwr.controller.T3Controller`) and the
+`simulate` integrates the proposed controller (`t3nwr.controller.T3Law`) and the
 plant of eq. 53 as one ODE by fixed-step RK4 (default h = 1e-3 s), with the plant state fed
 to the controller continuously: the numbers every co-simulation is compared with.
 `simulate_sampled` runs a sampled-data baseline (`t3nwr.baselines`, `t3nwr.mpc`) in the loop
@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from .controller import T3Controller
+from .controller import T3Law
 from .integrate import rk4_over, rk4_step
 from .model import Plant
 from .paper import PLANT_X0, REFERENCE_X0, STEP, STOP
@@ -47,7 +47,7 @@ class Result:
 
 
 # The columns of simulate's Result: the plant state, then the controller's outputs.
-COLUMNS = ("x1", "x2", "x3") + T3Controller.OUTPUTS
+COLUMNS = ("x1", "x2", "x3") + T3Law.OUTPUTS
 
 
 def simulate(controller=None, plant=None, x0=PLANT_X0, init=None, stop=STOP, step=STEP,
@@ -60,8 +60,8 @@ def simulate(controller=None, plant=None, x0=PLANT_X0, init=None, stop=STOP, ste
 
     Parameters
     ----------
-    controller : T3Controller, optional
-        The control law (default: ``T3Controller()``, the paper's).
+    controller : T3Law, optional
+        The control law (default: ``T3Law()``, the paper's).
     plant : Plant, optional
         The plant (default: ``Plant()``, eq. 53).
     x0 : sequence of float
@@ -87,7 +87,7 @@ def simulate(controller=None, plant=None, x0=PLANT_X0, init=None, stop=STOP, ste
     ValueError
         If `stop` is not a whole number of steps.
     """
-    ctrl = controller or T3Controller()
+    ctrl = controller or T3Law()
     plant = plant or Plant()
     n = int(round(stop / step))
     if n < 1 or not math.isclose(n * step, stop, rel_tol=1e-9, abs_tol=1e-12):
@@ -106,7 +106,7 @@ def simulate(controller=None, plant=None, x0=PLANT_X0, init=None, stop=STOP, ste
     def record(k, t, y):
         _, out = ctrl.evaluate(t, y[3:], y[:3])
         data[k, :3] = y[:3]
-        data[k, 3:] = [out[name] for name in T3Controller.OUTPUTS]
+        data[k, 3:] = [out[name] for name in T3Law.OUTPUTS]
         if on_row is not None:
             t_out = time.perf_counter()
             on_row(t, data[k])

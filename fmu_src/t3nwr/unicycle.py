@@ -1,6 +1,6 @@
 """The proposed controller on a wheeled robot's terms: pose and reference in, twist out.
 
-The law is `t3nwr.controller.T3Controller`, unchanged: the T3-FLS, the observer and the
+The law is `t3nwr.controller.T3Law`, unchanged: the T3-FLS, the observer and the
 terminal sliding-mode laws of eqs. 24-47, applied to the chained form of the unicycle
 (t3nwr.frames):
 
@@ -14,7 +14,7 @@ and nothing else: x1e = e_along, x3e = e_cross, x2e = tan(e_theta).  The control
 same wherever the robot is in the world and however often it has turned.
 
 Inside a step of length h the frame is held, the tracking error held (as in
-`T3Controller`'s sampled step), and the reference moves on from its sample with its twist's
+`T3Law`'s sampled step), and the reference moves on from its sample with its twist's
 Taylor expansion, v_r(t_k + d) = v_r + v_r' d, omega_r(t_k + d) = omega_r + omega_r' d +
 omega_r'' d^2 / 2, and its heading in F, psi_r = integral of omega_r, so that
 
@@ -49,7 +49,7 @@ import numpy as np
 from .baselines import gain, validate
 from .control import ControllerParams
 from .controller import (ETA, REFERENCE, THETA, U1, U2, X1_HAT, X2D, X2_HAT, InitialState,
-                         SampledStep, T3Controller)
+                         SampledStep, T3Law)
 from .diffdrive import DiffDriveParams
 from .frames import chained_coordinates
 from .fuzzy import T3FLS, T3FLSConfig
@@ -154,7 +154,7 @@ class TurnInPlace:
 
 class FrameReference:
     """The reference's chained-form inputs over a step, in the frame of its pose at the
-    sample (module docstring); what `T3Controller` takes as its reference."""
+    sample (module docstring); what `T3Law` takes as its reference."""
 
     def __init__(self):
         self.model = ChainedModel(0.0, 0.0)
@@ -210,7 +210,7 @@ class UnicycleT3:
 
     def __init__(self, params=None, fuzzy=None, limits=None, turn=None):
         self.reference = FrameReference()
-        self.law = T3Controller(params or robot_params(), fuzzy=fuzzy or robot_fuzzy(),
+        self.law = T3Law(params or robot_params(), fuzzy=fuzzy or robot_fuzzy(),
                                 reference=self.reference)
         self.limits, self.turn = limits or TwistLimits(), turn or TurnInPlace()
         self._step = SampledStep(self.law)

@@ -39,7 +39,7 @@ from pathlib import Path
 import build_fmu
 import numpy as np
 from t3nwr.control import ControllerParams
-from t3nwr.controller import InitialState, SampledStep, T3Controller
+from t3nwr.controller import InitialState, SampledStep, T3Law
 from t3nwr.model import Plant
 from t3nwr.paper import PLANT_X0
 from t3nwr.simulate import simulate
@@ -159,12 +159,12 @@ class DirectLoop:
         from t3nwr.fuzzy import T3FLS, T3FLSConfig
         from t3nwr.model import ChainedModel, Reference, paper_plus_sine
 
-        self.law = T3Controller(ControllerParams(), fuzzy=T3FLS(T3FLSConfig(
+        self.law = T3Law(ControllerParams(), fuzzy=T3FLS(T3FLSConfig(
             sets_per_input=sets_per_input)), reference=Reference())
         self.plant = Plant(ChainedModel(), disturbance=paper_plus_sine())
         self.stepper = SampledStep(self.law)
 
-    COLUMNS = [f"controller.{name}" for name in T3Controller.OUTPUTS] + [
+    COLUMNS = [f"controller.{name}" for name in T3Law.OUTPUTS] + [
         f"plant.x{i}" for i in (1, 2, 3)]
 
     def run(self, stop, step, keep_rows=True):
@@ -173,7 +173,7 @@ class DirectLoop:
         x = PLANT_X0
         z = law.initial_state(InitialState(), x)
         z_next, h_last = np.empty_like(z), None
-        rows = np.empty((n + 1, len(T3Controller.OUTPUTS) + 3)) if keep_rows else None
+        rows = np.empty((n + 1, len(T3Law.OUTPUTS) + 3)) if keep_rows else None
         start = time.perf_counter()
         for k in range(n + 1):
             t = k * step        # the FMU's time too: it keeps to the grid k h of our master

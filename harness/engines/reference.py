@@ -9,7 +9,7 @@ FMU engines.  A variable the FMUs have and this engine does not is refused by na
 from dataclasses import fields, replace
 
 from t3nwr.control import ControllerParams
-from t3nwr.controller import InitialState, T3Controller
+from t3nwr.controller import InitialState, T3Law
 from t3nwr.model import ChainedModel, Plant, paper_plus_sine
 from t3nwr.paper import PLANT_X0
 from t3nwr.simulate import COLUMNS, simulate
@@ -68,7 +68,7 @@ def build(settings):
     disturbance = paper_plus_sine(*(plant_kw.pop(v, 1.0 if v == "disturbance_scale" else 0.0)
                                     for v in SINE_VARS))
     plant = Plant(model=model, disturbance=disturbance, **plant_kw)
-    return T3Controller(params), plant, tuple(x0), init
+    return T3Law(params), plant, tuple(x0), init
 
 
 class _Stopped(Exception):

@@ -7,7 +7,7 @@ Command: harness/ablations.py (writes DIR/ablations.json).  On an FMU engine
 T3-FLS without the reference prior) is left out, and the command says so before it starts.
 """
 from t3nwr.control import ControllerParams
-from t3nwr.controller import T3Controller
+from t3nwr.controller import T3Law
 from t3nwr.simulate import simulate
 
 from harness.core.metrics import simulate_summary
@@ -29,5 +29,5 @@ FMU_SETTINGS = {name: {("controller", k): v for k, v in overrides.items()}
 def run_case(name):
     """(name, summary) of one variant, in the reference simulation."""
     overrides, prior = VARIANTS[name]
-    r = simulate(T3Controller(ControllerParams(**overrides), f_prior=prior), stop=20.0, step=1e-3)
+    r = simulate(T3Law(ControllerParams(**overrides), f_prior=prior), stop=20.0, step=1e-3)
     return name, simulate_summary(r)

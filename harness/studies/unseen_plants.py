@@ -6,7 +6,7 @@ Command: harness/unseen_plants.py (writes DIR/unseen_plants.json).  On an FMU en
 as a co-simulation of the paper's loop instead; the one that is not (the sum of two sines:
 the FMU has one sine term) is left out, and the command says so before it starts.
 """
-from t3nwr.controller import T3Controller
+from t3nwr.controller import T3Law
 from t3nwr.scenarios import unseen_plants
 from t3nwr.simulate import simulate
 
@@ -30,4 +30,4 @@ FMU_SETTINGS = {
 def run_case(name):
     """(name, summary) of one unseen plant, in the reference simulation."""
     plant, x0 = unseen_plants()[name]
-    return name, simulate_summary(simulate(T3Controller(), plant, x0=x0, stop=20.0, step=1e-3))
+    return name, simulate_summary(simulate(T3Law(), plant, x0=x0, stop=20.0, step=1e-3))

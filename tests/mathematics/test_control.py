@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from t3nwr.control import ControllerParams, printed_x23_law, x1_law, x23_law
-from t3nwr.controller import T3Controller
+from t3nwr.controller import T3Law
 from t3nwr.integrate import rk4_step
 from t3nwr.powers import sig_pow_value
 
@@ -32,7 +32,7 @@ def test_x1_law_drives_error_and_rate_to_zero():
 ])
 def test_bad_parameters_are_named(bad, match):
     with pytest.raises(ValueError, match=match):
-        T3Controller(ControllerParams(**bad))
+        T3Law(ControllerParams(**bad))
 
 
 @pytest.mark.parametrize("bad,match", [

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from t3nwr.control import ControllerParams
-from t3nwr.controller import (N_FIXED, InitialState, SampledStep, T3Controller,
+from t3nwr.controller import (N_FIXED, InitialState, SampledStep, T3Law,
                               reference_step)
 from t3nwr.fuzzy import T3FLS, T3FLSConfig
 from t3nwr.integrate import rk4_over, rk4_step, substeps
@@ -25,12 +25,12 @@ def random_law_state(law):
 
 PARAMS = [ControllerParams(), ControllerParams(measurement_filter_rate=0.0),
           ControllerParams(use_fuzzy=False)]
-LAWS = {"paper": lambda: T3Controller(),
-        "no filter": lambda: T3Controller(ControllerParams(measurement_filter_rate=0.0)),
-        "no T3-FLS": lambda: T3Controller(ControllerParams(use_fuzzy=False)),
-        "neither": lambda: T3Controller(ControllerParams(measurement_filter_rate=0.0,
+LAWS = {"paper": lambda: T3Law(),
+        "no filter": lambda: T3Law(ControllerParams(measurement_filter_rate=0.0)),
+        "no T3-FLS": lambda: T3Law(ControllerParams(use_fuzzy=False)),
+        "neither": lambda: T3Law(ControllerParams(measurement_filter_rate=0.0,
                                                          use_fuzzy=False)),
-        "4 sets, 3 slices": lambda: T3Controller(
+        "4 sets, 3 slices": lambda: T3Law(
             fuzzy=T3FLS(T3FLSConfig(sets_per_input=4, n_slices=3)))}
 STEPS = [(1e-3, 1e-3), (2e-3, 5e-4), (1e-3, 3e-4), (5e-3, 1e-3), (1e-3, 1e-2)]
 
@@ -80,7 +80,7 @@ def test_sampled_step_is_the_reference_step(law_name, lead, h, max_step):
 def test_sampled_step_is_rk4_of_the_law_with_the_error_held(params, lead, h, max_step):
     """RK4 of evaluate() with the error e = x - xd(t + lead h) held, the measurement inside
     the step taken as xd(tau) + e: what reference_step computes, to the bit."""
-    law = T3Controller(params)
+    law = T3Law(params)
     z = random_law_state(law)
     x, t = (2.56, 0.47, 0.61), 0.4
     xd = rk4_over(law.ref.derivatives, t, z[3:6].copy(), h, max_step) if lead else z[3:6]
@@ -96,7 +96,7 @@ def test_what_the_outputs_keep_for_the_step_changes_nothing(params):
     """A step after outputs() reuses its first stage (and, for a step of the length it was
     told, the T3-FLS of the second): to the bit what a step that evaluates them gives, so that
     reading the FMU's outputs never changes its results."""
-    law = T3Controller(params)
+    law = T3Law(params)
     z, x, t = random_law_state(law), (2.56, 0.47, 0.61), 0.4
     alone = SampledStep(law).step(t, z, x, 1e-3, 1e-3, 0, np.empty_like(z))
     expected_outputs = law.evaluate(t, z, z[3:6] + (np.array(x) - z[3:6]))[1]
@@ -113,7 +113,7 @@ def test_what_the_outputs_keep_for_the_step_changes_nothing(params):
 def test_tracked_rates_and_fuzzy_inputs_are_what_rates_into_uses(rate):
     """SampledStep computes a stage's T3-FLS inputs ahead from these: they must be rates_into's
     to the bit (or the inputs ahead would not be the stage's own)."""
-    law = T3Controller(ControllerParams(measurement_filter_rate=rate))
+    law = T3Law(ControllerParams(measurement_filter_rate=rate))
     seen = []
     law.fls.regressor = lambda x: seen.append(tuple(x)) or np.zeros(law.fls.n_params)
     for _ in range(50):
@@ -131,7 +131,7 @@ def test_sampled_step_reads_only_what_it_wrote():
     """NaN and inf left in the buffers (never written, or from a step that failed) change
     nothing: the step's result is a product of weights with all rows of one buffer, where a
     row this step had not written would give 0 * inf = NaN."""
-    law = T3Controller()
+    law = T3Law()
     z, x = random_law_state(law), (2.56, 0.47, 0.61)
     clean = SampledStep(law).step(0.4, z, x, 1e-3, 2.5e-4, 0, np.empty_like(z))
     dirty = SampledStep(law)
@@ -158,7 +158,7 @@ def test_controller_step_allocates_no_arrays():
     """With 7 sets per input the controller's state is 1381 floats, 11 KiB: one such array per
     step would lift the peak by that much; the plain floats and tuples that come and go, and
     what else a test worker allocates meanwhile, by well under half of it."""
-    law = T3Controller(fuzzy=T3FLS(T3FLSConfig(sets_per_input=7)))
+    law = T3Law(fuzzy=T3FLS(T3FLSConfig(sets_per_input=7)))
     z = law.initial_state(InitialState(), PLANT_X0)
     stepper, x = SampledStep(law), (2.5, 0.5, 0.5)
     state = {"t": 0.0, "z": z, "spare": np.empty_like(z)}
@@ -214,8 +214,7 @@ def test_a_step_reuses_the_outputs_exactly_where_it_starts_at_them(clock, start)
     evaluation where it starts at the instance's time, and only there (a t one rounding off
     reuses nothing); the instance's time after a step is the next step's t at every step of
     the first master, and at all but a few of the second, whose sum leaves the grid early."""
-    sys.path.insert(0, str(FMU_SRC))
-    from t3_controller_fmu import T3Controller as ControllerSlave
+    from fmu_src.t3_controller_fmu import T3Controller as ControllerSlave
 
     slave = ControllerSlave(instance_name="c", resources=None)
     slave.setup_experiment(start)
@@ -241,7 +240,7 @@ def test_a_step_reuses_the_outputs_exactly_where_it_starts_at_them(clock, start)
 
 def test_fuzzy_weights_stop_at_their_bound():
     """Projection of eq. 24: a weight at the bound does not grow outward, and can come back."""
-    c = T3Controller(ControllerParams(fuzzy_parameter_bound=1.0))
+    c = T3Law(ControllerParams(fuzzy_parameter_bound=1.0))
     z = c.initial_state(None, (2.5, 0.5, 0.5))
     z[2] = 0.6                  # s = eta - x3 = 0.1: a disturbance estimate the weights learn
     x = np.array([2.5, 0.5, 0.5])
@@ -256,7 +255,7 @@ def test_fuzzy_weights_stop_at_their_bound():
 
 # --- the ODE itself ------------------------------------------------------------------------
 def test_initial_state_is_the_initial_values_and_the_first_measurement():
-    law = T3Controller()
+    law = T3Law()
     init = InitialState(u1=1.5, u2=-0.5, eta=0.2, xd=(1.0, 2.0, 3.0))
     z = law.initial_state(init, (4.0, 5.0, 6.0))
     assert z.size == N_FIXED + law.fls.n_params
@@ -264,19 +263,19 @@ def test_initial_state_is_the_initial_values_and_the_first_measurement():
     assert z[:N_FIXED].tolist() == [1.5, -0.5, 6.0, 1.0, 2.0, 3.0, 0.0, 4.0, 5.0]
     assert not np.any(z[N_FIXED:])
     assert law.initial_state(init)[[2, 7, 8]].tolist() == [3.0, 1.0, 2.0]   # none: at xd(0)
-    given = T3Controller(ControllerParams(observer_starts_at_measurement=False))
+    given = T3Law(ControllerParams(observer_starts_at_measurement=False))
     assert given.initial_state(init, (4.0, 5.0, 6.0))[2] == 0.2           # eta(0) as given
 
 
 def test_evaluate_is_rates_into_and_its_outputs():
-    law = T3Controller()
+    law = T3Law()
     z, t = random_law_state(law), 3.1
     x = (z[3] + 0.1, z[4] - 0.2, z[5] + 0.3)
     dz, outputs = law.evaluate(t, z, x)
     into = np.empty_like(z)
     values = law.rates_into(t, z, x, into)
     assert np.array_equal(dz, into)
-    assert list(outputs) == list(T3Controller.OUTPUTS)
+    assert list(outputs) == list(T3Law.OUTPUTS)
     assert list(outputs.values()) == list(values)
     assert (outputs["e1"], outputs["e2"], outputs["e3"]) == (x[0] - z[3], x[1] - z[4],
                                                              x[2] - z[5])
@@ -285,18 +284,18 @@ def test_evaluate_is_rates_into_and_its_outputs():
 
 
 def test_reference_entries_follow_eq54():
-    law = T3Controller()
+    law = T3Law()
     z, t = random_law_state(law), 2.2
     dz, _ = law.evaluate(t, z, PLANT_X0)
     np.testing.assert_array_equal(dz[3:6], law.ref.derivatives(t, z[3:6]))
 
 
 def test_without_the_reference_prior_f_hat_is_the_t3fls_alone():
-    law, bare = T3Controller(), T3Controller(f_prior="none")
+    law, bare = T3Law(), T3Law(f_prior="none")
     z = random_law_state(law)
     x = tuple(z[3:6] + 0.1)
     t3 = float(z[N_FIXED:] @ law.fls.omega((z[7], z[8], x[2])))
     assert bare.evaluate(1.0, z, x)[1]["f_hat"] == pytest.approx(t3, rel=1e-12)
     assert law.evaluate(1.0, z, x)[1]["f_hat"] != pytest.approx(t3, rel=1e-3)
     with pytest.raises(ValueError, match="f_prior"):
-        T3Controller(f_prior="plant")
+        T3Law(f_prior="plant")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from t3nwr.control import ControllerParams
-from t3nwr.controller import InitialState, T3Controller
+from t3nwr.controller import InitialState, T3Law
 from t3nwr.fuzzy import T3FLS, T3FLSConfig
 from t3nwr.paper import (ETA_START, FUZZY_RANGES, PLANT_X0, REFERENCE_X0, STEP, STOP, TABLE2,
                          TABLE2_PROPOSED, U1_START, U2_START)
@@ -57,7 +57,7 @@ def test_the_reference_simulation_starts_from_the_constants():
     assert (first["x1d"], first["x2d"], first["x3d"]) == REFERENCE_X0
     assert (first["u1"], first["u2"]) == (U1_START, U2_START)
     assert first["s"] == 0.0               # s = eta - x3 (eq. 33): the observer starts at x3
-    paper_eta = simulate(T3Controller(ControllerParams(observer_starts_at_measurement=False)),
+    paper_eta = simulate(T3Law(ControllerParams(observer_starts_at_measurement=False)),
                          stop=10 * STEP)
     assert paper_eta.columns["s"][0] == ETA_START - PLANT_X0[2]       # section 5's eta(0)
     np.testing.assert_allclose(r.time[1:] - r.time[:-1], STEP, rtol=1e-9)

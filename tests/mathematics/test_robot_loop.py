@@ -25,35 +25,26 @@ def loop(request):
     return request.param, robot, simulate_robot(controller, robot, CIRCLE, stop=STOP, step=STEP)
 
 
-def late_max(run, t_late):
-    """(position error [m], |heading error| [rad]) of the run's own error columns, their
-    maxima from t_late on."""
-    late = run.time >= t_late
-    c = run.columns
-    return (float(np.max(np.hypot(c["e_along"][late], c["e_cross"][late]))),
-            float(np.max(np.abs(c["e_theta"][late]))))
-
-
 def test_both_controllers_track_the_circle_from_the_offset_start(loop):
     """From 0.36 m and 0.2 rad off at the start to below 1 % of that from 10 s on."""
     _, _, run = loop
     c = run.columns
     assert (c["e_along"][0], c["e_cross"][0], c["e_theta"][0]) == pytest.approx((0.3, 0.2, 0.2))
-    position, heading = late_max(run, 10.0)
+    position, heading = run.late_max(10.0)
     assert position < 0.0036 and heading < 0.002
-    assert late_max(run, 0.0)[0] >= math.hypot(0.3, 0.2) - 1e-12     # the run includes t = 0
+    assert run.late_max(0.0)[0] >= math.hypot(0.3, 0.2) - 1e-12     # the run includes t = 0
 
 
 @pytest.mark.parametrize("t_late", [0.0, 5.0, 10.0, 12.345, STOP])
-def test_the_error_columns_are_the_distance_and_heading_error(loop, t_late):
-    """The e_along, e_cross, e_theta columns against the world columns: |p - p_ref| and |wrap(theta - theta_ref)| from t_late on."""
+def test_late_max_is_the_largest_distance_and_heading_error_from_t_late(loop, t_late):
+    """Against the world columns: |p - p_ref| and |wrap(theta - theta_ref)| from t_late on."""
     _, _, run = loop
     c = run.columns
     late = [k for k, t in enumerate(run.time.tolist()) if t >= t_late]
     distance = max(math.hypot(c["x"][k] - c["x_ref"][k], c["y"][k] - c["y_ref"][k])
                    for k in late)
     heading = max(abs(wrap(c["theta"][k] - c["theta_ref"][k])) for k in late)
-    assert late_max(run, t_late) == pytest.approx((distance, heading), rel=1e-9, abs=1e-15)
+    assert run.late_max(t_late) == pytest.approx((distance, heading), rel=1e-9, abs=1e-15)
 
 
 def test_the_record_has_every_column_at_every_communication_point(loop):

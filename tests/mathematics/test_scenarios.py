@@ -3,7 +3,7 @@ its default parameters."""
 import numpy as np
 import pytest
 
-from t3nwr.controller import T3Controller
+from t3nwr.controller import T3Law
 from t3nwr.model import Plant
 from t3nwr.paper import PLANT_X0
 from t3nwr.scenarios import unseen_plants
@@ -38,6 +38,6 @@ def test_each_case_changes_one_thing_of_the_paper_scenario():
 @pytest.mark.parametrize("case", list(UNSEEN))
 def test_unseen_plant_tracks_with_default_parameters(case):
     plant, x0 = UNSEEN[case]
-    r = simulate(T3Controller(), plant, x0=x0, stop=20.0, step=1e-3)
+    r = simulate(T3Law(), plant, x0=x0, stop=20.0, step=1e-3)
     assert r.ok, r.message
     assert max(late_max(r)) < 0.1, late_max(r)

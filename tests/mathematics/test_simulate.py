@@ -6,7 +6,7 @@ import pytest
 
 from t3nwr.baselines import SMCController
 from t3nwr.control import ControllerParams
-from t3nwr.controller import InitialState, T3Controller
+from t3nwr.controller import InitialState, T3Law
 from t3nwr.model import Plant
 from t3nwr.paper import TABLE2_PROPOSED
 from t3nwr.simulate import COLUMNS, simulate, simulate_sampled
@@ -60,7 +60,7 @@ def test_simulate_sampled_records_the_loop_of_the_fmus():
 # --- the closed loop on the paper scenario -------------------------------------------------
 @pytest.fixture(scope="module")
 def paper_run():
-    return simulate(T3Controller(), Plant(), stop=20.0, step=1e-3)
+    return simulate(T3Law(), Plant(), stop=20.0, step=1e-3)
 
 
 def test_paper_scenario_runs_20s_without_nan(paper_run):
@@ -89,13 +89,13 @@ def test_paper_scenario_errors_below_0p1_after_10s(paper_run):
 
 def test_printed_surface_diverges():
     """docs/paper-deviations.md, defect 1: psi1 = x2e + x3e has unstable zero dynamics."""
-    r = simulate(T3Controller(ControllerParams(printed_surface=True)), stop=20.0)
+    r = simulate(T3Law(ControllerParams(printed_surface=True)), stop=20.0)
     diverged = (not r.ok) or max(late_max(r)) > 1.0
     assert diverged
 
 
 def test_observer_feedforward_is_what_makes_x3e_small(paper_run):
-    r = simulate(T3Controller(ControllerParams(feedforward_observer=False)), stop=20.0)
+    r = simulate(T3Law(ControllerParams(feedforward_observer=False)), stop=20.0)
     assert r.ok
     assert (tracking_rmse(r, SIMULATE_TRACKING)["x3e"]
             > 1.5 * tracking_rmse(paper_run, SIMULATE_TRACKING)["x3e"])
@@ -105,7 +105,7 @@ def test_observer_feedforward_is_what_makes_x3e_small(paper_run):
 def test_reference_through_zero_channel_gain_tracks():
     """From x1d(0) = 0.9 the x3 channel's gain g_d = u1d + 3 (1 - x1d^2) passes zero near
     x1d = 1.155 in the first second: the law stays bounded there and tracks after."""
-    r = simulate(T3Controller(), Plant(), x0=(1.4, 0.5, 0.5),
+    r = simulate(T3Law(), Plant(), x0=(1.4, 0.5, 0.5),
                  init=InitialState(xd=(0.9, 0.0, 0.0)), stop=12.0)
     assert r.ok, r.message
     g_d = (1.0 - np.exp(-2.0 * r.time)) + 3.0 * (1.0 - r.columns["x1d"] ** 2)

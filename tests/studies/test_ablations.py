@@ -4,7 +4,7 @@ import pytest
 
 from harness.studies import ablations
 from t3nwr.control import ControllerParams
-from t3nwr.controller import T3Controller
+from t3nwr.controller import T3Law
 
 
 @pytest.mark.parametrize("name", list(ablations.VARIANTS))
@@ -13,7 +13,7 @@ def test_every_variant_is_a_controller_of_the_package(name):
     params = ControllerParams(**overrides)
     for key, value in overrides.items():
         assert getattr(params, key) == value and getattr(ControllerParams(), key) != value
-    T3Controller(params, f_prior=prior)
+    T3Law(params, f_prior=prior)
 
 
 def test_the_defaults_come_first_and_each_other_variant_changes_one_thing():
