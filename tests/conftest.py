@@ -1,54 +1,96 @@
-"""What the tests share: the repository root, the FMUs built once per session (`dist`), a
-child process that drives FMUs through plain fmpy (`run_child`), FMU files that hold a model
-description only (`fake_fmu`), for the tests of what reads one and runs none, a Ctrl-C of
-a cosim.py run at a point it cannot have passed (`interrupt_through_fifo`), cosim.py runs and
-their result files (`run_cosim`, `read_results`, `read_metrics`), and an exported SSP package
-of the paper's system (`exported`), and a real Dask cluster on 127.0.0.1 (`cluster`).
+"""What the tests share: the repository root, the FMUs built once per session (`dist`,
+`standalone`: one build that every test worker waits for and reuses, `shared_once`), the
+project's FMUs of every harness run taken from the session's folders and never from the
+checkout's dist/ (`fmus_outside_the_checkout`), a child process that drives FMUs through plain
+fmpy (`run_child`), FMU files that hold a model description only (`fake_fmu`), for the tests
+of what reads one and runs none, a Ctrl-C of a cosim.py run at a point it cannot have passed
+(`interrupt_through_fifo`), cosim.py runs in a child process and in this one and their result
+files (`run_cosim`, `cosim_in_process`, `read_results`, `read_metrics`), an exported SSP
+package of the paper's system (`exported`), and a real Dask cluster on 127.0.0.1 (`cluster`).
 
 The harness and build_fmu are installed (pip install -e .): nothing is put on sys.path here.
 """
 import csv
+import io
 import json
 import os
 import select
+import shutil
 import signal
 import subprocess
 import sys
 import time
 import zipfile
+from contextlib import redirect_stderr, redirect_stdout
+from dataclasses import dataclass
 from pathlib import Path
 
+import hypothesis
 import pytest
 from distributed import Client
+from filelock import FileLock
 
+from harness import cosim
 from harness.studies.cluster import ALLOWED_FAILURES, FMU_FOLDER_VARIABLE
 
 ROOT = Path(__file__).resolve().parents[1]
+# hypothesis keeps no example database (.hypothesis/ in the working folder): nothing of a test
+# run is written into the checkout
+hypothesis.settings.register_profile("t3nwr", database=None)
+hypothesis.settings.load_profile("t3nwr")
 FMU_CHILD = ROOT / "tests" / "fmus" / "fmu_child.py"
 DASK = Path(sys.executable).with_name("dask")
+
+
+def session_folder(tmp_path_factory):
+    """The temporary folder of this pytest session that every xdist worker shares: the parent
+    of a worker's own base folder (pytest-N/popen-gwK), the base folder itself without
+    workers (-p no:xdist, -n 0)."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+def shared_once(tmp_path_factory, name, make):
+    """The folder `name` of the session's shared folder, filled by `make(folder)` once for
+    the whole session: the first worker to get here makes it under a file lock while the
+    others wait, and all of them reuse it.  A `make` that fails leaves no folder marked done,
+    so each worker that needs it tries (and reports) again."""
+    shared = session_folder(tmp_path_factory)
+    folder, done = shared / name, shared / f"{name}.done"
+    with FileLock(shared / f"{name}.lock"):
+        if not done.exists():
+            if folder.exists():                 # what a failed attempt left
+                shutil.rmtree(folder)
+            folder.mkdir()
+            make(folder)
+            done.touch()
+    return folder
+
+
+def build_fmus(*options, timeout):
+    """A make for shared_once: `python build_fmu.py OPTIONS --out FOLDER`, as a user calls
+    it, which must succeed."""
+    def make(folder):
+        r = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), *options,
+                            "--out", str(folder)],
+                           capture_output=True, text=True, timeout=timeout)
+        assert r.returncode == 0, r.stdout + r.stderr
+    return make
 
 
 @pytest.fixture(scope="session")
 def dist(tmp_path_factory):
     """The FMUs, built once per session by the entry point a user calls."""
-    out = tmp_path_factory.mktemp("dist")
-    r = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--out", str(out)],
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stdout + r.stderr
-    return out
+    return shared_once(tmp_path_factory, "dist", build_fmus(timeout=300))
 
 
 @pytest.fixture(scope="session")
 def standalone(tmp_path_factory):
     """The standalone NWRPlant, T3Controller and MPCController (scipy and osqp inside), built
     once per session by the entry point a user calls."""
-    out = tmp_path_factory.mktemp("standalone")
-    r = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--standalone", "--model",
-                        "NWRPlant", "--model", "T3Controller", "--model", "MPCController",
-                        "--out", str(out)],
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stdout + r.stderr
-    return out
+    return shared_once(tmp_path_factory, "standalone", build_fmus(
+        "--standalone", "--model", "NWRPlant", "--model", "T3Controller", "--model",
+        "MPCController", timeout=600))
 
 
 def run_child(case, dist, *args, timeout=300, env=None):
@@ -151,10 +193,58 @@ def csv_rows(data):
     return list(csv.reader(data.decode().splitlines()))
 
 
+@pytest.fixture(autouse=True)
+def fmus_outside_the_checkout(request, monkeypatch, tmp_path_factory):
+    """Every harness run of a test, in process or in a child process, takes the project's
+    FMUs from, and builds them into, a folder of the session (T3NWR_FMU_FOLDER), never the
+    checkout's dist/: the session's `dist` where the test asks for it, else a folder of the
+    test worker's own."""
+    if "dist" in request.fixturenames:
+        folder = request.getfixturevalue("dist")
+    else:
+        folder = tmp_path_factory.getbasetemp() / "fmus built by the harness"
+    monkeypatch.setenv(FMU_FOLDER_VARIABLE, str(folder))
+
+
 def run_cosim(*args, cwd=None, timeout=600):
-    """`python harness/cosim.py ARGS` as a user types it; the finished process."""
+    """`python harness/cosim.py ARGS` as a user types it, in a child process; the finished
+    process.  For what only the child process shows: exit codes of the command as typed,
+    signals, a process killed."""
     return subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), *map(str, args)],
                           capture_output=True, text=True, timeout=timeout, cwd=cwd)
+
+
+@dataclass
+class Finished:
+    """What a command run in process ended with, as subprocess.CompletedProcess has it."""
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def cosim_in_process(*args, cwd=None):
+    """`harness/cosim.py ARGS` run in this process by its main(): its exit code as the
+    command's (run_and_exit's: a message raised with SystemExit is printed, code 1) and what it
+    printed.  The SIGINT handler the command installs is put back after.  An exception the
+    command does not turn into an exit code is raised here."""
+    handler = signal.getsignal(signal.SIGINT)
+    out, err = io.StringIO(), io.StringIO()
+    before = os.getcwd()
+    try:
+        if cwd is not None:
+            os.chdir(cwd)
+        with redirect_stdout(out), redirect_stderr(err):
+            try:
+                code = cosim.main([str(a) for a in args])
+            except SystemExit as exc:
+                code = exc.code
+            if isinstance(code, str):
+                print(code, file=sys.stderr)
+                code = 1
+    finally:
+        os.chdir(before)
+        signal.signal(signal.SIGINT, handler)
+    return Finished(code or 0, out.getvalue(), err.getvalue())
 
 
 def read_results(out):

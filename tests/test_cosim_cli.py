@@ -1,7 +1,10 @@
 """`python harness/cosim.py` as a user runs it: the default fmpy engine and the reference one,
 the result files, bad systems and settings, Ctrl-C and a killed run; and its own helpers
 (parse_set, the progress bar).  The libcosim and ecos engines: tests/engines/; SSP export and
-import: tests/core/test_ssp.py."""
+import: tests/core/test_ssp.py.
+
+The command runs in this process (its main(), conftest.cosim_in_process) but where the child
+process is what is tested: the command as typed, Ctrl-C, a killed run."""
 import csv
 import io
 import json
@@ -13,13 +16,10 @@ import time
 
 import pytest
 
-from conftest import ROOT, csv_rows, interrupt_through_fifo
+from conftest import ROOT, cosim_in_process, csv_rows, interrupt_through_fifo, run_cosim
 from harness import cosim as cosim_command
 
-
-def cosim(*args):
-    return subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), *args],
-                          capture_output=True, text=True, timeout=300)
+cosim = cosim_in_process
 
 
 def test_reference_engine_writes_contract_files(tmp_path):
@@ -59,7 +59,7 @@ def test_bad_step_is_refused(tmp_path):
 
 
 @pytest.mark.parametrize("engine", ["reference", "fmpy", "libcosim"])
-def test_ctrl_c_keeps_results_written_so_far(tmp_path, engine):
+def test_ctrl_c_keeps_results_written_so_far(tmp_path, dist, engine):
     """Ctrl-C while results.csv (a FIFO here) holds the run back: the run cannot have ended
     before the signal, whatever its speed (conftest.interrupt_through_fifo)."""
     code, before, data, said = interrupt_through_fifo(
@@ -75,8 +75,9 @@ def test_ctrl_c_keeps_results_written_so_far(tmp_path, engine):
     assert before.count(b"\n") - 1 <= m["rows"]
 
 
-def test_fmpy_engine_is_the_default_and_writes_contract_files(tmp_path):
-    r = cosim("--stop", "0.5", "--out", str(tmp_path))
+def test_fmpy_engine_is_the_default_and_writes_contract_files(tmp_path, dist):
+    """The command as a user types it, in a child process."""
+    r = run_cosim("--stop", "0.5", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
     assert "this run" in r.stdout and "master gauss-seidel" in r.stdout
     m = json.loads((tmp_path / "metrics.json").read_text())
@@ -96,7 +97,7 @@ def test_fmpy_engine_is_the_default_and_writes_contract_files(tmp_path):
         assert (tmp_path / f"{fig}.png").stat().st_size > 10_000
 
 
-def test_jacobi_master_and_set_reach_the_fmus(tmp_path):
+def test_jacobi_master_and_set_reach_the_fmus(tmp_path, dist):
     a = cosim("--master", "jacobi", "--stop", "0.2", "--out", str(tmp_path / "a"), "--no-plots")
     b = cosim("--master", "jacobi", "--stop", "0.2", "--out", str(tmp_path / "b"), "--no-plots",
               "--set", "plant.x1_start=3.0", "--set", "controller.use_fuzzy=0")
@@ -106,9 +107,9 @@ def test_jacobi_master_and_set_reach_the_fmus(tmp_path):
     assert mb["rmse"]["x1e"] > ma["rmse"]["x1e"]
 
 
-def write_config(tmp_path, connections, fmus=None):
-    fmus = fmus or {"plant": str(ROOT / "dist" / "NWRPlant.fmu"),
-                    "controller": str(ROOT / "dist" / "T3Controller.fmu")}
+def write_config(tmp_path, dist, connections, fmus=None):
+    fmus = fmus or {"plant": str(dist / "NWRPlant.fmu"),
+                    "controller": str(dist / "T3Controller.fmu")}
     text = "[fmus]\n" + "".join(f'{k} = "{v}"\n' for k, v in fmus.items())
     text += "".join(f'[[connections]]\nfrom = "{a}"\nto = "{b}"\n' for a, b in connections)
     path = tmp_path / "system.toml"
@@ -127,27 +128,27 @@ GOOD = [("plant.x1", "controller.x1"), ("plant.x2", "controller.x2"),
     (GOOD + [("controller.u1", "plant.u2")], None, "plant.u2 is already driven"),
     (GOOD, {"plant": "missing/NWRPlant.fmu", "controller": "T3Controller.fmu"}, "FMU file not found"),
 ])
-def test_bad_systems_are_refused_with_the_reason(tmp_path, connections, fmus, expected):
-    cosim("--stop", "0.01", "--out", str(tmp_path / "warm"), "--no-plots")   # builds dist/
-    r = cosim("--config", str(write_config(tmp_path, connections, fmus)), "--stop", "0.1",
-              "--out", str(tmp_path / "out"), "--no-plots")
+def test_bad_systems_are_refused_with_the_reason(tmp_path, dist, connections, fmus, expected):
+    config = write_config(tmp_path, dist, connections, fmus)
+    r = cosim("--config", str(config), "--stop", "0.1", "--out", str(tmp_path / "out"),
+              "--no-plots")
     assert r.returncode != 0 and expected in r.stderr, r.stderr
 
 
-def test_invalid_fmu_file_is_named(tmp_path):
+def test_invalid_fmu_file_is_named(tmp_path, dist):
     fake = tmp_path / "Fake.fmu"
     fake.write_text("not a zip")
-    path = write_config(tmp_path, [], {"plant": str(fake)})
+    path = write_config(tmp_path, dist, [], {"plant": str(fake)})
     r = cosim("--config", str(path), "--stop", "0.1", "--out", str(tmp_path / "o"), "--no-plots")
     assert r.returncode != 0 and "is not a valid FMU" in r.stderr and "Fake.fmu" in r.stderr
 
 
-def test_unknown_fmu_variable_in_set_is_named(tmp_path):
+def test_unknown_fmu_variable_in_set_is_named(tmp_path, dist):
     r = cosim("--stop", "0.1", "--out", str(tmp_path), "--set", "controller.gain=1")
     assert r.returncode != 0 and "controller has no variable 'gain'" in r.stderr
 
 
-def test_fmu_failing_mid_run_is_named_and_results_kept(tmp_path):
+def test_fmu_failing_mid_run_is_named_and_results_kept(tmp_path, dist):
     """The printed surface of eq. 41 makes the controller diverge at about 7.5 s; its FMU
     discards the step and the harness stops there with everything recorded so far."""
     r = cosim("--stop", "10", "--out", str(tmp_path), "--no-plots",
@@ -161,8 +162,8 @@ def test_fmu_failing_mid_run_is_named_and_results_kept(tmp_path):
     assert len(rows) - 1 == m["rows"] and float(rows[-1][0]) == m["last_time"]
 
 
-def test_config_parameters_reach_the_fmus_and_set_overrides_them(tmp_path):
-    cfg = write_config(tmp_path, GOOD)
+def test_config_parameters_reach_the_fmus_and_set_overrides_them(tmp_path, dist):
+    cfg = write_config(tmp_path, dist, GOOD)
     cfg.write_text(cfg.read_text() + '[parameters.plant]\nx1_start = 3.0\n')
     runs = {"config": (), "set": ("--set", "plant.x1_start=2.5")}
     x1_at_0 = {}
@@ -219,7 +220,7 @@ def test_killed_run_leaves_readable_partial_results(tmp_path, dist):
     assert m["rows"] == 0 or m["last_time"] == times[m["rows"] - 1]
 
 
-def test_controller_is_swapped_in_by_name(tmp_path):
+def test_controller_is_swapped_in_by_name(tmp_path, dist):
     r = cosim("--controller", "SMCController", "--stop", "0.5", "--out", str(tmp_path),
               "--no-plots")
     assert r.returncode == 0, r.stderr
@@ -280,7 +281,7 @@ def test_read_set_file_names_the_file_and_the_bad_entry(tmp_path, text, said):
     assert str(exc.value).startswith(f"--set-file {path}: ")
 
 
-def test_set_file_reaches_the_fmus_and_set_overrides_it(tmp_path):
+def test_set_file_reaches_the_fmus_and_set_overrides_it(tmp_path, dist):
     gains = tmp_path / "start.toml"
     gains.write_text("[parameters.plant]\nx1_start = 3.0\nx2_start = 0.25\n")
     r = cosim("--stop", "0.2", "--out", str(tmp_path / "run"), "--no-plots", "--set-file",
@@ -314,7 +315,7 @@ def test_progress_draws_only_when_enabled(monkeypatch):
 
 
 @pytest.mark.parametrize("engine", ["fmpy", "libcosim", "ecos", "reference"])
-def test_a_refused_setting_leaves_the_results_of_an_earlier_run(tmp_path, engine):
+def test_a_refused_setting_leaves_the_results_of_an_earlier_run(tmp_path, dist, engine):
     """Every engine refuses a bad setting before it opens the result files."""
     earlier = "time,plant.x1\r\n0.0,2.5\r\n"
     (tmp_path / "results.csv").write_bytes(earlier.encode())

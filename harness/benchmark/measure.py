@@ -51,7 +51,7 @@ from harness.core.experiment import steps_for
 from harness.core.fmu import FmuInstance, value_refs
 from harness.engines.libcosim import LibcosimEngine
 from harness.engines.master import MasterEngine
-from harness.studies.catalog import DIST, ensure_built
+from harness.studies.catalog import ensure_built, fmu_folder
 
 NOOP_SCRIPT = Path(__file__).resolve().with_name("noop_fmu.py")
 FMU_SOURCES = ROOT / "fmu_src"
@@ -126,7 +126,7 @@ def floor(noop, calls):
 def cosim(algorithm, stop, step, settings=None, on_row=None, native=True):
     """One run of our master on the paper's system; wall and per-FMU call times.  native
     False: its Python loop throughout (harness/core/stepping.py)."""
-    system = load_config(PAPER_CONFIG)
+    system = load_config(PAPER_CONFIG, fmu_folder())
     engine = MasterEngine(system, stop, step, algorithm, echo=None, native=native)
     rows = np.empty((steps_for(stop, step) + 1, len(engine.columns))) if on_row is None else None
 
@@ -245,7 +245,7 @@ def controller_replay(states, step):
     """Microseconds per controller step on a recorded plant trajectory: the FMU's
     fmi2DoStep (after the master's set of x and read of the outputs, as in a run) and the
     package's SampledStep.step called directly after the same output evaluation."""
-    fmu = initialised("controller", DIST / "T3Controller.fmu")
+    fmu = initialised("controller", fmu_folder() / "T3Controller.fmu")
     inputs = [fmu.vars[f"x{i}"].valueReference for i in (1, 2, 3)]
     vrs, values = value_refs(inputs), (c_double * 3)()
     row = np.empty(len(fmu.outputs))
@@ -292,12 +292,12 @@ def robot_controller_replay(stop, step):
                          stop, step, max_step=step)
     poses = np.stack([run.columns[n] for n in ("x", "y", "theta")], axis=1)[:-1]
     refs = [circle.state(t) for t in run.time[:-1]]
-    robot = initialised("controller", DIST / "T3UnicycleController.fmu")
+    robot = initialised("controller", fmu_folder() / "T3UnicycleController.fmu")
     names = ("x", "y", "theta", "x_ref", "y_ref", "theta_ref", "v_ref", "omega_ref", "dv_ref",
              "domega_ref", "ddomega_ref")
     robot_vrs = value_refs([robot.vars[n].valueReference for n in names])
     robot_values = (c_double * len(names))()
-    paper = initialised("controller", DIST / "T3Controller.fmu")
+    paper = initialised("controller", fmu_folder() / "T3Controller.fmu")
     paper_vrs, paper_values = value_refs([paper.vars[f"x{i}"].valueReference
                                           for i in (1, 2, 3)]), (c_double * 3)()
     rows = [np.empty(len(fmu.outputs)) for fmu in (robot, paper)]     # where outputs are read
@@ -351,8 +351,8 @@ def standalone_figures(stop):
     with tempfile.TemporaryDirectory(prefix="t3nwr_bench_") as tmp:
         built = build_fmu.build_all(Path(tmp) / "standalone", report_current=False,
                                     standalone=True, models=["T3Controller"])[0]
-        out = {}
-        for kind, fmu in (("standalone", built), ("ordinary", DIST / "T3Controller.fmu")):
+        out, ordinary = {}, fmu_folder() / "T3Controller.fmu"
+        for kind, fmu in (("standalone", built), ("ordinary", ordinary)):
             folder = Path(tmp) / kind
             with zipfile.ZipFile(fmu) as archive:
                 archive.extractall(folder)
@@ -366,7 +366,7 @@ def standalone_figures(stop):
 def libcosim_wall(stop, step):
     """Wall time of the libcosim engine's loop (its steps and the reading of every output
     from its observer, as our master reads them) on the same FMUs."""
-    engine = LibcosimEngine(load_config(PAPER_CONFIG), stop, step)
+    engine = LibcosimEngine(load_config(PAPER_CONFIG, fmu_folder()), stop, step)
     try:
         engine.initialise({})
         return engine.run(lambda t, row: None)

@@ -1,8 +1,9 @@
 """The project's own FMUs: their names, where they are built, which are controllers, and the
 systems of the studies.
 
-A system whose FMUs are the project's, looked up in dist/, gets them built there first when
-they are missing or stale (build_fmu.py).  `--controller MODEL` swaps one controller FMU of
+A system whose FMUs are the project's, looked up in dist/ (or the folder T3NWR_FMU_FOLDER
+names: fmu_folder()), gets them built there first when they are missing or stale
+(build_fmu.py).  `--controller MODEL` swaps one controller FMU of
 the project for another in a system that has exactly one.
 """
 import os
@@ -73,8 +74,10 @@ def controller_instance(system):
     return found[0]
 
 
-def with_controller(system, model, dist=DIST):
-    """The system with its controller FMU replaced by the project's controller `model`."""
+def with_controller(system, model, dist=None):
+    """The system with its controller FMU replaced by the project's controller `model`, from
+    `dist` (default: fmu_folder())."""
+    dist = dist or fmu_folder()
     instance = controller_instance(system)
     robot = Path(system.fmus[instance]).stem in build_fmu.ROBOT_MODELS
     if model not in controllers(robot):
@@ -92,9 +95,10 @@ def case_system(config, controller):
     return with_controller(load_config(config, fmus), controller, fmus)
 
 
-def prepared(config=PAPER_CONFIG, controller=None, dist=DIST):
+def prepared(config=PAPER_CONFIG, controller=None, dist=None):
     """The system of a system file, with `controller` swapped in (a model name, or None),
-    the project's FMUs built, and every FMU file there."""
+    the project's FMUs built into `dist` (default: fmu_folder()), and every FMU file there."""
+    dist = dist or fmu_folder()
     system = load_config(config, dist)
     if controller:
         with_controller(system, controller, dist)
