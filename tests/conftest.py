@@ -38,8 +38,50 @@ ROOT = Path(__file__).resolve().parents[1]
 # run is written into the checkout
 hypothesis.settings.register_profile("t3nwr", database=None)
 hypothesis.settings.load_profile("t3nwr")
+CHECKOUT_BEFORE = pytest.StashKey[dict]()
 FMU_CHILD = ROOT / "tests" / "fmus" / "fmu_child.py"
 DASK = Path(sys.executable).with_name("dask")
+
+
+# what a test run may leave in the checkout: Python's and pytest's caches
+CACHES = {".git", "__pycache__", ".pytest_cache"}
+
+
+def checkout_files():
+    """{path: mtime} of the checkout's files and folders, caches (CACHES, *.egg-info) left
+    out."""
+    found = {}
+    for folder, subfolders, files in os.walk(ROOT):
+        subfolders[:] = [d for d in subfolders if d not in CACHES and not d.endswith(".egg-info")]
+        for name in subfolders + files:
+            path = Path(folder, name)
+            found[path] = path.lstat().st_mtime_ns
+    return found
+
+
+def pytest_sessionstart(session):
+    """The checkout as the run found it (in the controller, not in each xdist worker)."""
+    if not hasattr(session.config, "workerinput"):
+        session.config.stash[CHECKOUT_BEFORE] = checkout_files()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Fail the run when a test wrote into the checkout: a file that was not there (dist/,
+    out/, a result), or a file of dist/ or out/ written again."""
+    before = session.config.stash.get(CHECKOUT_BEFORE, None)
+    if before is None:
+        return
+    after = checkout_files()
+    written = sorted(str(p.relative_to(ROOT)) for p, mtime in after.items()
+                     if p not in before or (before[p] != mtime and p.is_file() and
+                                            p.relative_to(ROOT).parts[0] in ("dist", "out")))
+    if written:
+        reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+        reporter.write("\n")
+        reporter.write_sep("=", "the tests wrote into the checkout", red=True)
+        reporter.write_line(f"{ROOT}: " + ", ".join(written[:10])
+                            + (" ..." if len(written) > 10 else ""), red=True)
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 def session_folder(tmp_path_factory):
@@ -193,17 +235,24 @@ def csv_rows(data):
     return list(csv.reader(data.decode().splitlines()))
 
 
+@pytest.fixture(scope="session", autouse=True)
+def fmus_outside_the_checkout(tmp_path_factory):
+    """Every harness run of the session, in process or in a child process, takes the
+    project's FMUs from, and builds them into, the folder T3NWR_FMU_FOLDER names, never the
+    checkout's dist/: by default a folder of the test worker's own (a test that runs the
+    harness asks for `dist`, and the_session_fmus points there)."""
+    patch = pytest.MonkeyPatch()
+    patch.setenv(FMU_FOLDER_VARIABLE,
+                 str(tmp_path_factory.getbasetemp() / "fmus built by the harness"))
+    yield
+    patch.undo()
+
+
 @pytest.fixture(autouse=True)
-def fmus_outside_the_checkout(request, monkeypatch, tmp_path_factory):
-    """Every harness run of a test, in process or in a child process, takes the project's
-    FMUs from, and builds them into, a folder of the session (T3NWR_FMU_FOLDER), never the
-    checkout's dist/: the session's `dist` where the test asks for it, else a folder of the
-    test worker's own."""
+def the_session_fmus(request, monkeypatch):
+    """A test that asks for `dist` runs the harness on those FMUs (T3NWR_FMU_FOLDER)."""
     if "dist" in request.fixturenames:
-        folder = request.getfixturevalue("dist")
-    else:
-        folder = tmp_path_factory.getbasetemp() / "fmus built by the harness"
-    monkeypatch.setenv(FMU_FOLDER_VARIABLE, str(folder))
+        monkeypatch.setenv(FMU_FOLDER_VARIABLE, str(request.getfixturevalue("dist")))
 
 
 def run_cosim(*args, cwd=None, timeout=600):
@@ -222,20 +271,26 @@ class Finished:
     stderr: str
 
 
-def cosim_in_process(*args, cwd=None):
-    """`harness/cosim.py ARGS` run in this process by its main(): its exit code as the
-    command's (run_and_exit's: a message raised with SystemExit is printed, code 1) and what it
-    printed.  The SIGINT handler the command installs is put back after.  An exception the
-    command does not turn into an exit code is raised here."""
-    handler = signal.getsignal(signal.SIGINT)
+def command_in_process(main, script, *args, cwd=None, fmus=None):
+    """A command of the harness run in this process by its `main(argv)`, as `python SCRIPT
+    ARGS` would run it: sys.argv[0] is the script (argparse's prog), the exit code is the
+    command's (harness.core.process.run_and_exit's: a message raised with SystemExit is
+    printed, code 1), stdout and stderr are captured.  `fmus`: the folder of the project's
+    FMUs (T3NWR_FMU_FOLDER) for this run, as a module or session fixture gives it.  The
+    SIGINT handler, the working folder and the environment are put back after.  An exception
+    the command does not turn into an exit code is raised here, with its traceback."""
+    handler, argv, before = signal.getsignal(signal.SIGINT), sys.argv, os.getcwd()
     out, err = io.StringIO(), io.StringIO()
-    before = os.getcwd()
+    patch = pytest.MonkeyPatch()
     try:
+        sys.argv = [str(script), *map(str, args)]
+        if fmus is not None:
+            patch.setenv(FMU_FOLDER_VARIABLE, str(fmus))
         if cwd is not None:
             os.chdir(cwd)
         with redirect_stdout(out), redirect_stderr(err):
             try:
-                code = cosim.main([str(a) for a in args])
+                code = main(sys.argv[1:])
             except SystemExit as exc:
                 code = exc.code
             if isinstance(code, str):
@@ -243,8 +298,16 @@ def cosim_in_process(*args, cwd=None):
                 code = 1
     finally:
         os.chdir(before)
+        patch.undo()
+        sys.argv = argv
         signal.signal(signal.SIGINT, handler)
     return Finished(code or 0, out.getvalue(), err.getvalue())
+
+
+def cosim_in_process(*args, cwd=None, fmus=None):
+    """`python harness/cosim.py ARGS` run in this process (command_in_process)."""
+    return command_in_process(cosim.main, ROOT / "harness" / "cosim.py", *args, cwd=cwd,
+                              fmus=fmus)
 
 
 def read_results(out):
@@ -263,12 +326,13 @@ SSP_SETTINGS = ("--set", "plant.x1_start=3", "--set", "controller.use_fuzzy=0",
 
 
 @pytest.fixture(scope="module")
-def exported(tmp_path_factory):
+def exported(tmp_path_factory, dist):
     """The paper's system with SSP_SETTINGS, 1 s, as a package `cosim.py --export-ssp` wrote
     (and nothing run)."""
     folder = tmp_path_factory.mktemp("ssp")
     path = folder / "paper.ssp"
-    r = run_cosim("--export-ssp", path, "--stop", "1", *SSP_SETTINGS, cwd=folder)
+    r = cosim_in_process("--export-ssp", path, "--stop", "1", *SSP_SETTINGS, cwd=folder,
+                         fmus=dist)
     assert r.returncode == 0, r.stderr
     assert f"wrote {path}" in r.stdout
     assert sorted(p.name for p in folder.iterdir()) == ["paper.ssp"]     # and ran nothing

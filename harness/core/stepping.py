@@ -11,7 +11,8 @@ copies them in Python (Wire.transfer), and keeps the master in its Python loop. 
 loop leaves out is the Python loop's cost around each call (harness/bench.py measures it);
 the results are the same to the bit (tests/core/test_stepping.py).
 
-The library is compiled with cc on first use into dist/native/; without a compiler, or with
+The library is compiled with cc on first use into dist/native/ (or native/ in the folder
+T3NWR_FMU_FOLDER names, where the project's FMUs are built then); without a compiler, or with
 T3NWR_NATIVE_LOOP=0 in the environment, the master runs its Python loop.
 """
 import ctypes
@@ -26,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 SOURCE = Path(__file__).resolve().with_name("native") / "stepping.c"
-BUILD = Path(__file__).resolve().parents[2] / "dist" / "native"
+DIST = Path(__file__).resolve().parents[2] / "dist"
 GET, SET, STEP = 0, 1, 2          # a call's kind, as stepping.c's CALL_*
 CHUNK = 128                       # iterations per run_iterations (rows passed on in between)
 
@@ -39,19 +40,20 @@ class Call(ctypes.Structure):
 
 @functools.cache
 def library():
-    """The loop's library, once per process: built into dist/native/ under the hash of its
+    """The loop's library, once per process: built into build_folder() under the hash of its
     source and compile flags when no build of them is there; None without cc."""
     if os.environ.get("T3NWR_NATIVE_LOOP", "1") == "0":
         return None
     flags = ["-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror"]
     digest = hashlib.sha256(b"\0".join([SOURCE.read_bytes(), *map(str.encode, flags)]))
     digest = digest.hexdigest()[:16]          # the source and the flags: either rebuilds it
-    path = BUILD / f"stepping-{digest}.so"
+    build = build_folder()
+    path = build / f"stepping-{digest}.so"
     if not path.exists():
         cc = shutil.which("cc")
         if cc is None:
             return None
-        BUILD.mkdir(parents=True, exist_ok=True)
+        build.mkdir(parents=True, exist_ok=True)
         partial = path.with_suffix(f".{os.getpid()}.tmp")
         result = subprocess.run([cc, *flags, "-o", str(partial), str(SOURCE)],
                                 capture_output=True, text=True)
@@ -64,6 +66,12 @@ def library():
                                    c_double, c_void_p, c_size_t, c_void_p,
                                    ctypes.POINTER(c_int), ctypes.POINTER(c_int)]
     return lib
+
+
+def build_folder():
+    """Where the loop's library is built: native/ beside the project's FMUs, in the folder
+    T3NWR_FMU_FOLDER names (as harness.studies.catalog.fmu_folder reads it), else in dist/."""
+    return Path(os.environ.get("T3NWR_FMU_FOLDER") or DIST) / "native"
 
 
 class Recording:

@@ -12,8 +12,8 @@ import zipfile
 import numpy as np
 import pytest
 
-from conftest import (ROOT, SSP_SETTINGS, fake_fmu, read_metrics, read_results, run_child,
-                      run_cosim)
+from conftest import (SSP_SETTINGS, cosim_in_process, fake_fmu, read_metrics, read_results,
+                      run_child)
 from harness.core import ssp
 from harness.core.errors import CosimError
 from harness.core.system import RobotView, System
@@ -24,7 +24,7 @@ STATES = [f"plant.x{i}" for i in (1, 2, 3)] + [f"controller.x{i}d" for i in (1, 
 
 
 def cosim(*args, cwd=None):
-    return run_cosim("--no-plots", "--no-progress", *args, cwd=cwd)
+    return cosim_in_process("--no-plots", "--no-progress", *args, cwd=cwd)
 
 
 
@@ -58,7 +58,7 @@ def test_export_writes_a_valid_ssp_1_0(exported):
     assert ssp.default_experiment(exported) == (1.0, 1e-3)
 
 
-def test_ssp_round_trip_runs_as_the_direct_run(exported, tmp_path):
+def test_ssp_round_trip_runs_as_the_direct_run(exported, tmp_path, dist):
     """The exported package, run by our master with its own stop and step, gives the rows
     of the direct run of the same system, to the bit (its columns come in the order of the
     package's components, the Gauss-Seidel order)."""
@@ -72,10 +72,10 @@ def test_ssp_round_trip_runs_as_the_direct_run(exported, tmp_path):
     assert read_metrics(tmp_path / "ssp")["rmse"] == read_metrics(tmp_path / "direct")["rmse"]
 
 
-def test_exported_ssp_opens_in_libcosim_as_it_is(exported):
+def test_exported_ssp_opens_in_libcosim_as_it_is(exported, dist):
     """libcosim's own SSP loader, nothing of ours: its step from the OSP annotation, its
     parameter values from the package (x1_start = 3)."""
-    got = run_child("libcosim_ssp", ROOT / "dist", exported, 10)
+    got = run_child("libcosim_ssp", dist, exported, 10)
     assert got["ok"] and got["slaves"] == ["controller", "plant"]
     assert got["time"] == pytest.approx(10 * H)
     assert got["values"]["plant.x1"] == pytest.approx(3.0 + 10 * H * 2.9, abs=0.01)

@@ -1,13 +1,14 @@
 """harness/engines/libcosim.py: the libcosim engine (the Open Simulation Platform's libcosim,
 an engine we did not write) against our masters: `python harness/cosim.py --engine libcosim`,
-on a TOML system and on an SSP package; and its pieces that run no FMU.  Every run that loads
-an FMU is a child process (the CLI)."""
+on a TOML system and on an SSP package; and its pieces that run no FMU.  The command runs in
+this process (conftest.cosim_in_process); libcosim's Ctrl-C is tests/test_cosim_cli.py's."""
 import os
 
 import numpy as np
 import pytest
 
-from conftest import ROOT, SSP_SETTINGS, fake_fmu, read_metrics, read_results, run_cosim
+from conftest import (ROOT, SSP_SETTINGS, cosim_in_process, fake_fmu, read_metrics,
+                      read_results)
 from harness.core.errors import CosimError
 from harness.core.system import System
 from harness.engines import libcosim
@@ -16,8 +17,8 @@ H = 1e-3
 STATES = [f"plant.x{i}" for i in (1, 2, 3)] + [f"controller.x{i}d" for i in (1, 2, 3)]
 
 
-def cosim(*args, cwd=None):
-    return run_cosim("--no-plots", "--no-progress", *args, cwd=cwd)
+def cosim(*args, fmus=None):
+    return cosim_in_process("--no-plots", "--no-progress", *args, fmus=fmus)
 
 
 def tracking_errors(cols):
@@ -26,14 +27,14 @@ def tracking_errors(cols):
 
 
 @pytest.fixture(scope="module")
-def paper_runs(tmp_path_factory):
+def paper_runs(tmp_path_factory, dist):
     """The paper's 20 s loop at 1 ms: libcosim, and our Jacobi and Gauss-Seidel masters."""
     runs = {}
     for name, args in {"libcosim": ("--engine", "libcosim"),
                        "jacobi": ("--engine", "fmpy", "--master", "jacobi"),
                        "gauss-seidel": ("--engine", "fmpy", "--master", "gauss-seidel")}.items():
         out = tmp_path_factory.mktemp(name)
-        r = cosim(*args, "--out", out)
+        r = cosim(*args, "--out", out, fmus=dist)
         assert r.returncode == 0, r.stderr[-3000:]
         runs[name] = (read_results(out), read_metrics(out))
     return runs
@@ -105,7 +106,7 @@ def test_libcosim_observes_feedthrough_outputs_before_the_transfer(paper_runs):
         assert np.array_equal(gs[f"controller.e{i}"], gs[f"plant.x{i}"] - gs[f"controller.x{i}d"])
 
 
-def test_libcosim_passes_a_feedthrough_fmu_on_one_step_late(tmp_path):
+def test_libcosim_passes_a_feedthrough_fmu_on_one_step_late(tmp_path, dist):
     """libcosim reads outputs only after doStep and has no feedthrough order: an FMU whose
     output follows its input at once (the Sensor) hands the controller the plant's x of the
     previous point, a one-step delay our masters do not add (they propagate through it in
@@ -127,7 +128,7 @@ def test_libcosim_passes_a_feedthrough_fmu_on_one_step_late(tmp_path):
 
 
 
-def test_libcosim_engine_runs_an_ssp_and_set_reaches_it(exported, tmp_path):
+def test_libcosim_engine_runs_an_ssp_and_set_reaches_it(exported, tmp_path, dist):
     a = cosim("--engine", "libcosim", "--config", exported, "--stop", "0.2",
               "--out", tmp_path / "ssp")
     b = cosim("--engine", "libcosim", "--stop", "0.2", *SSP_SETTINGS, "--set", "plant.x2_start=1",
@@ -140,7 +141,7 @@ def test_libcosim_engine_runs_an_ssp_and_set_reaches_it(exported, tmp_path):
     assert all(np.array_equal(rb[k], rc[k]) for k in rb)
 
 
-def test_libcosim_names_the_failing_fmu_and_keeps_the_rows(tmp_path):
+def test_libcosim_names_the_failing_fmu_and_keeps_the_rows(tmp_path, dist):
     """The printed surface of eq. 41 makes the controller diverge at about 7.5 s (as in
     test_cosim_cli.py): its FMU discards the step, libcosim stops there."""
     r = cosim("--engine", "libcosim", "--stop", "10", "--out", tmp_path,
