@@ -1,23 +1,20 @@
 """`python harness/cosim.py --config harness/configs/diffdrive_*.toml` as a robotics user runs
 it: every engine (our master, libcosim, ecos, the exported SSP) on the same robot, the robot
 metrics in metrics.json, its figures and the animation; and `python harness/robot.py`'s
-verdicts on rows."""
+verdicts on rows.  The command runs in this process (conftest.cosim_in_process)."""
 import json
 import math
-import subprocess
-import sys
 
 import pytest
 
-from conftest import ROOT, csv_rows
+from conftest import ROOT, cosim_in_process, csv_rows
 from harness import robot as robot_command
 
 CIRCLE = ROOT / "harness" / "configs" / "diffdrive_circle.toml"
 
 
-def cosim(*args, timeout=600):
-    return subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), *args],
-                          capture_output=True, text=True, timeout=timeout)
+def cosim(*args, fmus=None):
+    return cosim_in_process(*map(str, args), fmus=fmus)
 
 
 def late_errors(out):
@@ -37,9 +34,9 @@ def late_errors(out):
 
 
 @pytest.fixture(scope="module")
-def ours(tmp_path_factory):
+def ours(tmp_path_factory, dist):
     out = tmp_path_factory.mktemp("ours")
-    r = cosim("--config", str(CIRCLE), "--stop", "12", "--out", str(out), "--animate")
+    r = cosim("--config", str(CIRCLE), "--stop", "12", "--out", str(out), "--animate", fmus=dist)
     assert r.returncode == 0, r.stderr
     return out, r
 
@@ -65,7 +62,7 @@ def test_a_robot_run_draws_the_robot_s_pictures(ours):
 
 
 @pytest.mark.parametrize("engine", ["libcosim", "ecos"])
-def test_other_engines_run_the_robot_alike(ours, tmp_path, engine):
+def test_other_engines_run_the_robot_alike(ours, tmp_path, dist, engine):
     r = cosim("--config", str(CIRCLE), "--stop", "12", "--out", str(tmp_path), "--engine",
               engine, "--no-plots")
     assert r.returncode == 0, r.stderr
@@ -76,7 +73,7 @@ def test_other_engines_run_the_robot_alike(ours, tmp_path, engine):
     assert theirs[0] < 0.002 and theirs[1] < 0.002, theirs
 
 
-def test_the_exported_ssp_runs_as_the_config(ours, tmp_path):
+def test_the_exported_ssp_runs_as_the_config(ours, tmp_path, dist):
     ssp_path = tmp_path / "circle.ssp"
     r = cosim("--config", str(CIRCLE), "--export-ssp", str(ssp_path))
     assert r.returncode == 0, r.stderr
@@ -88,7 +85,7 @@ def test_the_exported_ssp_runs_as_the_config(ours, tmp_path):
     assert late_errors(tmp_path / "run") == late_errors(ours[0])    # the same run, to the bit
 
 
-def test_kanayama_is_swapped_in_and_a_chained_form_controller_is_refused(tmp_path):
+def test_kanayama_is_swapped_in_and_a_chained_form_controller_is_refused(tmp_path, dist):
     r = cosim("--config", str(CIRCLE), "--stop", "11", "--out", str(tmp_path), "--no-plots",
               "--controller", "KanayamaController")
     assert r.returncode == 0, r.stderr

@@ -4,11 +4,11 @@ two masters, its failures, Ctrl-C and its one-step delay through a feedthrough F
 pieces that read what ecos writes (its CSV and its log) and write what it reads.
 
 ecos needs Debian's libtbb12 (.ci/run installs it): without it these tests fail, never skip.
-Everything that loads an FMU runs in a child process (ecos, cosim.py).
+ecos runs the FMUs in its own process; cosim.py runs in this one (conftest.cosim_in_process)
+but for Ctrl-C, which needs its own.
 """
 import csv
 import json
-import subprocess
 import sys
 import xml.etree.ElementTree as ET
 import zipfile
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ROOT, csv_rows, fake_fmu, interrupt_through_fifo
+from conftest import ROOT, cosim_in_process, csv_rows, fake_fmu, interrupt_through_fifo
 from harness.core import ssp
 from harness.core.errors import CosimError
 from harness.core.system import System
@@ -60,9 +60,8 @@ def paper_runs(dist, tmp_path_factory):
                          ("jacobi", ["--engine", "fmpy", "--master", "jacobi"]),
                          ("gauss-seidel", ["--engine", "fmpy", "--master", "gauss-seidel"])):
         out = folder / name
-        r = subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), *engine,
-                            "--config", str(config), "--out", str(out), "--no-plots",
-                            "--no-progress"], capture_output=True, text=True, timeout=600)
+        r = cosim_in_process(*engine, "--config", config, "--out", out, "--no-plots",
+                             "--no-progress", fmus=dist)
         assert r.returncode == 0, f"{name}:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
         runs[name] = read_results(out)
     return runs
@@ -110,10 +109,8 @@ def test_ecos_tracks_after_10_s(paper_runs):
 
 def test_ecos_failure_names_the_fmu_and_time_and_keeps_rows(dist, tmp_path):
     config = paper_config(dist, tmp_path)
-    r = subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), "--engine", "ecos",
-                        "--config", str(config), "--stop", "0.2", "--set", "controller.k=-1",
-                        "--out", str(tmp_path / "out"), "--no-plots"],
-                       capture_output=True, text=True, timeout=300)
+    r = cosim_in_process("--engine", "ecos", "--config", config, "--stop", "0.2", "--set",
+                         "controller.k=-1", "--out", tmp_path / "out", "--no-plots")
     assert r.returncode == 1, r.stdout + r.stderr
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
     # the plant fails in the same step (the controller's u is NaN): ecos steps both at once
@@ -153,10 +150,8 @@ def test_ecos_passes_a_feedthrough_fmus_value_on_one_step_late(dist, tmp_path):
     (tmp_path / "sa.toml").write_text(text)
     seen = {}
     for name, engine in (("ecos", ["--engine", "ecos"]), ("jacobi", ["--master", "jacobi"])):
-        r = subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), *engine,
-                            "--config", str(tmp_path / "sa.toml"), "--stop", "0.2",
-                            "--out", str(tmp_path / name), "--no-plots", "--no-progress"],
-                           capture_output=True, text=True, timeout=300)
+        r = cosim_in_process(*engine, "--config", tmp_path / "sa.toml", "--stop", "0.2",
+                             "--out", tmp_path / name, "--no-plots", "--no-progress")
         assert r.returncode == 0, r.stdout + r.stderr
         data = read_results(tmp_path / name)[0]
         seen[name] = (data["controllere1"] + data["controllerx1d"], data["plantx1"])
