@@ -1,14 +1,19 @@
 """The commands of harness/ (the command line only: their work is in harness/studies and
 harness/benchmark, tested in tests/studies and tests/benchmark): each shows its options and
 refuses a bad one before anything runs; compare.py end to end.  harness/cosim.py has
-tests/test_cosim_cli.py."""
+tests/test_cosim_cli.py.
+
+Each script shows its options as a user types it (a child process); the refusals run in this
+process (the command's main, conftest.command_in_process), the end-to-end runs in a child."""
+import importlib
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, command_in_process
 
 BASELINES = ("SMCController", "MPCController", "T3FLCController")
 # the study -> its case log in --out (harness/studies/cluster.py: every study takes CLUSTER)
@@ -75,8 +80,15 @@ BAD = [(command, args, said) for command, (_, cases) in COMMANDS.items()
 
 
 def run(command, *args, timeout=120):
+    """`python harness/COMMAND ARGS` as typed, in a child process."""
     return subprocess.run([sys.executable, str(ROOT / "harness" / command), *map(str, args)],
                           capture_output=True, text=True, timeout=timeout)
+
+
+def run_in_process(command, *args):
+    """`python harness/COMMAND ARGS` by the command's main in this process."""
+    module = importlib.import_module(f"harness.{Path(command).stem}")
+    return command_in_process(module.main, ROOT / "harness" / command, *args)
 
 
 @pytest.mark.parametrize("command", COMMANDS)
@@ -90,14 +102,15 @@ def test_help_names_every_option(command):
 
 @pytest.mark.parametrize("study", STUDY_LOGS)
 def test_every_study_takes_the_cluster_options(study):
-    r = run(study, "--help")
+    r = run_in_process(study, "--help")
     assert r.returncode == 0 and all(option in r.stdout for option in CLUSTER), r.stdout
 
 
 @pytest.mark.parametrize("study, log", STUDY_LOGS.items())
 def test_a_study_does_not_write_over_a_log_without_resume(tmp_path, study, log):
     (tmp_path / f"{log}.csv").write_text("key,status,message,params,result\n")
-    r = run(study, "--out", tmp_path, *(["--samples", "1"] if study == "montecarlo.py" else []))
+    r = run_in_process(study, "--out", tmp_path,
+                       *(["--samples", "1"] if study == "montecarlo.py" else []))
     assert r.returncode == 2 and f"{log}.csv exists: pass --resume" in r.stderr, r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == [f"{log}.csv"]
 
@@ -105,7 +118,7 @@ def test_a_study_does_not_write_over_a_log_without_resume(tmp_path, study, log):
 @pytest.mark.parametrize("command, args, said", BAD)
 def test_a_bad_option_is_refused_before_anything_runs(tmp_path, command, args, said):
     takes_out = "--out" in COMMANDS[command][0] and "--out" not in args
-    r = run(command, *args, *(["--out", tmp_path / "out"] if takes_out else []))
+    r = run_in_process(command, *args, *(["--out", tmp_path / "out"] if takes_out else []))
     assert r.returncode == 2 and said in r.stderr, r.stderr
     assert not (tmp_path / "out").exists()
 

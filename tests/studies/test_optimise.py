@@ -11,7 +11,7 @@ import tomllib
 
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, cosim_in_process
 from harness.cosim import read_set_file
 from harness.studies import montecarlo, optimise, tune
 from harness.studies.cluster import FMU_FOLDER_VARIABLE
@@ -139,10 +139,8 @@ def test_the_command_tunes_validates_resumes_and_writes_a_file_cosim_runs(tmp_pa
     resumed = json.loads((out / "tuning_tpe.json").read_text())
     assert resumed["simulations_run"] == 0 and resumed["optimizer"] == report["optimizer"]
 
-    run = subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), "--stop", "0.1",
-                          "--no-plots", "--out", str(tmp_path / "cosim"), "--set-file",
-                          str(parameters)], capture_output=True, text=True, timeout=600,
-                         env=env)
+    run = cosim_in_process("--stop", "0.1", "--no-plots", "--out", tmp_path / "cosim",
+                           "--set-file", parameters)
     assert run.returncode == 0, run.stderr[-3000:]
     settings = json.loads((tmp_path / "cosim" / "metrics.json").read_text())["settings"]
     assert settings == {f"controller.{k}": v for k, v in best["gains"].items()}
