@@ -34,8 +34,8 @@ from harness import cosim
 from harness.studies.cluster import ALLOWED_FAILURES, FMU_FOLDER_VARIABLE
 
 ROOT = Path(__file__).resolve().parents[1]
-# hypothesis keeps no example database (.hypothesis/ in the working folder): nothing of a test
-# run is written into the checkout
+# hypothesis keeps no example database (.hypothesis/ in the working folder; its other caches:
+# hypothesis_outside_the_checkout): nothing of a test run is written into the checkout
 hypothesis.settings.register_profile("t3nwr", database=None)
 hypothesis.settings.load_profile("t3nwr")
 CHECKOUT_BEFORE = pytest.StashKey[dict]()
@@ -111,13 +111,19 @@ def shared_once(tmp_path_factory, name, make):
 
 def build_fmus(*options, timeout):
     """A make for shared_once: `python build_fmu.py OPTIONS --out FOLDER`, as a user calls
-    it, which must succeed."""
+    it, which must succeed; what it printed is kept beside the folder (build_log)."""
     def make(folder):
         r = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), *options,
                             "--out", str(folder)],
                            capture_output=True, text=True, timeout=timeout)
         assert r.returncode == 0, r.stdout + r.stderr
+        build_log(folder).write_text(r.stdout)
     return make
+
+
+def build_log(folder):
+    """What build_fmu.py printed when it built the session's FMU folder `folder`."""
+    return folder.with_name(f"{folder.name}.log")
 
 
 @pytest.fixture(scope="session")
@@ -133,6 +139,13 @@ def standalone(tmp_path_factory):
     return shared_once(tmp_path_factory, "standalone", build_fmus(
         "--standalone", "--model", "NWRPlant", "--model", "T3Controller", "--model",
         "MPCController", timeout=600))
+
+
+def slow_except(values, *quick):
+    """The values of a parametrisation with all but those in `quick` marked slow: the quick
+    tier (-m "not slow") runs these, the whole suite every one."""
+    return [value if value in quick else pytest.param(value, marks=pytest.mark.slow)
+            for value in values]
 
 
 def run_child(case, dist, *args, timeout=300, env=None):
@@ -236,14 +249,27 @@ def csv_rows(data):
 
 
 @pytest.fixture(scope="session", autouse=True)
+def hypothesis_outside_the_checkout(tmp_path_factory):
+    """hypothesis's caches (its storage directory, .hypothesis/ in the working folder by
+    default) go to the session's temporary folder."""
+    patch = pytest.MonkeyPatch()
+    patch.setenv("HYPOTHESIS_STORAGE_DIRECTORY", str(tmp_path_factory.mktemp("hypothesis")))
+    yield
+    patch.undo()
+
+
+@pytest.fixture(scope="session", autouse=True)
 def fmus_outside_the_checkout(tmp_path_factory):
     """Every harness run of the session, in process or in a child process, takes the
     project's FMUs from, and builds them into, the folder T3NWR_FMU_FOLDER names, never the
-    checkout's dist/: by default a folder of the test worker's own (a test that runs the
-    harness asks for `dist`, and the_session_fmus points there)."""
+    checkout's dist/.  A test that runs the project's FMUs asks for `dist`, and
+    the_session_fmus points there; without it the folder is one that cannot be made (below a
+    file), so such a test fails with a path that says what it lacks instead of building the
+    FMUs again, or passing on those an earlier test left."""
+    blocker = tmp_path_factory.getbasetemp() / "the test did not ask for the dist fixture"
+    blocker.touch()
     patch = pytest.MonkeyPatch()
-    patch.setenv(FMU_FOLDER_VARIABLE,
-                 str(tmp_path_factory.getbasetemp() / "fmus built by the harness"))
+    patch.setenv(FMU_FOLDER_VARIABLE, str(blocker / "dist"))
     yield
     patch.undo()
 

@@ -1,5 +1,6 @@
 """build_fmu.py: every FMU of the project built and validated, a current one not built again,
 and what it adds to the model description pythonfmu writes."""
+import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -8,21 +9,24 @@ import zipfile
 import pytest
 
 import build_fmu
-from conftest import ROOT
+from conftest import ROOT, build_log
 
 
-def test_build_skips_current_fmus_and_force_rebuilds(tmp_path):
+@pytest.mark.slow
+def test_build_skips_current_fmus_and_force_rebuilds(dist, tmp_path):
+    """The first build is the session's (`dist`: `python build_fmu.py --out` into a new
+    folder); a copy of it is not built again, and --force builds it all again."""
     def build(*extra):
         return subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--out",
-                               str(tmp_path), *extra], capture_output=True, text=True,
+                               str(tmp_path / "dist"), *extra], capture_output=True, text=True,
                               timeout=300)
     n = len(build_fmu.FMUS)
-    first = build()
-    assert first.returncode == 0 and first.stdout.count("built ") == n, first.stderr
-    stamp = (tmp_path / "T3Controller.fmu").stat().st_mtime_ns
+    assert build_log(dist).read_text().count("built ") == n
+    shutil.copytree(dist, tmp_path / "dist")
+    stamp = (tmp_path / "dist" / "T3Controller.fmu").stat().st_mtime_ns
     second = build()
-    assert second.stdout.count("up to date") == n
-    assert (tmp_path / "T3Controller.fmu").stat().st_mtime_ns == stamp
+    assert second.returncode == 0 and second.stdout.count("up to date") == n, second.stderr
+    assert (tmp_path / "dist" / "T3Controller.fmu").stat().st_mtime_ns == stamp
     assert build("--force").stdout.count("built ") == n
 
 

@@ -123,6 +123,7 @@ def test_a_bad_option_is_refused_before_anything_runs(tmp_path, command, args, s
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_compare_writes_the_table_for_every_controller(tmp_path):
     r = run("compare.py", "--out", tmp_path, "--stop", "2", "--repeats", "1", "--no-cases",
             timeout=600)
@@ -138,6 +139,7 @@ def test_compare_writes_the_table_for_every_controller(tmp_path):
     assert (tmp_path / "compare_errors.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_reference_family_writes_its_verdicts_and_plot(tmp_path):
     r = run("reference_family.py", "--out", tmp_path, "--part", "start", "--start", "0.8",
             "--start", "2", "--controller", "T3Controller", "--controller", "SMCController",

@@ -16,7 +16,8 @@ import time
 
 import pytest
 
-from conftest import ROOT, cosim_in_process, csv_rows, interrupt_through_fifo, run_cosim
+from conftest import (ROOT, cosim_in_process, csv_rows, interrupt_through_fifo, run_cosim,
+                      slow_except)
 from harness import cosim as cosim_command
 
 cosim = cosim_in_process
@@ -58,7 +59,7 @@ def test_bad_step_is_refused(tmp_path):
     assert r.returncode != 0 and "--step" in r.stderr
 
 
-@pytest.mark.parametrize("engine", ["reference", "fmpy", "libcosim"])
+@pytest.mark.parametrize("engine", slow_except(["reference", "fmpy", "libcosim"], "fmpy"))
 def test_ctrl_c_keeps_results_written_so_far(tmp_path, dist, engine):
     """Ctrl-C while results.csv (a FIFO here) holds the run back: the run cannot have ended
     before the signal, whatever its speed (conftest.interrupt_through_fifo)."""
@@ -148,6 +149,7 @@ def test_unknown_fmu_variable_in_set_is_named(tmp_path, dist):
     assert r.returncode != 0 and "controller has no variable 'gain'" in r.stderr
 
 
+@pytest.mark.slow
 def test_fmu_failing_mid_run_is_named_and_results_kept(tmp_path, dist):
     """The printed surface of eq. 41 makes the controller diverge at about 7.5 s; its FMU
     discards the step and the harness stops there with everything recorded so far."""
@@ -177,6 +179,7 @@ def test_config_parameters_reach_the_fmus_and_set_overrides_them(tmp_path, dist)
     assert x1_at_0 == {"config": 3.0, "set": 2.5}
 
 
+@pytest.mark.slow
 def test_killed_run_leaves_readable_partial_results(tmp_path, dist):
     """SIGKILL mid-run: a system of the plant alone for 1e5 s, 1e8 steps (hours), so the run
     is going on when the kill lands.  Its inputs u are held at 0, so its state stays finite."""

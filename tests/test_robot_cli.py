@@ -41,6 +41,7 @@ def ours(tmp_path_factory, dist):
     return out, r
 
 
+@pytest.mark.slow
 def test_a_robot_run_reports_its_late_errors_from_the_config_s_experiment(ours):
     out, r = ours
     m = json.loads((out / "metrics.json").read_text())
@@ -53,6 +54,7 @@ def test_a_robot_run_reports_its_late_errors_from_the_config_s_experiment(ours):
     assert "max position error" in r.stdout and "paper" not in r.stdout
 
 
+@pytest.mark.slow
 def test_a_robot_run_draws_the_robot_s_pictures(ours):
     out, r = ours
     for name in ("path.png", "robot_errors.png", "commands.png", "robot.gif"):
@@ -61,7 +63,8 @@ def test_a_robot_run_draws_the_robot_s_pictures(ours):
     assert not (out / "fig5_trajectories.png").exists()
 
 
-@pytest.mark.parametrize("engine", ["libcosim", "ecos"])
+@pytest.mark.parametrize("engine", ["libcosim", pytest.param("ecos", marks=pytest.mark.ecos)])
+@pytest.mark.slow
 def test_other_engines_run_the_robot_alike(ours, tmp_path, dist, engine):
     r = cosim("--config", str(CIRCLE), "--stop", "12", "--out", str(tmp_path), "--engine",
               engine, "--no-plots")
@@ -73,6 +76,7 @@ def test_other_engines_run_the_robot_alike(ours, tmp_path, dist, engine):
     assert theirs[0] < 0.002 and theirs[1] < 0.002, theirs
 
 
+@pytest.mark.slow
 def test_the_exported_ssp_runs_as_the_config(ours, tmp_path, dist):
     ssp_path = tmp_path / "circle.ssp"
     r = cosim("--config", str(CIRCLE), "--export-ssp", str(ssp_path))

@@ -6,6 +6,8 @@ import math
 import subprocess
 import sys
 
+import pytest
+
 from conftest import ROOT
 from harness.benchmark import measure
 
@@ -17,6 +19,7 @@ DASK_KEYS = ("serial_wall_s", "cluster_wall_s", "pool_wall_s", "pool_efficiency"
              "cases_per_core_hour")
 
 
+@pytest.mark.slow
 def test_quick_bench_writes_every_figure(tmp_path):
     r = subprocess.run([sys.executable, str(ROOT / "harness" / "bench.py"), "--quick",
                         "--repeats", "1", "--out", str(tmp_path)],

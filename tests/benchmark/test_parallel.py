@@ -89,7 +89,7 @@ def test_bench_figures_are_medians_and_the_ratios_of_the_medians(monkeypatch):
     json.dumps(d)
 
 
-def test_the_timed_case_is_the_case_function_with_its_timing():
+def test_the_timed_case_is_the_case_function_with_its_timing(dist):
     case = parallel.batch_cases(quick=True)[0]
     params = {**case.params, "stop": 0.05}
     out = parallel.timed_draw(params)

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import slow_except
 from harness.core import stepping
 from harness.core.config import PAPER_CONFIG, load_config
 from harness.core.errors import CosimError
@@ -17,7 +18,7 @@ from harness.core.master import MASTERS, Master
 SENSOR_ACTUATOR = Path(PAPER_CONFIG).with_name("sensor_actuator.toml")
 
 
-def test_the_loop_builds_here():
+def test_the_loop_builds_here(dist):
     """CI has a C compiler (.ci/run installs gcc): without one the master would run its
     Python loop, and the tests below would compare it with itself."""
     assert stepping.library() is not None, "harness/core/native/stepping.c did not build (no cc?)"
@@ -40,7 +41,7 @@ def run(system, algorithm, stop, native, settings=None):
 
 @pytest.mark.parametrize("config", [PAPER_CONFIG, SENSOR_ACTUATOR], ids=["paper", "sensor"])
 @pytest.mark.parametrize("algorithm", MASTERS)
-@pytest.mark.parametrize("stop", [1.0, 0.01])   # 0.01: 10 h is not 9 h + h to the bit
+@pytest.mark.parametrize("stop", slow_except([1.0, 0.01], 0.01))  # 0.01: 10 h is not 9 h + h
 def test_the_loop_in_c_gives_the_python_loops_rows(dist, config, algorithm, stop):
     system = load_config(config, dist)
     settings = {("sensor", "noise_std"): 0.01} if config == SENSOR_ACTUATOR else {}
@@ -74,6 +75,7 @@ def test_connections_in_any_order_and_those_that_copy_in_python(dist, algorithm,
     assert np.array_equal(rows, python_rows) and counts == python_counts
 
 
+@pytest.mark.slow
 def test_a_failure_in_the_loop_in_c_stops_where_the_python_loop_stops(dist):
     """The printed surface of eq. 41 diverges at about 7.5 s: the controller discards a step."""
     system = load_config(PAPER_CONFIG, dist)
@@ -98,7 +100,7 @@ DO_STEP = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)
 
 
 @pytest.mark.parametrize("fail", ["get", "set after the step", "step", None])
-def test_the_loop_times_counts_and_stops_at_the_call_that_fails(fail):
+def test_the_loop_times_counts_and_stops_at_the_call_that_fails(dist, fail):
     """Fake FMI functions: get writes the step count into the row, step counts, set copies.
     The row of an iteration is copied after its reads; a failed read loses it, a failed step
     keeps it (as the Python loop passes a row on before stepping)."""
@@ -142,7 +144,7 @@ def test_the_loop_times_counts_and_stops_at_the_call_that_fails(fail):
     assert a.io_s > 0 and b.step_s > 0 and b.io_s == 0 and a.step_s == 0
 
 
-def test_the_loop_is_off_with_t3nwr_native_loop_0(monkeypatch):
+def test_the_loop_is_off_with_t3nwr_native_loop_0(dist, monkeypatch):
     """T3NWR_NATIVE_LOOP=0: no library (the master then runs its Python loop)."""
     monkeypatch.setenv("T3NWR_NATIVE_LOOP", "0")
     assert stepping.library.__wrapped__() is None

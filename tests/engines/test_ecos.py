@@ -67,6 +67,8 @@ def paper_runs(dist, tmp_path_factory):
     return runs
 
 
+@pytest.mark.slow
+@pytest.mark.ecos
 def test_ecos_run_is_complete_in_our_layout(paper_runs):
     data, columns, metrics = paper_runs["ecos"]
     _, fmpy_columns, _ = paper_runs["jacobi"]
@@ -77,6 +79,8 @@ def test_ecos_run_is_complete_in_our_layout(paper_runs):
     assert 0 < metrics["wall_s"] <= metrics["ecos_process_s"]
 
 
+@pytest.mark.slow
+@pytest.mark.ecos
 def test_ecos_couples_as_our_jacobi_master(paper_runs):
     """ecos's fixed-step algorithm is Jacobi: the same trajectories as our Jacobi master, to
     the resolution of ecos's CSV."""
@@ -86,6 +90,8 @@ def test_ecos_couples_as_our_jacobi_master(paper_runs):
         assert gap.max() <= CSV_RESOLUTION + 1e-12 * np.abs(jacobi[name]).max(), name
 
 
+@pytest.mark.slow
+@pytest.mark.ecos
 def test_ecos_is_within_the_coupling_gap_of_gauss_seidel(paper_runs):
     ecos, gs = paper_runs["ecos"][0], paper_runs["gauss-seidel"][0]
     for name in STATES:
@@ -94,12 +100,16 @@ def test_ecos_is_within_the_coupling_gap_of_gauss_seidel(paper_runs):
 
 
 @pytest.mark.parametrize("master", ["jacobi", "gauss-seidel"])
+@pytest.mark.slow
+@pytest.mark.ecos
 def test_ecos_rmse_within_2_percent_of_our_masters(paper_runs, master):
     ecos, theirs = paper_runs["ecos"][2]["rmse"], paper_runs[master][2]["rmse"]
     for key in ("x1e", "x2e", "x3e"):
         assert ecos[key] == pytest.approx(theirs[key], rel=0.02), key
 
 
+@pytest.mark.slow
+@pytest.mark.ecos
 def test_ecos_tracks_after_10_s(paper_runs):
     data = paper_runs["ecos"][0]
     late = data["time"] >= 10.0
@@ -107,6 +117,7 @@ def test_ecos_tracks_after_10_s(paper_runs):
         assert np.abs(data[f"controllere{i}"][late]).max() < 0.1
 
 
+@pytest.mark.ecos
 def test_ecos_failure_names_the_fmu_and_time_and_keeps_rows(dist, tmp_path):
     config = paper_config(dist, tmp_path)
     r = cosim_in_process("--engine", "ecos", "--config", config, "--stop", "0.2", "--set",
@@ -119,6 +130,8 @@ def test_ecos_failure_names_the_fmu_and_time_and_keeps_rows(dist, tmp_path):
     assert metrics["rows"] == 1 and metrics["last_time"] == 0.0
 
 
+@pytest.mark.slow
+@pytest.mark.ecos
 def test_ecos_rows_stream_and_ctrl_c_keeps_them(dist, tmp_path):
     """Rows reach results.csv while ecos runs; Ctrl-C stops ecos and finishes both files.
     ecos runs in its own process, which a full results.csv (a FIFO here) does not hold back:
@@ -140,6 +153,8 @@ def test_ecos_rows_stream_and_ctrl_c_keeps_them(dist, tmp_path):
     assert data.endswith(b"\r\n") and all(len(r) == len(kept[0]) for r in kept)
 
 
+@pytest.mark.slow
+@pytest.mark.ecos
 def test_ecos_passes_a_feedthrough_fmus_value_on_one_step_late(dist, tmp_path):
     """ecos transfers the connections once per step: the Sensor's output (which follows its
     input directly) reaches the controller one step later, so the controller sees x(t - h)
@@ -164,6 +179,7 @@ def test_ecos_passes_a_feedthrough_fmus_value_on_one_step_late(dist, tmp_path):
 
 # ---- what the engine reads and writes, without running ecos --------------------------------
 
+@pytest.mark.ecos
 def test_the_ecos_program_is_found_and_runs(tmp_path):
     program = ecos_engine.ecos_program()
     assert program.name == "ecos" and program.is_file()

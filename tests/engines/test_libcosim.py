@@ -40,6 +40,7 @@ def paper_runs(tmp_path_factory, dist):
     return runs
 
 
+@pytest.mark.slow
 def test_libcosim_writes_the_contract_files(paper_runs):
     cols, m = paper_runs["libcosim"]
     jacobi_cols, jacobi_metrics = paper_runs["jacobi"]
@@ -51,6 +52,7 @@ def test_libcosim_writes_the_contract_files(paper_runs):
     assert set(jacobi_metrics) <= set(m)
 
 
+@pytest.mark.slow
 def test_libcosim_is_our_jacobi_master_up_to_rounding(paper_runs):
     """libcosim's fixed-step algorithm steps every FMU from t with the outputs of t, then
     transfers: Jacobi, no further delay.  The only difference left is the time it passes to
@@ -62,6 +64,7 @@ def test_libcosim_is_our_jacobi_master_up_to_rounding(paper_runs):
         assert np.abs(lc[name] - jac[name]).max() <= 1e-9 * scale, name
 
 
+@pytest.mark.slow
 def test_libcosim_differs_from_gauss_seidel_by_the_coupling_alone(paper_runs):
     """Gauss-Seidel (controller first) steps the plant with u(t + h), Jacobi with u(t): each
     step the states part by about h |u(t + h) - u(t)|, which adds up over the transient, where
@@ -80,6 +83,7 @@ def test_libcosim_differs_from_gauss_seidel_by_the_coupling_alone(paper_runs):
         assert gap.max() == pytest.approx(ours, abs=rounding), name
 
 
+@pytest.mark.slow
 def test_libcosim_rmse_within_2_percent_and_late_errors_small(paper_runs):
     lc, m = paper_runs["libcosim"]
     e = tracking_errors(lc)
@@ -92,6 +96,7 @@ def test_libcosim_rmse_within_2_percent_and_late_errors_small(paper_runs):
     assert np.abs(e[lc["time"] >= 10.0]).max() < 0.1
 
 
+@pytest.mark.slow
 def test_libcosim_observes_feedthrough_outputs_before_the_transfer(paper_runs):
     """What libcosim records for an output that depends directly on an input: the
     controller's e_i = x_i - x_id is sampled when its step ends, with the x it held during
@@ -141,6 +146,7 @@ def test_libcosim_engine_runs_an_ssp_and_set_reaches_it(exported, tmp_path, dist
     assert all(np.array_equal(rb[k], rc[k]) for k in rb)
 
 
+@pytest.mark.slow
 def test_libcosim_names_the_failing_fmu_and_keeps_the_rows(tmp_path, dist):
     """The printed surface of eq. 41 makes the controller diverge at about 7.5 s (as in
     test_cosim_cli.py): its FMU discards the step, libcosim stops there."""

@@ -41,6 +41,7 @@ def paper_runs(system):
 
 
 @pytest.mark.parametrize("master", MASTERS)
+@pytest.mark.slow
 def test_cosim_rmse_within_2_percent_of_reference(paper_runs, master):
     ref, runs = paper_runs
     t, cols, _ = runs[master]
@@ -51,6 +52,7 @@ def test_cosim_rmse_within_2_percent_of_reference(paper_runs, master):
 
 
 @pytest.mark.parametrize("master", MASTERS)
+@pytest.mark.slow
 def test_cosim_meets_the_reference_bounds(paper_runs, master):
     _, runs = paper_runs
     t, cols, _ = runs[master]
@@ -60,6 +62,7 @@ def test_cosim_meets_the_reference_bounds(paper_runs, master):
     assert all(np.all(np.isfinite(c)) for c in cols.values())
 
 
+@pytest.mark.slow
 def test_recorded_errors_are_plant_minus_reference_at_the_same_instant(paper_runs):
     _, runs = paper_runs
     t, cols, _ = runs["gauss-seidel"]
@@ -73,12 +76,14 @@ def plant_first(dist):
     return system
 
 
+@pytest.mark.slow
 def test_plant_first_gauss_seidel_tracks(dist):
     """Our master tells the controller that its input is the plant state at t + h."""
     t, cols, _ = simulate_system(plant_first(dist), "gauss-seidel", 12.0, 1e-3)
     assert late_max(t, cols) < 0.1
 
 
+@pytest.mark.slow
 def test_plant_first_without_the_sample_lead_shows_the_timing_error(dist):
     """docs/paper-deviations.md, defect 7: a measurement one step ahead of the reference gives a false x3
     error of about x3d' h, which the loop turns into a real one (x3d' ~ -0.65 per ms at 6 s)."""

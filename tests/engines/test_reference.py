@@ -82,6 +82,7 @@ def test_system_parameters_apply_and_a_bad_setting_is_a_cosim_error(system):
         engine.initialise({("plant", "gain"): 1.0})
 
 
+@pytest.mark.slow
 def test_a_run_that_diverges_is_a_cosim_error_after_its_rows(system):
     """The printed surface of eq. 41 diverges (docs/paper-deviations.md, defect 1)."""
     engine = ReferenceEngine(system, 10.0, 1e-3)

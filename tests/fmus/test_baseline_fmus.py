@@ -32,6 +32,7 @@ def test_baseline_fmus_follow_the_interface(dist, model):
 
 @pytest.mark.parametrize("model", BASELINES)
 @pytest.mark.parametrize("ordering, stop", [("jacobi", 20.0), ("plant-first", 12.0)])
+@pytest.mark.slow
 def test_baseline_tracks_under_an_independent_master(dist, model, ordering, stop):
     r = run_child("loop", dist, ordering, stop, f"controller={model}")
     assert "failed_at" not in r, r

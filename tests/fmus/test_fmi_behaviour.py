@@ -10,7 +10,7 @@ from dataclasses import dataclass, field, fields
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from conftest import run_child
+from conftest import run_child, slow_except
 from t3nwr.baselines import SMCParams, T3FLCParams
 from t3nwr.kanayama import KanayamaParams
 from t3nwr.mpc import MPCParams
@@ -190,7 +190,7 @@ def probe(spec):
     return ops + [["step", k * 1e-3, 1e-3] for k in range(PROBE_STEPS)]
 
 
-@pytest.mark.parametrize("model", list(SPECS))
+@pytest.mark.parametrize("model", slow_except(list(SPECS), "T3Controller", "NWRPlant"))
 def test_random_call_sequences_follow_the_behaviour_table(model, tmp_path_factory, dist):
     spec = SPECS[model]
 

@@ -11,7 +11,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 import build_fmu
-from conftest import run_child
+from conftest import run_child, slow_except
 
 CONTROLLER_IO = {"input": {"x1", "x2", "x3"},
                  "output": {"u1", "u2", "x1d", "x2d", "x3d", "e1", "e2", "e3", "s", "psi1",
@@ -24,7 +24,8 @@ PLANT_IO = {"input": {"u1", "u2"}, "output": {"x1", "x2", "x3"},
             "parameter": {"x1_start", "x2_start", "x3_start", "disturbance_scale"}}
 
 
-@pytest.mark.parametrize("model", list(build_fmu.FMUS.values()))
+@pytest.mark.parametrize("model", slow_except(list(build_fmu.FMUS.values()), "T3Controller",
+                                               "NWRPlant"))
 def test_fmpy_validate_finds_no_problem(dist, model):
     path = dist / f"{model}.fmu"
     assert validate_fmu(str(path)) == []
@@ -72,7 +73,8 @@ def test_rolled_back_step_is_bit_identical(dist):
     assert r["controller_same"] and r["restored_twice_same"] and r["plant_same"]
 
 
-@pytest.mark.parametrize("model", sorted(build_fmu.FMUS.values()))
+@pytest.mark.parametrize("model", slow_except(sorted(build_fmu.FMUS.values()), "T3Controller",
+                                               "NWRPlant"))
 def test_a_serialised_state_carries_an_instance_over_to_another(dist, model):
     """fmi2SerializeFMUstate in one instance, fmi2DeSerializeFMUstate in a fresh one: the two
     go on the same, to the bit (the MPC to its solver's tolerance: its warm start is not
@@ -130,6 +132,7 @@ def test_bad_input_instances_recover(bad_inputs):
 
 
 @pytest.mark.parametrize("ordering", ["jacobi", "controller-first", "plant-first"])
+@pytest.mark.slow
 def test_another_master_in_each_ordering_tracks(dist, ordering):
     r = run_child("loop", dist, ordering, 12.0)
     assert "failed_at" not in r, r

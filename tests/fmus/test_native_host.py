@@ -176,11 +176,13 @@ def test_our_binary_replaces_pythonfmus(probes):
     assert b"pythonfmu::" not in files["binaries/linux64/Probe.so"]
 
 
+@pytest.mark.ecos
 def test_stock_pythonfmu_fmu_fails_in_ecos(ecos, probes, tmp_path):
     r, rows = run_ecos(ecos, probes[0], tmp_path)
     assert r.returncode != 0 and not rows
 
 
+@pytest.mark.ecos
 def test_our_fmu_runs_in_ecos_with_the_build_python(ecos, probes, tmp_path):
     """In a fresh non-Python process the loader starts the Python that built the FMU (the
     venv's, when built from one), with that interpreter's site-packages; ecos exits cleanly."""
@@ -191,12 +193,14 @@ def test_our_fmu_runs_in_ecos_with_the_build_python(ecos, probes, tmp_path):
     assert rows[-1]["instance::numpy_file[STR]"].startswith(sys.prefix)
 
 
+@pytest.mark.ecos
 def test_missing_libpython_is_a_clear_error_not_a_crash(ecos, probes, tmp_path):
     r, _ = run_ecos(ecos, probes[1], tmp_path, env={"T3NWR_LIBPYTHON": "/nonexistent/libpython3.so"})
     assert r.returncode >= 0, f"ecos died of signal {-r.returncode}"
     assert "cannot load the Python runtime named by T3NWR_LIBPYTHON" in r.stderr, r.stderr
 
 
+@pytest.mark.ecos
 def test_static_python_build_is_a_clear_error(ecos, probes, tmp_path, monkeypatch):
     """A build by a Python without libpython (Py_ENABLE_SHARED=0) records none; in a host
     without Python the loader says so and how to go on."""
@@ -223,6 +227,7 @@ def test_our_fmu_beside_a_stock_one_in_a_python_host(dist, probes, order):
     assert out["prefix"] == out["host_prefix"]
 
 
+@pytest.mark.slow
 def test_an_exception_in_the_slave_is_an_error_status_with_its_message(dist, tmp_path):
     """An exception escaping the slave ends its call with fmi2Error and a message that says
     what and where; a reset whose construction fails leaves an instance that refuses calls

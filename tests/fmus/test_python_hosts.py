@@ -69,6 +69,8 @@ def here(dist):
 
 @pytest.mark.parametrize("kind", ["ordinary", "standalone"])
 @pytest.mark.parametrize("version", OTHER_VERSIONS)
+@pytest.mark.slow
+@pytest.mark.venv
 def test_fmpy_on_every_python_runs_them_as_this_one(version, kind, venvs, here, request):
     fmus = request.getfixturevalue("dist" if kind == "ordinary" else "standalone")
     assert loop_in(venvs(version), fmus) == here
@@ -96,6 +98,7 @@ def test_a_python_without_numpy_gets_a_refusal_that_says_what_to_do(dist, tmp_pa
     assert "Traceback" not in stderr
 
 
+@pytest.mark.slow
 def test_a_standalone_fmu_brings_its_packages_to_a_python_of_its_version(dist, standalone,
                                                                          tmp_path):
     """This Python without site-packages runs the standalone FMU on the FMU's numpy; the
@@ -106,6 +109,7 @@ def test_a_standalone_fmu_brings_its_packages_to_a_python_of_its_version(dist, s
     assert mine["instantiated"] and mine["outputs"] == theirs["outputs"]
 
 
+@pytest.mark.slow
 def test_a_standalone_fmu_in_a_python_of_another_version_without_numpy_says_so(standalone,
                                                                                tmp_path):
     folder = extracted(standalone, "T3Controller", tmp_path / "standalone")

@@ -90,6 +90,7 @@ def test_configs_start_ahead_left_and_off_the_reference_s_start(shape):
 
 
 @pytest.mark.parametrize("shape", SHAPES)
+@pytest.mark.slow
 def test_the_proposed_controller_meets_the_nominal_targets(dist, shape):
     r = loop(dist, "T3UnicycleController", shape)
     position, heading = TARGETS[shape]["nominal"]
@@ -100,6 +101,7 @@ def test_the_proposed_controller_meets_the_nominal_targets(dist, shape):
 
 
 @pytest.mark.parametrize("shape", SHAPES)
+@pytest.mark.slow
 def test_under_slip_and_skid_it_meets_the_targets_and_does_no_worse_than_kanayama(dist, shape):
     t3 = loop(dist, "T3UnicycleController", shape, *SLIP)
     kanayama = loop(dist, "KanayamaController", shape, *SLIP)
@@ -108,12 +110,14 @@ def test_under_slip_and_skid_it_meets_the_targets_and_does_no_worse_than_kanayam
     assert t3["late_position"] <= kanayama["late_position"], (t3, kanayama)
 
 
+@pytest.mark.slow
 def test_without_the_reference_s_derivatives_it_still_tracks_the_eight(dist):
     r = loop(dist, "T3UnicycleController", "figure8", "unlinked=1")
     assert r["finite"] and r["late_position"] <= 0.05, r
 
 
 @pytest.mark.parametrize("model", ["T3UnicycleController", "KanayamaController"])
+@pytest.mark.slow
 def test_a_robot_facing_backwards_toward_a_reference_that_stops(dist, model):
     """theta off by pi at the start, and the reference stands still from 20 s on: the
     commands stay finite and within the twist limits, and the robot ends on the reference."""
@@ -126,6 +130,7 @@ def test_a_robot_facing_backwards_toward_a_reference_that_stops(dist, model):
 
 
 @pytest.mark.parametrize("model", ["T3UnicycleController", "KanayamaController"])
+@pytest.mark.slow
 def test_a_nan_input_is_refused_by_name_and_the_run_goes_on(dist, model):
     r = loop(dist, model, "circle", "nan_at=5", stop=15.0)
     assert r["refused"] == [[5.0, 2]], r          # fmi2Discard, once
@@ -146,6 +151,7 @@ def test_a_state_saved_while_the_robot_turns_in_place_gives_the_same_run_again(d
     assert r == {"same": True, "changed": True, "turning_then": True, "law_after": True}
 
 
+@pytest.mark.slow
 def test_at_a_millisecond_step_the_circle_meets_its_nominal_targets(dist):
     r = loop(dist, "T3UnicycleController", "circle", stop=12.0, h=0.001)
     assert r["finite"] and r["late_position"] <= 0.02 and r["late_heading"] <= 0.02, r

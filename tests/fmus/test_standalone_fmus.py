@@ -70,6 +70,7 @@ def run_host(host, folders, wrap=lambda cmd: cmd):
     return helpers.assert_host_ran(r, STEPS), r
 
 
+@pytest.mark.slow
 def test_the_standalone_fmus_carry_their_python_and_say_so(standalone):
     with zipfile.ZipFile(standalone / "T3Controller.fmu") as fmu:
         names = set(fmu.namelist())
@@ -84,6 +85,8 @@ def test_the_standalone_fmus_carry_their_python_and_say_so(standalone):
     assert 'needsExecutionTool="false"' in description
 
 
+@pytest.mark.slow
+@pytest.mark.unshare
 def test_a_native_host_runs_them_where_no_python_is_as_the_ordinary_ones(standalone, dist,
                                                                         host, tmp_path):
     """Hidden: no interpreter, no libpython, no standard library; the loader starts the FMU's
@@ -98,6 +101,7 @@ def test_a_native_host_runs_them_where_no_python_is_as_the_ordinary_ones(standal
     assert "not found" not in r.stderr      # no warning about a missing interpreter
 
 
+@pytest.mark.unshare
 def test_the_ordinary_fmus_do_not_run_where_no_python_is(dist, host, tmp_path):
     """What the standalone build is for: the ordinary FMU needs the build's Python."""
     folders = helpers.extract(dist, tmp_path / "ordinary fmus")
@@ -121,6 +125,8 @@ def paper_host_run(host, folder, cycles, wrap=lambda cmd: cmd, model="T3Controll
     return [json.loads(line) for line in lines[:-1]]
 
 
+@pytest.mark.slow
+@pytest.mark.unshare
 def test_a_toolchain_host_loads_runs_and_unloads_it_three_times_where_no_python_is(
         standalone, dist, tmp_path):
     """The paper's loop with a plant in C, the FMU dlopened, run 20 s, freed and dlclosed
@@ -145,6 +151,8 @@ def test_a_toolchain_host_loads_runs_and_unloads_it_three_times_where_no_python_
         timeless[0]
 
 
+@pytest.mark.slow
+@pytest.mark.unshare
 def test_the_standalone_mpc_brings_scipy_and_osqp_where_no_python_is(standalone, tmp_path):
     """MPCController imports scipy and osqp: the build finds them by importing its script and
     bundles them, and it tracks as the README's MPC row says."""
@@ -158,6 +166,9 @@ def test_the_standalone_mpc_brings_scipy_and_osqp_where_no_python_is(standalone,
     assert run["rmse"] == pytest.approx([0.0558, 0.0879, 0.0527], abs=5e-5)
 
 
+@pytest.mark.slow
+@pytest.mark.unshare
+@pytest.mark.ecos
 def test_ecos_runs_the_paper_s_ssp_of_standalone_fmus_where_no_python_is(standalone, tmp_path):
     """ecos (a native program, copied out of the ecospy package before Python is hidden)
     runs the SSP of the standalone NWRPlant and T3Controller: it tracks as the README's ecos
@@ -181,6 +192,7 @@ def test_ecos_runs_the_paper_s_ssp_of_standalone_fmus_where_no_python_is(standal
 
 
 @pytest.mark.parametrize("engine", ["fmpy", "libcosim"])
+@pytest.mark.slow
 def test_in_a_python_host_the_standalone_fmus_run_as_the_ordinary_ones(engine, standalone,
                                                                       dist, tmp_path):
     """Our masters and libcosim (libcosimpy), both in this interpreter: the host's Python

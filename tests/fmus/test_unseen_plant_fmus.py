@@ -10,6 +10,7 @@ from harness.studies.unseen_plants import FMU_SETTINGS
 
 
 @pytest.mark.parametrize("name", list(FMU_SETTINGS))
+@pytest.mark.slow
 def test_unseen_plant_fmus_are_tracked_with_default_gains(dist, name):
     system = load_config(PAPER_CONFIG, dist)
     t, cols, _ = simulate_system(system, "gauss-seidel", 20.0, 1e-3, FMU_SETTINGS[name])

@@ -8,7 +8,7 @@ import json
 import pytest
 from hypothesis import HealthCheck, Phase, given, settings, strategies as st
 
-from conftest import run_child
+from conftest import run_child, slow_except
 from test_fmi_behaviour import SPECS, concrete, op_strategy
 
 CACHED = ["T3Controller", "NWRPlant", "Sensor", "Actuator", "SMCController", "MPCController",
@@ -23,7 +23,7 @@ def with_partial_gets(spec):
     return st.one_of(op_strategy(spec), some, some)
 
 
-@pytest.mark.parametrize("model", CACHED)
+@pytest.mark.parametrize("model", slow_except(CACHED, "T3Controller"))
 def test_same_statuses_and_values_with_and_without_the_cache(model, tmp_path_factory, dist):
     spec = SPECS[model]
 

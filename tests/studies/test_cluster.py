@@ -48,6 +48,7 @@ def kill_a_busy_worker(client, killed):
         time.sleep(0.05)
 
 
+@pytest.mark.slow
 def test_a_worker_killed_mid_study_loses_no_case(cluster, tmp_path, dist, monkeypatch):
     monkeypatch.setenv(FMU_FOLDER_VARIABLE, str(dist))      # the workers' FMUs, here too
     cases = montecarlo.cases(6, 11, ["T3Controller"], stop=2.0)
@@ -79,6 +80,7 @@ def crashing_fmu(tmp_path_factory):
     return ours
 
 
+@pytest.mark.slow
 def test_a_case_whose_fmu_segfaults_its_worker_is_crashed_and_the_rest_finish(
         cluster, tmp_path, crashing_fmu):
     """Five cases run CrashingFmu with fmpy on the workers, y = gain * t**2 to t = 1; c2's FMU
@@ -106,6 +108,7 @@ def test_a_case_whose_fmu_segfaults_its_worker_is_crashed_and_the_rest_finish(
     cluster.wait_for_workers(2, timeout=120)        # the nannies brought them back
 
 
+@pytest.mark.slow
 def test_a_resumed_log_runs_only_the_missing_cases(cluster, tmp_path):
     from crashing_case import run
     cases = [Case(f"c{i}", {"x": i}) for i in range(4)]
@@ -171,6 +174,7 @@ def test_wilson_interval():
     assert montecarlo.wilson(0, 10)[1] == pytest.approx(0.2775, abs=1e-4)
 
 
+@pytest.mark.slow
 def test_the_command_writes_every_file_and_resumes(tmp_path):
     """harness/montecarlo.py on a local cluster of two: the files; then --resume runs nothing
     new, and the same --out without it is refused."""
@@ -193,6 +197,7 @@ def test_the_command_writes_every_file_and_resumes(tmp_path):
     assert r.returncode == 2 and "pass --resume" in r.stderr
 
 
+@pytest.mark.slow
 def test_a_scheduler_s_workers_are_sent_the_fmus_and_run_from_their_copy(
         cluster, tmp_path, dist, monkeypatch):
     """A study on a scheduler sends its workers the FMUs; the cases then run on each worker's
@@ -214,6 +219,7 @@ def test_a_scheduler_s_workers_are_sent_the_fmus_and_run_from_their_copy(
     assert [comparable(r["result"]) for r in sent] == [comparable(r["result"]) for r in shared]
 
 
+@pytest.mark.slow
 def test_a_scheduler_without_the_study_s_settings_is_named_with_the_mend(cluster):
     assert settings_warnings(cluster.run_on_scheduler(scheduler_settings)) == []
     said = settings_warnings({"distributed.scheduler.allowed-failures": 3})

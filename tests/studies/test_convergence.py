@@ -19,6 +19,7 @@ def convergence(system):
 
 
 @pytest.mark.parametrize("master", MASTERS)
+@pytest.mark.slow
 def test_each_master_converges_to_the_reference(convergence, master):
     rms = np.array([convergence[(master, h)][0] for h in STEPS])   # rows: steps, cols: x1..x3
     # x1' = u1 with u held over the step: the first order of a zero-order hold, each halving
@@ -33,6 +34,7 @@ def test_each_master_converges_to_the_reference(convergence, master):
     assert np.all(rms[-1] < 0.01), rms[-1]
 
 
+@pytest.mark.slow
 def test_jacobi_and_gauss_seidel_approach_each_other(convergence):
     gap = [np.abs(convergence[("jacobi", h)][1] - convergence[("gauss-seidel", h)][1])[:, 0].max()
            for h in STEPS]

@@ -35,6 +35,7 @@ def test_read_results_gives_the_columns_by_name(tmp_path):
     assert list(empty) == ["time", "plant.x1"] and empty["plant.x1"].shape == (0,)
 
 
+@pytest.mark.slow
 def test_all_four_figures_with_controls_and_surfaces(tmp_path):
     names = STATES + ["controller.u1", "controller.u2", "controller.s", "controller.psi1",
                       "controller.psi2", "controller.psi3"]
@@ -44,6 +45,7 @@ def test_all_four_figures_with_controls_and_surfaces(tmp_path):
     assert all(p.parent == tmp_path and p.stat().st_size > 10_000 for p in written)
 
 
+@pytest.mark.slow
 def test_only_figures_5_and_6_without_u_or_psi_columns(tmp_path):
     written = plot_all(write_results(tmp_path / "results.csv", STATES), tmp_path, TRACKING)
     assert [p.name for p in written] == ["fig5_trajectories.png", "fig6_errors.png"]

@@ -99,6 +99,7 @@ def test_the_training_and_held_out_plants_are_disjoint_draws_of_one_seed():
         5, 5, ["T3Controller"])[0].params["settings"]
 
 
+@pytest.mark.slow
 def test_the_command_tunes_validates_resumes_and_writes_a_file_cosim_runs(tmp_path, dist):
     out = tmp_path / "tuned"
     env = {**__import__("os").environ, FMU_FOLDER_VARIABLE: str(dist)}

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from conftest import run_child
+from conftest import run_child, slow_except
 from harness.studies import reference_family as family
 
 
@@ -54,7 +54,7 @@ MEMBERS = [family.Member(0.5), family.Member(0.8), family.Member(1.0), family.Me
            family.Member(2.0, True, 2.0, 0.3)]
 
 
-@pytest.mark.parametrize("member", MEMBERS, ids=lambda m: m.name)
+@pytest.mark.parametrize("member", slow_except(MEMBERS, MEMBERS[1]), ids=lambda m: m.name)
 def test_the_proposed_controller_holds_on_the_family(dist, member):
     settings = [f"{'c.' if fmu == 'controller' else ''}{name}={value}"
                 for (fmu, name), value in member.settings().items()]
@@ -65,6 +65,7 @@ def test_the_proposed_controller_holds_on_the_family(dist, member):
     assert max(r["late_max"]) < 0.02, r        # the proposed controller's level, nearly
 
 
+@pytest.mark.slow
 def test_on_a_member_where_g_d_starts_at_zero_x3e_stays_within_twice_the_mpc(dist):
     member = family.Member(1.0)
     settings = [f"{'c.' if fmu == 'controller' else ''}{name}={value}"

@@ -136,6 +136,7 @@ def test_no_late_metrics_for_a_run_shorter_than_t_late(tmp_path):
     assert later["late_max_position_error"] == pytest.approx(math.hypot(0.1, 0.05), abs=1e-12)
 
 
+@pytest.mark.slow
 def test_plot_robot_writes_the_three_figures_with_and_without_wheel_speeds(tmp_path):
     csv_path = write_run(tmp_path / "results.csv", times(12.0, 0.1), decaying)
     written = plot_robot(csv_path, tmp_path / "with", ROBOT, every=3.0, max_wheel_speed=6.0)
@@ -161,6 +162,7 @@ def test_animate_robot_writes_a_gif_of_at_most_fps_times_duration_frames(tmp_pat
         assert im.info["duration"] == 200  # ms a frame at 5 fps
 
 
+@pytest.mark.slow
 def test_animate_robot_plays_a_run_in_real_time_up_to_40_s(tmp_path):
     short = animate_robot(write_run(tmp_path / "short.csv", times(4.0, 0.05), constant),
                           tmp_path / "short.gif", BARE, fps=3)

@@ -89,6 +89,7 @@ def a_case(controller, shape, **drawn):
             "step": 0.01}
 
 
+@pytest.mark.slow
 def test_two_short_cases_run_and_are_measured(dist, monkeypatch):
     monkeypatch.setenv(FMU_FOLDER_VARIABLE, str(dist))
     nominal = robot_montecarlo.run_sample(a_case("KanayamaController", "circle"))
@@ -135,6 +136,7 @@ def test_the_summary_counts_successes_quantiles_and_trajectories():
     assert "| K | 1 of 4 | 0.05 to 0.70 | 0.255 | 0.2 | 1 / 0 |" in table
 
 
+@pytest.mark.slow
 def test_the_command_runs_the_robot_study_on_a_local_cluster(tmp_path, dist):
     out = tmp_path / "robotmc"
     r = subprocess.run([sys.executable, str(ROOT / "harness" / "montecarlo.py"), "--robot",

@@ -26,7 +26,7 @@ def test_the_grid_ties_kanayama_s_heading_gain_to_its_cross_track_gain():
     assert len(list(robot.grid("T3UnicycleController"))) == 9
 
 
-def test_one_case_is_co_simulated_and_measured():
+def test_one_case_is_co_simulated_and_measured(dist):
     row = robot.run_case(robot.Case("KanayamaController", "circle",
                                     {"plant.max_wheel_speed": 14.0}, 0.01, 11.0))
     assert row["ended"] == "completed", row

@@ -27,6 +27,7 @@ def true_late_max(system, t, cols, t_from=10.0):
     return float(np.abs(true_errors(cols, system.tracking)[t >= t_from]).max())
 
 
+@pytest.mark.slow
 def test_noise_and_saturation_keep_the_bound(system):
     """Sensor noise sd 0.01 and actuator saturation at 2.5 times the nominal peak |u|."""
     nominal = simulate(stop=20.0, step=1e-3)
@@ -38,12 +39,14 @@ def test_noise_and_saturation_keep_the_bound(system):
     assert np.abs(cols["actuator.u2"]).max() <= 2.5 * peak[1]
 
 
+@pytest.mark.slow
 def test_without_the_measurement_filter_noise_breaks_the_bound(system):
     settings = {("sensor", "noise_std"): 0.01, ("controller", "measurement_filter_rate"): 0.0}
     t, cols, _ = simulate_system(system, "gauss-seidel", 12.0, 1e-3, settings)
     assert true_late_max(system, t, cols) > 0.1
 
 
+@pytest.mark.slow
 def test_a_sensor_delay_costs_about_x3d_rate_times_the_delay(system):
     t, cols, _ = simulate_system(system, "gauss-seidel", 12.0, 1e-3, {("sensor", "delay"): 1e-3})
     late = t >= 10.0

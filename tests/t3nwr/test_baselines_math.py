@@ -10,6 +10,7 @@ from t3nwr.model import Reference
 from t3nwr.simulate import simulate_sampled
 
 
+@pytest.mark.slow
 def test_smc_integral_removes_the_offset_a_plain_surface_leaves():
     """phi is unknown to the SMC: without the integral its x3e settles near phi / lambda."""
     plain = simulate_sampled(SMCController(SMCParams(surface_integral_gain=0.0)), stop=20.0)
@@ -18,6 +19,7 @@ def test_smc_integral_removes_the_offset_a_plain_surface_leaves():
     assert full.max_abs_error() < 0.5 * plain.max_abs_error()
 
 
+@pytest.mark.slow
 def test_t3flc_learning_reduces_the_error():
     """Learning lowers the x3 error the law leaves with its weights frozen at zero (by 13 %
     in RMSE and 19 % in late error at the defaults)."""

@@ -4,6 +4,7 @@ import math
 
 import pytest
 
+from conftest import slow_except
 from t3nwr.frames import wrap
 from t3nwr.diffdrive import DiffDrive
 from t3nwr.frames import reference_frame_error
@@ -41,7 +42,8 @@ def test_the_law_turns_toward_a_reference_to_the_left_and_speeds_up_behind_it():
     assert v > 0.5 and omega > 0.0
 
 
-@pytest.mark.parametrize("trajectory", [Circle(), FigureEight(), Lane()], ids=repr)
+@pytest.mark.parametrize("trajectory", slow_except([Circle(), FigureEight(), Lane()], Circle()),
+                         ids=repr)
 def test_kanayama_tracks_every_shape_from_an_offset_start(trajectory):
     """0.3 m ahead, 0.2 m to the left and 0.2 rad off the reference's start; 40 s at 100 Hz,
     the command held over each step."""

@@ -1,6 +1,7 @@
 """t3nwr.mpc: the predictive baseline of Table 2 (its FMU is tested in
 tests/fmus/test_baseline_fmus.py)."""
 import numpy as np
+import pytest
 from scipy.linalg import expm
 
 from t3nwr.mpc import MPCController, MPCParams
@@ -23,6 +24,7 @@ def test_mpc_discretisation_is_the_exact_one_for_frozen_a():
         np.testing.assert_allclose(-blocks[j][:, 8:], m[:4, 4:], rtol=1e-9, atol=1e-15)
 
 
+@pytest.mark.slow
 def test_mpc_keeps_its_input_bounds_and_solves():
     """Bounds tighter than the nominal run's peak |u| bind, and are kept; every QP solves."""
     law = MPCController(MPCParams(u1_limit=1.2, u2_limit=1.5))

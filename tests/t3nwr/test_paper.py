@@ -29,6 +29,7 @@ def test_the_constants_are_the_paper_scenarios():
         assert all(mine <= theirs for mine, theirs in zip(TABLE2["proposed"][:3], row[:3]))
 
 
+@pytest.mark.slow
 def test_fuzzy_ranges_cover_the_reference():
     """x1d and x2d over the whole run; x3d (-1.42e5 at 20 s) up to 19.9 s, after which the
     T3-FLS clips it to its outermost centre."""

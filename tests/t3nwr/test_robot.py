@@ -25,6 +25,7 @@ def loop(request):
     return request.param, robot, simulate_robot(controller, robot, CIRCLE, stop=STOP, step=STEP)
 
 
+@pytest.mark.slow
 def test_both_controllers_track_the_circle_from_the_offset_start(loop):
     """From 0.36 m and 0.2 rad off at the start to below 1 % of that from 10 s on."""
     _, _, run = loop
@@ -36,6 +37,7 @@ def test_both_controllers_track_the_circle_from_the_offset_start(loop):
 
 
 @pytest.mark.parametrize("t_late", [0.0, 5.0, 10.0, 12.345, STOP])
+@pytest.mark.slow
 def test_late_max_is_the_largest_distance_and_heading_error_from_t_late(loop, t_late):
     """Against the world columns: |p - p_ref| and |wrap(theta - theta_ref)| from t_late on."""
     _, _, run = loop
@@ -47,6 +49,7 @@ def test_late_max_is_the_largest_distance_and_heading_error_from_t_late(loop, t_
     assert run.late_max(t_late) == pytest.approx((distance, heading), rel=1e-9, abs=1e-15)
 
 
+@pytest.mark.slow
 def test_the_record_has_every_column_at_every_communication_point(loop):
     name, robot, run = loop
     n = round(STOP / STEP) + 1

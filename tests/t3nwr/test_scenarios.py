@@ -36,6 +36,7 @@ def test_each_case_changes_one_thing_of_the_paper_scenario():
 
 
 @pytest.mark.parametrize("case", list(UNSEEN))
+@pytest.mark.slow
 def test_unseen_plant_tracks_with_default_parameters(case):
     plant, x0 = UNSEEN[case]
     r = simulate(T3Controller(), plant, x0=x0, stop=20.0, step=1e-3)

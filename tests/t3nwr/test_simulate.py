@@ -84,6 +84,7 @@ def paper_run():
     return simulate(T3Controller(), Plant(), stop=20.0, step=1e-3)
 
 
+@pytest.mark.slow
 def test_paper_scenario_runs_20s_without_nan(paper_run):
     assert paper_run.ok, paper_run.message
     assert paper_run.time[-1] == pytest.approx(20.0)
@@ -91,17 +92,20 @@ def test_paper_scenario_runs_20s_without_nan(paper_run):
         assert np.all(np.isfinite(col)), name
 
 
+@pytest.mark.slow
 def test_paper_scenario_controls_bounded(paper_run):
     assert np.max(np.abs(paper_run.columns["u1"])) <= 5.0
     assert np.max(np.abs(paper_run.columns["u2"])) <= 30.0
 
 
+@pytest.mark.slow
 def test_paper_scenario_beats_table2_proposed_row(paper_run):
     rmse = paper_run.rmse()
     for key, target in PAPER.items():
         assert rmse[key] <= target, (key, rmse[key], target)
 
 
+@pytest.mark.slow
 def test_paper_scenario_errors_below_0p1_after_10s(paper_run):
     assert max(late_max(paper_run)) < 0.1
     # and they keep shrinking: the last second is tighter still
@@ -115,6 +119,7 @@ def test_printed_surface_diverges():
     assert diverged
 
 
+@pytest.mark.slow
 def test_observer_feedforward_is_what_makes_x3e_small(paper_run):
     r = simulate(T3Controller(ControllerParams(feedforward_observer=False)), stop=20.0)
     assert r.ok
@@ -122,6 +127,7 @@ def test_observer_feedforward_is_what_makes_x3e_small(paper_run):
     assert late_max(r)[2] > 2.0 * late_max(paper_run)[2]
 
 
+@pytest.mark.slow
 def test_reference_through_zero_channel_gain_tracks():
     """From x1d(0) = 0.9 the x3 channel's gain g_d = u1d + 3 (1 - x1d^2) passes zero near
     x1d = 1.155 in the first second: the law stays bounded there and tracks after."""

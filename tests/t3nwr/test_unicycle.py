@@ -440,6 +440,7 @@ def test_the_law_starts_again_with_the_weights_it_had_before_the_turn():
     assert moved < 0.1 * np.linalg.norm(learned)
 
 
+@pytest.mark.slow
 def test_where_the_reference_stops_the_robot_comes_to_rest_by_it():
     """A circle that stops at 6 s: 4 s later the commands are at rest and the robot by the
     stop pose (the channel's gain u1d = v_r is zero there: the law hands the heading back)."""
