@@ -5,7 +5,8 @@ checkout's dist/ (`fmus_outside_the_checkout`), a child process that drives FMUs
 fmpy (`run_child`), FMU files that hold a model description only (`fake_fmu`), for the tests
 of what reads one and runs none, a Ctrl-C of a cosim.py run at a point it cannot have passed
 (`interrupt_through_fifo`), cosim.py runs in a child process and in this one and their result
-files (`run_cosim`, `cosim_in_process`, `read_results`, `read_metrics`), an exported SSP
+files (`run_cosim`, `cosim_in_process`, `read_results`, `read_metrics`), the paper's run on
+each master once per session (`paper_cosim`), an exported SSP
 package of the paper's system (`exported`), and a real Dask cluster on 127.0.0.1 (`cluster`).
 
 The harness and build_fmu are installed (pip install -e .): nothing is put on sys.path here.
@@ -146,6 +147,21 @@ def slow_except(values, *quick):
     tier (-m "not slow") runs these, the whole suite every one."""
     return [value if value in quick else pytest.param(value, marks=pytest.mark.slow)
             for value in values]
+
+
+@pytest.fixture(scope="session")
+def paper_cosim(tmp_path_factory, dist):
+    """The paper's system through `cosim.py --master MASTER` (20 s at 1 ms, no plots), run
+    once per session for every test worker that asks (shared_once): paper_cosim(master) is
+    the folder of its results.csv and metrics.json.  The engines' tests compare theirs with
+    these runs of our masters."""
+    def run(master):
+        def make(folder):
+            r = cosim_in_process("--master", master, "--out", folder, "--no-plots",
+                                 "--no-progress", fmus=dist)
+            assert r.returncode == 0, r.stderr[-3000:]
+        return shared_once(tmp_path_factory, f"paper-{master}", make)
+    return run
 
 
 def run_child(case, dist, *args, timeout=300, env=None):

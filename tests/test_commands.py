@@ -124,7 +124,7 @@ def test_a_bad_option_is_refused_before_anything_runs(tmp_path, command, args, s
 
 
 @pytest.mark.slow
-def test_compare_writes_the_table_for_every_controller(tmp_path):
+def test_compare_writes_the_table_for_every_controller(tmp_path, dist):
     r = run("compare.py", "--out", tmp_path, "--stop", "2", "--repeats", "1", "--no-cases",
             timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -140,7 +140,7 @@ def test_compare_writes_the_table_for_every_controller(tmp_path):
 
 
 @pytest.mark.slow
-def test_reference_family_writes_its_verdicts_and_plot(tmp_path):
+def test_reference_family_writes_its_verdicts_and_plot(tmp_path, dist):
     r = run("reference_family.py", "--out", tmp_path, "--part", "start", "--start", "0.8",
             "--start", "2", "--controller", "T3Controller", "--controller", "SMCController",
             "--stop", "12", timeout=600)

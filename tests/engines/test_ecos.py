@@ -51,19 +51,17 @@ def paper_config(dist, folder):
 
 
 @pytest.fixture(scope="module")
-def paper_runs(dist, tmp_path_factory):
-    """cosim.py, 20 s at 1 ms, on the session's FMUs: ecos, and our two masters."""
+def paper_runs(dist, tmp_path_factory, paper_cosim):
+    """cosim.py, 20 s at 1 ms, on the session's FMUs: ecos, and our two masters (the
+    session's runs)."""
     folder = tmp_path_factory.mktemp("paper")
-    config = paper_config(dist, folder)
-    runs = {}
-    for name, engine in (("ecos", ["--engine", "ecos"]),
-                         ("jacobi", ["--engine", "fmpy", "--master", "jacobi"]),
-                         ("gauss-seidel", ["--engine", "fmpy", "--master", "gauss-seidel"])):
-        out = folder / name
-        r = cosim_in_process(*engine, "--config", config, "--out", out, "--no-plots",
-                             "--no-progress", fmus=dist)
-        assert r.returncode == 0, f"{name}:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
-        runs[name] = read_results(out)
+    out = folder / "ecos"
+    r = cosim_in_process("--engine", "ecos", "--config", paper_config(dist, folder), "--out",
+                         out, "--no-plots", "--no-progress", fmus=dist)
+    assert r.returncode == 0, f"ecos:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
+    runs = {"ecos": read_results(out)}
+    for master in ("jacobi", "gauss-seidel"):
+        runs[master] = read_results(paper_cosim(master))
     return runs
 
 

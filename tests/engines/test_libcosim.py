@@ -27,16 +27,15 @@ def tracking_errors(cols):
 
 
 @pytest.fixture(scope="module")
-def paper_runs(tmp_path_factory, dist):
-    """The paper's 20 s loop at 1 ms: libcosim, and our Jacobi and Gauss-Seidel masters."""
-    runs = {}
-    for name, args in {"libcosim": ("--engine", "libcosim"),
-                       "jacobi": ("--engine", "fmpy", "--master", "jacobi"),
-                       "gauss-seidel": ("--engine", "fmpy", "--master", "gauss-seidel")}.items():
-        out = tmp_path_factory.mktemp(name)
-        r = cosim(*args, "--out", out, fmus=dist)
-        assert r.returncode == 0, r.stderr[-3000:]
-        runs[name] = (read_results(out), read_metrics(out))
+def paper_runs(tmp_path_factory, dist, paper_cosim):
+    """The paper's 20 s loop at 1 ms: libcosim, and our Jacobi and Gauss-Seidel masters (the
+    session's runs)."""
+    out = tmp_path_factory.mktemp("libcosim")
+    r = cosim("--engine", "libcosim", "--out", out, fmus=dist)
+    assert r.returncode == 0, r.stderr[-3000:]
+    runs = {"libcosim": (read_results(out), read_metrics(out))}
+    for master in ("jacobi", "gauss-seidel"):
+        runs[master] = (read_results(paper_cosim(master)), read_metrics(paper_cosim(master)))
     return runs
 
 

@@ -175,7 +175,7 @@ def test_wilson_interval():
 
 
 @pytest.mark.slow
-def test_the_command_writes_every_file_and_resumes(tmp_path):
+def test_the_command_writes_every_file_and_resumes(tmp_path, dist):
     """harness/montecarlo.py on a local cluster of two: the files; then --resume runs nothing
     new, and the same --out without it is refused."""
     out = tmp_path / "mc"
