@@ -54,11 +54,25 @@ MEMBERS = [family.Member(0.5), family.Member(0.8), family.Member(1.0), family.Me
            family.Member(2.0, True, 2.0, 0.3)]
 
 
+@pytest.fixture(scope="module")
+def loops(dist):
+    """loops(member, controller): fmu_child's 20 s loop of the member with the controller FMU,
+    run once in this module however many tests assert on it."""
+    done = {}
+
+    def loop(member, controller="T3Controller"):
+        if (member, controller) not in done:
+            settings = [f"{'c.' if fmu == 'controller' else ''}{name}={value}"
+                        for (fmu, name), value in member.settings().items()]
+            done[member, controller] = run_child("loop", dist, "controller-first", 20.0,
+                                                 *settings, f"controller={controller}")
+        return done[member, controller]
+    return loop
+
+
 @pytest.mark.parametrize("member", slow_except(MEMBERS, MEMBERS[1]), ids=lambda m: m.name)
-def test_the_proposed_controller_holds_on_the_family(dist, member):
-    settings = [f"{'c.' if fmu == 'controller' else ''}{name}={value}"
-                for (fmu, name), value in member.settings().items()]
-    r = run_child("loop", dist, "controller-first", 20.0, *settings)
+def test_the_proposed_controller_holds_on_the_family(loops, member):
+    r = loops(member)
     assert "failed_at" not in r, r
     assert all(math.isfinite(u) and u <= family.U_BOUND for u in r["peak_u"]), r
     assert max(r["late_max"]) < family.LATE_BOUND, r
@@ -66,10 +80,7 @@ def test_the_proposed_controller_holds_on_the_family(dist, member):
 
 
 @pytest.mark.slow
-def test_on_a_member_where_g_d_starts_at_zero_x3e_stays_within_twice_the_mpc(dist):
+def test_on_a_member_where_g_d_starts_at_zero_x3e_stays_within_twice_the_mpc(loops):
     member = family.Member(1.0)
-    settings = [f"{'c.' if fmu == 'controller' else ''}{name}={value}"
-                for (fmu, name), value in member.settings().items()]
-    t3 = run_child("loop", dist, "controller-first", 20.0, *settings)
-    mpc = run_child("loop", dist, "controller-first", 20.0, *settings, "controller=MPCController")
+    t3, mpc = loops(member), loops(member, "MPCController")
     assert t3["rmse"][2] <= family.RMSE_FACTOR * mpc["rmse"][2], (t3, mpc)
