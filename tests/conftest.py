@@ -1,54 +1,167 @@
-"""What the tests share: the repository root, the FMUs built once per session (`dist`), a
-child process that drives FMUs through plain fmpy (`run_child`), FMU files that hold a model
-description only (`fake_fmu`), for the tests of what reads one and runs none, a Ctrl-C of
-a cosim.py run at a point it cannot have passed (`interrupt_through_fifo`), cosim.py runs and
-their result files (`run_cosim`, `read_results`, `read_metrics`), and an exported SSP package
-of the paper's system (`exported`), and a real Dask cluster on 127.0.0.1 (`cluster`).
+"""What the tests share: the repository root, the FMUs built once per session (`dist`,
+`standalone`: one build that every test worker waits for and reuses, `shared_once`), the
+project's FMUs of every harness run taken from the session's folders and never from the
+checkout's dist/ (`fmus_outside_the_checkout`), a child process that drives FMUs through plain
+fmpy (`run_child`), FMU files that hold a model description only (`fake_fmu`), for the tests
+of what reads one and runs none, a Ctrl-C of a cosim.py run at a point it cannot have passed
+(`interrupt_through_fifo`), cosim.py runs in a child process and in this one and their result
+files (`run_cosim`, `cosim_in_process`, `read_results`, `read_metrics`), the paper's run on
+each master once per session (`paper_cosim`), an exported SSP
+package of the paper's system (`exported`), and a real Dask cluster on 127.0.0.1 (`cluster`).
 
 The harness and build_fmu are installed (pip install -e .): nothing is put on sys.path here.
 """
 import csv
+import io
 import json
 import os
 import select
+import shutil
 import signal
 import subprocess
 import sys
 import time
 import zipfile
+from contextlib import redirect_stderr, redirect_stdout
+from dataclasses import dataclass
 from pathlib import Path
 
+import hypothesis
 import pytest
 from distributed import Client
+from filelock import FileLock
 
+from harness import cosim
 from harness.studies.cluster import ALLOWED_FAILURES, FMU_FOLDER_VARIABLE
 
 ROOT = Path(__file__).resolve().parents[1]
+# hypothesis keeps no example database (.hypothesis/ in the working folder; its other caches:
+# hypothesis_outside_the_checkout): nothing of a test run is written into the checkout
+hypothesis.settings.register_profile("t3nwr", database=None)
+hypothesis.settings.load_profile("t3nwr")
+CHECKOUT_BEFORE = pytest.StashKey[dict]()
 FMU_CHILD = ROOT / "tests" / "fmus" / "fmu_child.py"
 DASK = Path(sys.executable).with_name("dask")
+
+
+# what a test run may leave in the checkout: Python's and pytest's caches
+CACHES = {".git", "__pycache__", ".pytest_cache"}
+
+
+def checkout_files():
+    """{path: mtime} of the checkout's files and folders, caches (CACHES, *.egg-info) left
+    out."""
+    found = {}
+    for folder, subfolders, files in os.walk(ROOT):
+        subfolders[:] = [d for d in subfolders if d not in CACHES and not d.endswith(".egg-info")]
+        for name in subfolders + files:
+            path = Path(folder, name)
+            found[path] = path.lstat().st_mtime_ns
+    return found
+
+
+def pytest_sessionstart(session):
+    """The checkout as the run found it (in the controller, not in each xdist worker)."""
+    if not hasattr(session.config, "workerinput"):
+        session.config.stash[CHECKOUT_BEFORE] = checkout_files()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Fail the run when a test wrote into the checkout: a file that was not there (dist/,
+    out/, a result), or a file of dist/ or out/ written again."""
+    before = session.config.stash.get(CHECKOUT_BEFORE, None)
+    if before is None:
+        return
+    after = checkout_files()
+    written = sorted(str(p.relative_to(ROOT)) for p, mtime in after.items()
+                     if p not in before or (before[p] != mtime and p.is_file() and
+                                            p.relative_to(ROOT).parts[0] in ("dist", "out")))
+    if written:
+        reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+        reporter.write("\n")
+        reporter.write_sep("=", "the tests wrote into the checkout", red=True)
+        reporter.write_line(f"{ROOT}: " + ", ".join(written[:10])
+                            + (" ..." if len(written) > 10 else ""), red=True)
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+def session_folder(tmp_path_factory):
+    """The temporary folder of this pytest session that every xdist worker shares: the parent
+    of a worker's own base folder (pytest-N/popen-gwK), the base folder itself without
+    workers (-p no:xdist, -n 0)."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+def shared_once(tmp_path_factory, name, make):
+    """The folder `name` of the session's shared folder, filled by `make(folder)` once for
+    the whole session: the first worker to get here makes it under a file lock while the
+    others wait, and all of them reuse it.  A `make` that fails leaves no folder marked done,
+    so each worker that needs it tries (and reports) again."""
+    shared = session_folder(tmp_path_factory)
+    folder, done = shared / name, shared / f"{name}.done"
+    with FileLock(shared / f"{name}.lock"):
+        if not done.exists():
+            if folder.exists():                 # what a failed attempt left
+                shutil.rmtree(folder)
+            folder.mkdir()
+            make(folder)
+            done.touch()
+    return folder
+
+
+def build_fmus(*options, timeout):
+    """A make for shared_once: `python build_fmu.py OPTIONS --out FOLDER`, as a user calls
+    it, which must succeed; what it printed is kept beside the folder (build_log)."""
+    def make(folder):
+        r = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), *options,
+                            "--out", str(folder)],
+                           capture_output=True, text=True, timeout=timeout)
+        assert r.returncode == 0, r.stdout + r.stderr
+        build_log(folder).write_text(r.stdout)
+    return make
+
+
+def build_log(folder):
+    """What build_fmu.py printed when it built the session's FMU folder `folder`."""
+    return folder.with_name(f"{folder.name}.log")
 
 
 @pytest.fixture(scope="session")
 def dist(tmp_path_factory):
     """The FMUs, built once per session by the entry point a user calls."""
-    out = tmp_path_factory.mktemp("dist")
-    r = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--out", str(out)],
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stdout + r.stderr
-    return out
+    return shared_once(tmp_path_factory, "dist", build_fmus(timeout=300))
 
 
 @pytest.fixture(scope="session")
 def standalone(tmp_path_factory):
     """The standalone NWRPlant, T3Controller and MPCController (scipy and osqp inside), built
     once per session by the entry point a user calls."""
-    out = tmp_path_factory.mktemp("standalone")
-    r = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--standalone", "--model",
-                        "NWRPlant", "--model", "T3Controller", "--model", "MPCController",
-                        "--out", str(out)],
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stdout + r.stderr
-    return out
+    return shared_once(tmp_path_factory, "standalone", build_fmus(
+        "--standalone", "--model", "NWRPlant", "--model", "T3Controller", "--model",
+        "MPCController", timeout=600))
+
+
+def slow_except(values, *quick):
+    """The values of a parametrisation with all but those in `quick` marked slow: the quick
+    tier (-m "not slow") runs these, the whole suite every one."""
+    return [value if value in quick else pytest.param(value, marks=pytest.mark.slow)
+            for value in values]
+
+
+@pytest.fixture(scope="session")
+def paper_cosim(tmp_path_factory, dist):
+    """The paper's system through `cosim.py --master MASTER` (20 s at 1 ms, no plots), run
+    once per session for every test worker that asks (shared_once): paper_cosim(master) is
+    the folder of its results.csv and metrics.json.  The engines' tests compare theirs with
+    these runs of our masters."""
+    def run(master):
+        def make(folder):
+            r = cosim_in_process("--master", master, "--out", folder, "--no-plots",
+                                 "--no-progress", fmus=dist)
+            assert r.returncode == 0, r.stderr[-3000:]
+        return shared_once(tmp_path_factory, f"paper-{master}", make)
+    return run
 
 
 def run_child(case, dist, *args, timeout=300, env=None):
@@ -151,10 +264,92 @@ def csv_rows(data):
     return list(csv.reader(data.decode().splitlines()))
 
 
+@pytest.fixture(scope="session", autouse=True)
+def hypothesis_outside_the_checkout(tmp_path_factory):
+    """hypothesis's caches (its storage directory, .hypothesis/ in the working folder by
+    default) go to the session's temporary folder."""
+    patch = pytest.MonkeyPatch()
+    patch.setenv("HYPOTHESIS_STORAGE_DIRECTORY", str(tmp_path_factory.mktemp("hypothesis")))
+    yield
+    patch.undo()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def fmus_outside_the_checkout(tmp_path_factory):
+    """Every harness run of the session, in process or in a child process, takes the
+    project's FMUs from, and builds them into, the folder T3NWR_FMU_FOLDER names, never the
+    checkout's dist/.  A test that runs the project's FMUs asks for `dist`, and
+    the_session_fmus points there; without it the folder is one that cannot be made (below a
+    file), so such a test fails with a path that says what it lacks instead of building the
+    FMUs again, or passing on those an earlier test left."""
+    blocker = tmp_path_factory.getbasetemp() / "the test did not ask for the dist fixture"
+    blocker.touch()
+    patch = pytest.MonkeyPatch()
+    patch.setenv(FMU_FOLDER_VARIABLE, str(blocker / "dist"))
+    yield
+    patch.undo()
+
+
+@pytest.fixture(autouse=True)
+def the_session_fmus(request, monkeypatch):
+    """A test that asks for `dist` runs the harness on those FMUs (T3NWR_FMU_FOLDER)."""
+    if "dist" in request.fixturenames:
+        monkeypatch.setenv(FMU_FOLDER_VARIABLE, str(request.getfixturevalue("dist")))
+
+
 def run_cosim(*args, cwd=None, timeout=600):
-    """`python harness/cosim.py ARGS` as a user types it; the finished process."""
+    """`python harness/cosim.py ARGS` as a user types it, in a child process; the finished
+    process.  For what only the child process shows: exit codes of the command as typed,
+    signals, a process killed."""
     return subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), *map(str, args)],
                           capture_output=True, text=True, timeout=timeout, cwd=cwd)
+
+
+@dataclass
+class Finished:
+    """What a command run in process ended with, as subprocess.CompletedProcess has it."""
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def command_in_process(main, script, *args, cwd=None, fmus=None):
+    """A command of the harness run in this process by its `main(argv)`, as `python SCRIPT
+    ARGS` would run it: sys.argv[0] is the script (argparse's prog), the exit code is the
+    command's (harness.core.process.run_and_exit's: a message raised with SystemExit is
+    printed, code 1), stdout and stderr are captured.  `fmus`: the folder of the project's
+    FMUs (T3NWR_FMU_FOLDER) for this run, as a module or session fixture gives it.  The
+    SIGINT handler, the working folder and the environment are put back after.  An exception
+    the command does not turn into an exit code is raised here, with its traceback."""
+    handler, argv, before = signal.getsignal(signal.SIGINT), sys.argv, os.getcwd()
+    out, err = io.StringIO(), io.StringIO()
+    patch = pytest.MonkeyPatch()
+    try:
+        sys.argv = [str(script), *map(str, args)]
+        if fmus is not None:
+            patch.setenv(FMU_FOLDER_VARIABLE, str(fmus))
+        if cwd is not None:
+            os.chdir(cwd)
+        with redirect_stdout(out), redirect_stderr(err):
+            try:
+                code = main(sys.argv[1:])
+            except SystemExit as exc:
+                code = exc.code
+            if isinstance(code, str):
+                print(code, file=sys.stderr)
+                code = 1
+    finally:
+        os.chdir(before)
+        patch.undo()
+        sys.argv = argv
+        signal.signal(signal.SIGINT, handler)
+    return Finished(code or 0, out.getvalue(), err.getvalue())
+
+
+def cosim_in_process(*args, cwd=None, fmus=None):
+    """`python harness/cosim.py ARGS` run in this process (command_in_process)."""
+    return command_in_process(cosim.main, ROOT / "harness" / "cosim.py", *args, cwd=cwd,
+                              fmus=fmus)
 
 
 def read_results(out):
@@ -173,12 +368,13 @@ SSP_SETTINGS = ("--set", "plant.x1_start=3", "--set", "controller.use_fuzzy=0",
 
 
 @pytest.fixture(scope="module")
-def exported(tmp_path_factory):
+def exported(tmp_path_factory, dist):
     """The paper's system with SSP_SETTINGS, 1 s, as a package `cosim.py --export-ssp` wrote
     (and nothing run)."""
     folder = tmp_path_factory.mktemp("ssp")
     path = folder / "paper.ssp"
-    r = run_cosim("--export-ssp", path, "--stop", "1", *SSP_SETTINGS, cwd=folder)
+    r = cosim_in_process("--export-ssp", path, "--stop", "1", *SSP_SETTINGS, cwd=folder,
+                         fmus=dist)
     assert r.returncode == 0, r.stderr
     assert f"wrote {path}" in r.stdout
     assert sorted(p.name for p in folder.iterdir()) == ["paper.ssp"]     # and ran nothing

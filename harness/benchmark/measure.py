@@ -50,7 +50,7 @@ from harness.core.experiment import steps_for
 from harness.core.fmu import FmuInstance, value_refs
 from harness.engines import execution
 from harness.engines.master import MasterEngine
-from harness.studies.catalog import DIST, ensure_built
+from harness.studies.catalog import ensure_built, fmu_folder
 
 NOOP_SCRIPT = Path(__file__).resolve().with_name("noop_fmu.py")
 PLANT_MAX_STEP = 2.5e-4        # NWRPlant.fmu's default max_internal_step
@@ -126,7 +126,7 @@ def cosim(algorithm, stop, step, settings=None, on_row=None, native=True):
     False: its Python loop throughout (harness/core/stepping.py).  The engine is driven
     here, not through harness.run, because the figures are of its FMUs' calls (their step
     and get/set times), which a Result does not hold."""
-    system = load_config(PAPER_CONFIG)
+    system = load_config(PAPER_CONFIG, fmu_folder())
     engine = MasterEngine(system, stop, step, algorithm, echo=None, native=native)
     rows = np.empty((steps_for(stop, step) + 1, len(engine.columns))) if on_row is None else None
 
@@ -241,7 +241,7 @@ def controller_replay(states, step):
     """Microseconds per controller step on a recorded plant trajectory: the FMU's
     fmi2DoStep (after the master's set of x and read of the outputs, as in a run) and the
     package's SampledStep.step called directly after the same output evaluation."""
-    fmu = initialised("controller", DIST / "T3Controller.fmu")
+    fmu = initialised("controller", fmu_folder() / "T3Controller.fmu")
     inputs = [fmu.vars[f"x{i}"].valueReference for i in (1, 2, 3)]
     vrs, values = value_refs(inputs), (c_double * 3)()
     row = np.empty(len(fmu.outputs))
@@ -288,12 +288,12 @@ def robot_controller_replay(stop, step):
                          stop, step, max_step=step)
     poses = np.stack([run.columns[n] for n in ("x", "y", "theta")], axis=1)[:-1]
     refs = [circle.state(t) for t in run.time[:-1]]
-    robot = initialised("controller", DIST / "T3UnicycleController.fmu")
+    robot = initialised("controller", fmu_folder() / "T3UnicycleController.fmu")
     names = ("x", "y", "theta", "x_ref", "y_ref", "theta_ref", "v_ref", "omega_ref", "dv_ref",
              "domega_ref", "ddomega_ref")
     robot_vrs = value_refs([robot.vars[n].valueReference for n in names])
     robot_values = (c_double * len(names))()
-    paper = initialised("controller", DIST / "T3Controller.fmu")
+    paper = initialised("controller", fmu_folder() / "T3Controller.fmu")
     paper_vrs, paper_values = value_refs([paper.vars[f"x{i}"].valueReference
                                           for i in (1, 2, 3)]), (c_double * 3)()
     rows = [np.empty(len(fmu.outputs)) for fmu in (robot, paper)]     # where outputs are read
@@ -347,8 +347,8 @@ def standalone_figures(stop):
     with tempfile.TemporaryDirectory(prefix="t3nwr_bench_") as tmp:
         built = build_fmu.build_all(Path(tmp) / "standalone", report_current=False,
                                     standalone=True, models=["T3Controller"])[0]
-        out = {}
-        for kind, fmu in (("standalone", built), ("ordinary", DIST / "T3Controller.fmu")):
+        out, ordinary = {}, fmu_folder() / "T3Controller.fmu"
+        for kind, fmu in (("standalone", built), ("ordinary", ordinary)):
             folder = Path(tmp) / kind
             with zipfile.ZipFile(fmu) as archive:
                 archive.extractall(folder)
@@ -363,7 +363,7 @@ def engine_wall(engine, stop, step):
     """Wall time of an engine's loop on the paper's system, run through harness.run: for
     libcosim its steps and the reading of every output from its observer, as our master
     reads them, on the same FMUs; for the reference engine the integration alone."""
-    return execution.run(load_config(PAPER_CONFIG), engine, stop, step, echo=None).check().wall_s
+    return execution.run(load_config(PAPER_CONFIG, fmu_folder()), engine, stop, step, echo=None).check().wall_s
 
 
 # --- 4. growth -------------------------------------------------------------------------------

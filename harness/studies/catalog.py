@@ -1,11 +1,12 @@
 """The project's own FMUs: their names, where they are built, which are controllers, and the
 systems of the studies.
 
-Loading a system builds nothing: `prepared` takes the project's FMUs as built and refuses one
-that is missing or stale, naming the command that builds it.  Building is the build
-command's job (build_fmu.py, `t3nwr build`); a command that offers to build first calls
-`build_needed` or `ensure_built` explicitly before it loads.  `--controller MODEL` swaps one
-controller FMU of the project for another in a system that has exactly one.
+Loading a system builds nothing: `prepared` takes the project's FMUs as built, in dist/ or
+the folder T3NWR_FMU_FOLDER names (fmu_folder()), and refuses one that is missing or stale,
+naming the command that builds it.  Building is the build command's job (build_fmu.py,
+`t3nwr build`); a command that offers to build first calls `build_needed` or `ensure_built`
+explicitly before it loads.  `--controller MODEL` swaps one controller FMU of the project for
+another in a system that has exactly one.
 """
 import os
 from pathlib import Path
@@ -117,8 +118,10 @@ def controller_instance(system):
     return found[0]
 
 
-def with_controller(system, model, dist=DIST):
-    """The system with its controller FMU replaced by the project's controller `model`."""
+def with_controller(system, model, dist=None):
+    """The system with its controller FMU replaced by the project's controller `model`, from
+    `dist` (default: fmu_folder())."""
+    dist = dist or fmu_folder()
     instance = controller_instance(system)
     robot = Path(system.fmus[instance]).stem in build_fmu.ROBOT_MODELS
     if model not in controllers(robot):
@@ -136,9 +139,10 @@ def case_system(config, controller):
     return with_controller(load_config(config, fmus), controller, fmus)
 
 
-def prepared(config=PAPER_CONFIG, controller=None, dist=DIST):
+def prepared(config=PAPER_CONFIG, controller=None, dist=None):
     """The system of a system file, with `controller` swapped in (a model name, or None),
-    its FMUs taken as built: every file there, the project's current (check_built).
+    its FMUs taken as built in `dist` (default: fmu_folder()): every file there, the
+    project's current (check_built).
 
     Raises
     ------
@@ -146,6 +150,7 @@ def prepared(config=PAPER_CONFIG, controller=None, dist=DIST):
         For a system that cannot be read, a file that is missing, or a project FMU that is
         missing or stale (with the command that builds it).
     """
+    dist = dist or fmu_folder()
     system = load_config(config, dist)
     if controller:
         with_controller(system, controller, dist)

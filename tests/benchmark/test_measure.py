@@ -6,6 +6,8 @@ import math
 import subprocess
 import sys
 
+import pytest
+
 from conftest import ROOT
 from harness.benchmark import measure
 
@@ -17,7 +19,8 @@ DASK_KEYS = ("serial_wall_s", "cluster_wall_s", "pool_wall_s", "pool_efficiency"
              "cases_per_core_hour")
 
 
-def test_quick_bench_writes_every_figure(tmp_path):
+@pytest.mark.slow
+def test_quick_bench_writes_every_figure(tmp_path, dist):
     r = subprocess.run([sys.executable, str(ROOT / "harness" / "bench.py"), "--quick",
                         "--repeats", "1", "--out", str(tmp_path)],
                        capture_output=True, text=True, timeout=600)

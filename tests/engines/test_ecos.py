@@ -4,11 +4,11 @@ two masters, its failures, Ctrl-C and its one-step delay through a feedthrough F
 pieces that read what ecos writes (its CSV and its log) and write what it reads.
 
 ecos needs Debian's libtbb12 (.ci/run installs it): without it these tests fail, never skip.
-Everything that loads an FMU runs in a child process (ecos, cosim.py).
+ecos runs the FMUs in its own process; cosim.py runs in this one (conftest.cosim_in_process)
+but for Ctrl-C, which needs its own.
 """
 import csv
 import json
-import subprocess
 import sys
 import xml.etree.ElementTree as ET
 import zipfile
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ROOT, csv_rows, fake_fmu, interrupt_through_fifo
+from conftest import ROOT, cosim_in_process, csv_rows, fake_fmu, interrupt_through_fifo
 from harness.core import ssp
 from harness.core.errors import CosimError
 from harness.core.system import System
@@ -51,23 +51,22 @@ def paper_config(dist, folder):
 
 
 @pytest.fixture(scope="module")
-def paper_runs(dist, tmp_path_factory):
-    """cosim.py, 20 s at 1 ms, on the session's FMUs: ecos, and our two masters."""
+def paper_runs(dist, tmp_path_factory, paper_cosim):
+    """cosim.py, 20 s at 1 ms, on the session's FMUs: ecos, and our two masters (the
+    session's runs)."""
     folder = tmp_path_factory.mktemp("paper")
-    config = paper_config(dist, folder)
-    runs = {}
-    for name, engine in (("ecos", ["--engine", "ecos"]),
-                         ("jacobi", ["--engine", "fmpy", "--master", "jacobi"]),
-                         ("gauss-seidel", ["--engine", "fmpy", "--master", "gauss-seidel"])):
-        out = folder / name
-        r = subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), *engine,
-                            "--config", str(config), "--out", str(out), "--no-plots",
-                            "--no-progress"], capture_output=True, text=True, timeout=600)
-        assert r.returncode == 0, f"{name}:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
-        runs[name] = read_results(out)
+    out = folder / "ecos"
+    r = cosim_in_process("--engine", "ecos", "--config", paper_config(dist, folder), "--out",
+                         out, "--no-plots", "--no-progress", fmus=dist)
+    assert r.returncode == 0, f"ecos:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
+    runs = {"ecos": read_results(out)}
+    for master in ("jacobi", "gauss-seidel"):
+        runs[master] = read_results(paper_cosim(master))
     return runs
 
 
+@pytest.mark.slow
+@pytest.mark.ecos
 def test_ecos_run_is_complete_in_our_layout(paper_runs):
     data, columns, metrics = paper_runs["ecos"]
     _, fmpy_columns, _ = paper_runs["jacobi"]
@@ -78,6 +77,8 @@ def test_ecos_run_is_complete_in_our_layout(paper_runs):
     assert 0 < metrics["wall_s"] <= metrics["ecos_process_s"]
 
 
+@pytest.mark.slow
+@pytest.mark.ecos
 def test_ecos_couples_as_our_jacobi_master(paper_runs):
     """ecos's fixed-step algorithm is Jacobi: the same trajectories as our Jacobi master, to
     the resolution of ecos's CSV."""
@@ -87,6 +88,8 @@ def test_ecos_couples_as_our_jacobi_master(paper_runs):
         assert gap.max() <= CSV_RESOLUTION + 1e-12 * np.abs(jacobi[name]).max(), name
 
 
+@pytest.mark.slow
+@pytest.mark.ecos
 def test_ecos_is_within_the_coupling_gap_of_gauss_seidel(paper_runs):
     ecos, gs = paper_runs["ecos"][0], paper_runs["gauss-seidel"][0]
     for name in STATES:
@@ -95,12 +98,16 @@ def test_ecos_is_within_the_coupling_gap_of_gauss_seidel(paper_runs):
 
 
 @pytest.mark.parametrize("master", ["jacobi", "gauss-seidel"])
+@pytest.mark.slow
+@pytest.mark.ecos
 def test_ecos_rmse_within_2_percent_of_our_masters(paper_runs, master):
     ecos, theirs = paper_runs["ecos"][2]["rmse"], paper_runs[master][2]["rmse"]
     for key in ("x1e", "x2e", "x3e"):
         assert ecos[key] == pytest.approx(theirs[key], rel=0.02), key
 
 
+@pytest.mark.slow
+@pytest.mark.ecos
 def test_ecos_tracks_after_10_s(paper_runs):
     data = paper_runs["ecos"][0]
     late = data["time"] >= 10.0
@@ -108,12 +115,11 @@ def test_ecos_tracks_after_10_s(paper_runs):
         assert np.abs(data[f"controllere{i}"][late]).max() < 0.1
 
 
+@pytest.mark.ecos
 def test_ecos_failure_names_the_fmu_and_time_and_keeps_rows(dist, tmp_path):
     config = paper_config(dist, tmp_path)
-    r = subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), "--engine", "ecos",
-                        "--config", str(config), "--stop", "0.2", "--set", "controller.k=-1",
-                        "--out", str(tmp_path / "out"), "--no-plots"],
-                       capture_output=True, text=True, timeout=300)
+    r = cosim_in_process("--engine", "ecos", "--config", config, "--stop", "0.2", "--set",
+                         "controller.k=-1", "--out", tmp_path / "out", "--no-plots")
     assert r.returncode == 1, r.stdout + r.stderr
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
     # the plant fails in the same step (the controller's u is NaN): ecos steps both at once
@@ -122,6 +128,8 @@ def test_ecos_failure_names_the_fmu_and_time_and_keeps_rows(dist, tmp_path):
     assert metrics["rows"] == 1 and metrics["last_time"] == 0.0
 
 
+@pytest.mark.slow
+@pytest.mark.ecos
 def test_ecos_rows_stream_and_ctrl_c_keeps_them(dist, tmp_path):
     """Rows reach results.csv while ecos runs; Ctrl-C stops ecos and finishes both files.
     ecos runs in its own process, which a full results.csv (a FIFO here) does not hold back:
@@ -143,6 +151,8 @@ def test_ecos_rows_stream_and_ctrl_c_keeps_them(dist, tmp_path):
     assert data.endswith(b"\r\n") and all(len(r) == len(kept[0]) for r in kept)
 
 
+@pytest.mark.slow
+@pytest.mark.ecos
 def test_ecos_passes_a_feedthrough_fmus_value_on_one_step_late(dist, tmp_path):
     """ecos transfers the connections once per step: the Sensor's output (which follows its
     input directly) reaches the controller one step later, so the controller sees x(t - h)
@@ -153,10 +163,8 @@ def test_ecos_passes_a_feedthrough_fmus_value_on_one_step_late(dist, tmp_path):
     (tmp_path / "sa.toml").write_text(text)
     seen = {}
     for name, engine in (("ecos", ["--engine", "ecos"]), ("jacobi", ["--master", "jacobi"])):
-        r = subprocess.run([sys.executable, str(ROOT / "harness" / "cosim.py"), *engine,
-                            "--config", str(tmp_path / "sa.toml"), "--stop", "0.2",
-                            "--out", str(tmp_path / name), "--no-plots", "--no-progress"],
-                           capture_output=True, text=True, timeout=300)
+        r = cosim_in_process(*engine, "--config", tmp_path / "sa.toml", "--stop", "0.2",
+                             "--out", tmp_path / name, "--no-plots", "--no-progress")
         assert r.returncode == 0, r.stdout + r.stderr
         data = read_results(tmp_path / name)[0]
         seen[name] = (data["controllere1"] + data["controllerx1d"], data["plantx1"])
@@ -169,6 +177,7 @@ def test_ecos_passes_a_feedthrough_fmus_value_on_one_step_late(dist, tmp_path):
 
 # ---- what the engine reads and writes, without running ecos --------------------------------
 
+@pytest.mark.ecos
 def test_the_ecos_program_is_found_and_runs(tmp_path):
     program = ecos_engine.ecos_program()
     assert program.name == "ecos" and program.is_file()

@@ -52,6 +52,7 @@ def paper_runs(system):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("master", MASTERS)
+@pytest.mark.slow
 def test_cosim_rmse_within_2_percent_of_reference(paper_runs, master):
     ref, runs = paper_runs
     t, cols, _ = runs[master]
@@ -64,6 +65,7 @@ def test_cosim_rmse_within_2_percent_of_reference(paper_runs, master):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("master", MASTERS)
+@pytest.mark.slow
 def test_cosim_meets_the_reference_bounds(paper_runs, master):
     _, runs = paper_runs
     t, cols, _ = runs[master]

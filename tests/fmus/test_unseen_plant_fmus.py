@@ -11,6 +11,7 @@ from harness.studies.unseen_plants import FMU_SETTINGS
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", list(FMU_SETTINGS))
+@pytest.mark.slow
 def test_unseen_plant_fmus_are_tracked_with_default_gains(dist, name):
     system = load_config(PAPER_CONFIG, dist)
     result = run(system, "master", 20.0, 1e-3, settings=FMU_SETTINGS[name], echo=None).check()
