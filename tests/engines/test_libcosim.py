@@ -118,7 +118,7 @@ def test_libcosim_passes_a_feedthrough_fmu_on_one_step_late(tmp_path, dist):
     config = ROOT / "harness" / "configs" / "sensor_actuator.toml"
     runs = {}
     for engine, args in {"libcosim": ("--engine", "libcosim"),
-                         "jacobi": ("--engine", "fmpy", "--master", "jacobi")}.items():
+                         "jacobi": ("--engine", "master", "--master", "jacobi")}.items():
         r = cosim(*args, "--config", config, "--stop", "0.1", "--out", tmp_path / engine)
         assert r.returncode == 0, r.stderr[-3000:]
         runs[engine] = read_results(tmp_path / engine)

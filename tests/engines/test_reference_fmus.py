@@ -32,7 +32,7 @@ from harness.engines import make_engine
 from harness.engines.master import MasterEngine
 
 REFERENCE = ROOT / "tests" / "fmus" / "reference"
-ENGINES = [("fmpy", "gauss-seidel"), ("fmpy", "jacobi"), ("libcosim", None), ("ecos", None)]
+ENGINES = [("master", "gauss-seidel"), ("master", "jacobi"), ("libcosim", None), ("ecos", None)]
 ECOS_RESOLUTION = 1e-6          # ecos's CSV has six decimals
 STOP, STEP = 2.0, 0.01
 ILLEGAL = "Illegal call sequence"
@@ -58,7 +58,7 @@ def feedthrough_system():
 
 def run(engine_name, system, stop, step, master=None, settings=None, echo=None):
     """(engine, time, {column: values}) of a whole run through the engine interface."""
-    if engine_name == "fmpy":
+    if engine_name == "master":
         engine = MasterEngine(system, stop, step, master, echo=echo)
     else:
         engine = make_engine(engine_name, system, stop, step)
@@ -68,7 +68,7 @@ def run(engine_name, system, stop, step, master=None, settings=None, echo=None):
         engine.run(lambda t, values: rows.append([t, *values]))
         strings = ({name: fmu_.slave.getString([fmu_.vars["String_output"].valueReference])[0]
                     for name, fmu_ in engine.fmus.items() if "String_output" in fmu_.vars}
-                   if engine_name == "fmpy" else {})
+                   if engine_name == "master" else {})
     finally:
         engine.free()
     data = np.array(rows)
@@ -152,12 +152,12 @@ def test_feedthrough_passes_vanderpol_on(feedthrough_runs, name, master):
     _, _, cols = feedthrough_runs[(name, master)]
     x0, ft, ft2 = (cols["vdp.x0"], cols["ft.Float64_continuous_output"],
                    cols["ft2.Float64_continuous_output"])
-    late = {"fmpy": 0, "ecos": 0, "libcosim": 1}[name]
+    late = {"master": 0, "ecos": 0, "libcosim": 1}[name]
     n = len(x0)
     assert np.abs(ft[late:] - x0[:n - late]).max() <= tolerance(name)
-    assert np.abs(ft2[late + (name != "fmpy"):] - x0[:n - late - (name != "fmpy")]).max() \
+    assert np.abs(ft2[late + (name != "master"):] - x0[:n - late - (name != "master")]).max() \
         <= tolerance(name)
-    if name == "fmpy":
+    if name == "master":
         assert np.array_equal(ft, x0) and np.array_equal(ft2, x0)
 
 
