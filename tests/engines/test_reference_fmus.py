@@ -166,8 +166,8 @@ def test_the_engines_agree_with_each_other(feedthrough_runs):
     """Jacobi and Gauss-Seidel agree on this chain (no loop) to the bit; ecos agrees with them
     on vdp and ft to its CSV resolution, and libcosim with ecos on vdp, and on ft one step
     later (the test above says why)."""
-    _, _, gs = feedthrough_runs[("fmpy", "gauss-seidel")]
-    _, _, jac = feedthrough_runs[("fmpy", "jacobi")]
+    _, _, gs = feedthrough_runs[("master", "gauss-seidel")]
+    _, _, jac = feedthrough_runs[("master", "jacobi")]
     _, _, lc = feedthrough_runs[("libcosim", None)]
     _, _, ec = feedthrough_runs[("ecos", None)]
     for column in gs:
