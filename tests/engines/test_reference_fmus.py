@@ -184,7 +184,7 @@ def test_the_engines_agree_with_each_other(feedthrough_runs):
 @pytest.mark.slow
 @pytest.mark.parametrize("master", ["gauss-seidel", "jacobi"])
 def test_a_string_is_set_and_passed_on_by_our_master(feedthrough_runs, master):
-    engine, _, _ = feedthrough_runs[("fmpy", master)]
+    engine, _, _ = feedthrough_runs[("master", master)]
     assert engine.strings == {"ft": b"hello", "ft2": b"hello"}
 
 
