@@ -15,7 +15,9 @@ Layers, each importing only those below it (tests/test_layers.py checks it):
 * ``harness.engines``: one interface over our masters, libcosim, ecos and the reference, and
   ``run`` over all of them;
 * ``harness.studies`` and ``harness.benchmark``: the studies and the speed benchmark;
-* the command line: ``harness/cli.py`` (the ``t3nwr`` command) and ``harness/cosim.py``.
+* the command line: ``harness/cli.py`` (the ``t3nwr`` command, ``python -m harness`` from a
+  checkout), ``harness/cosim.py`` and ``harness/bench.py``; a study's command line is its
+  module's ``main`` (``t3nwr compare`` runs ``harness.studies.compare.main``).
 """
 # imported when first asked for, so that importing any part of the harness stays light
 # {public name: (module, name there)}

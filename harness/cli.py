@@ -4,7 +4,12 @@ own `main` with its own options (``t3nwr SUBCOMMAND --help`` lists them).
     t3nwr build [--out DIR] ...        build_fmu.py: build and validate the FMUs
     t3nwr cosim [--out DIR] ...        harness/cosim.py: run a system, write its results
     t3nwr compare | robustness | tune | convergence | ablations | unseen-plants |
-          reference-family | robot | montecarlo | bench [OPTIONS]
+          reference-family | robot | montecarlo [OPTIONS]
+                                       the study of harness/studies/<name>.py (unseen_plants.py
+                                       for unseen-plants, ...)
+    t3nwr bench [OPTIONS]              harness/bench.py: the speed benchmarks
+
+From a checkout, ``python -m harness SUBCOMMAND ...`` runs the same command.
 
 Installed (``pip install t3nwr``), it works from any folder and writes where it is told: the
 results into --out (a folder of the current one by default), the FMUs into --out of `build`
@@ -34,22 +39,22 @@ COMMANDS = {
     "build": Command("build_fmu", "build and validate the FMUs (into dist/ or --out DIR)"),
     "cosim": Command("harness.cosim", "co-simulate a system (default: the paper's case) and "
                                       "write its results, metrics and figures"),
-    "compare": Command("harness.compare", "Table 2 reproduced: every controller FMU, and "
+    "compare": Command("harness.studies.compare", "Table 2 reproduced: every controller FMU, and "
                                           "harder cases [studies]"),
-    "robustness": Command("harness.robustness", "the Sensor and Actuator FMUs in the loop: "
+    "robustness": Command("harness.studies.robustness", "the Sensor and Actuator FMUs in the loop: "
                                                 "the robustness grid [studies]"),
-    "tune": Command("harness.tune", "tune a controller's gains [studies]"),
-    "convergence": Command("harness.convergence", "convergence to the reference as the "
+    "tune": Command("harness.studies.tune", "tune a controller's gains [studies]"),
+    "convergence": Command("harness.studies.convergence", "convergence to the reference as the "
                                                   "communication step shrinks"),
-    "ablations": Command("harness.ablations", "what each part of the controller is worth "
+    "ablations": Command("harness.studies.ablations", "what each part of the controller is worth "
                                               "[studies]"),
-    "unseen-plants": Command("harness.unseen_plants", "plants the controller was not tuned "
+    "unseen-plants": Command("harness.studies.unseen_plants", "plants the controller was not tuned "
                                                       "for [studies]"),
-    "reference-family": Command("harness.reference_family", "references it was not tuned "
+    "reference-family": Command("harness.studies.reference_family", "references it was not tuned "
                                                             "for [studies]"),
-    "robot": Command("harness.robot", "the robot study: every robot controller on every "
+    "robot": Command("harness.studies.robot", "the robot study: every robot controller on every "
                                       "path [studies]"),
-    "montecarlo": Command("harness.montecarlo", "Monte Carlo over uncertain plants "
+    "montecarlo": Command("harness.studies.montecarlo", "Monte Carlo over uncertain plants "
                                                 "[studies]"),
     "bench": Command("harness.bench", "speed of the controller FMU and of our co-simulation "
                                       "[engines, studies]"),

@@ -13,7 +13,7 @@ run as an SSP by the native ecos program; reference: the same mathematics in one
 integrated by RK4 with continuous coupling (harness/engines/).  --export-ssp writes the
 system that would run (config, --controller, --set, --stop, --step) as an SSP 1.0 package
 and exits without running it; --config FILE.ssp runs one.  --set-file takes a TOML file of
-[parameters.<fmu>] tables (as a system file holds them; harness/tune.py writes one); --set
+[parameters.<fmu>] tables (as a system file holds them; `t3nwr tune` writes one); --set
 overrides it.  Results: docs/interface.md, "Result files".
 """
 import argparse
@@ -58,7 +58,7 @@ def parse_set(items):
 
 def read_set_file(path):
     """The [parameters.<fmu>] tables of a TOML file (the form a system file's parameters take,
-    and the file harness/tune.py writes) -> {(fmu, var): float}; SystemExit naming the file
+    and the file `t3nwr tune` writes) -> {(fmu, var): float}; SystemExit naming the file
     and the bad entry."""
     where = f"--set-file {path}"
     try:

@@ -5,7 +5,8 @@ checkout's dist/ (`fmus_outside_the_checkout`), a child process that drives FMUs
 fmpy (`run_child`), FMU files that hold a model description only (`fake_fmu`), for the tests
 of what reads one and runs none, a Ctrl-C of a cosim.py run at a point it cannot have passed
 (`interrupt_through_fifo`), cosim.py runs in a child process and in this one and their result
-files (`run_cosim`, `cosim_in_process`, `read_results`, `read_metrics`), the paper's run on
+files (`run_cosim`, `cosim_in_process`, `read_results`, `read_metrics`), the `t3nwr`
+command in a child (`run_harness`, `harness_command`), the paper's run on
 each master once per session (`paper_cosim`), an exported SSP
 package of the paper's system (`exported`), and a real Dask cluster on 127.0.0.1 (`cluster`).
 
@@ -305,6 +306,18 @@ def run_cosim(*args, cwd=None, timeout=600):
                           capture_output=True, text=True, timeout=timeout, cwd=cwd)
 
 
+def harness_command(*args):
+    """The argv of `t3nwr ARGS` from this checkout, ``python -m harness ARGS``."""
+    return [sys.executable, "-m", "harness", *map(str, args)]
+
+
+def run_harness(*args, cwd=None, timeout=600):
+    """`t3nwr ARGS` as a user types it (``python -m harness ARGS``), in a child process; the
+    finished process."""
+    return subprocess.run(harness_command(*args), capture_output=True, text=True,
+                          timeout=timeout, cwd=cwd)
+
+
 @dataclass
 class Finished:
     """What a command run in process ended with, as subprocess.CompletedProcess has it."""
@@ -315,7 +328,8 @@ class Finished:
 
 def command_in_process(main, script, *args, cwd=None, fmus=None):
     """A command of the harness run in this process by its `main(argv)`, as `python SCRIPT
-    ARGS` would run it: sys.argv[0] is the script (argparse's prog), the exit code is the
+    ARGS` (or `t3nwr SUBCOMMAND ARGS`, SCRIPT "t3nwr SUBCOMMAND") would run it: sys.argv[0] is
+    SCRIPT (argparse's prog), the exit code is the
     command's (harness.core.process.run_and_exit's: a message raised with SystemExit is
     printed, code 1), stdout and stderr are captured.  `fmus`: the folder of the project's
     FMUs (T3NWR_FMU_FOLDER) for this run, as a module or session fixture gives it.  The

@@ -1,8 +1,9 @@
-"""The harness's layers import one way: the command scripts (harness/*.py) -> studies and
-benchmark -> engines -> core.  Every module of harness/ is parsed (not imported) and the
-imports between harness modules, wherever they are (module top, functions, relative ones),
-make a graph that must have no cycle and no import from a lower layer to a higher one; and no
-module of harness/ edits sys.path when it is imported."""
+"""The harness's layers import one way: the command line (harness/*.py: cli.py, cosim.py,
+bench.py, __main__.py) -> studies and benchmark -> engines -> core.  Every module of harness/
+is parsed (not imported) and the imports between harness modules, wherever they are (module
+top, functions, relative ones), make a graph that must have no cycle and no import from a
+lower layer to a higher one; no module of harness/ edits sys.path when it is imported; and no
+two modules of harness/ share a name."""
 import ast
 
 import pytest
@@ -11,7 +12,7 @@ from conftest import ROOT
 
 HARNESS = ROOT / "harness"
 RANKS = {"core": 0, "engines": 1, "studies": 2, "benchmark": 2}
-SCRIPTS = 3         # harness/cosim.py, compare.py, ...: the command line
+SCRIPTS = 3         # harness/cli.py, cosim.py, bench.py, __main__.py: the command line
 
 
 def module_name(path):
@@ -140,7 +141,8 @@ def test_the_graph_is_the_harness(graph):
     assert len(graph) >= 40 and sum(len(v) for v in graph.values()) >= 60
     assert "harness.core.observers" in graph["harness.cosim"]
     assert "harness.core.ssp" in graph["harness.core.config"]          # from harness.core import ssp
-    assert "harness.studies.compare" in graph["harness.compare"]
+    assert "harness.studies.report" in graph["harness.studies.ablations"]
+    assert "harness.cli" in graph["harness.__main__"]
     # make_engine imports each engine in its body
     assert {"harness.engines.master", "harness.engines.libcosim", "harness.engines.ecos",
             "harness.engines.reference", "harness.core.errors"} <= graph["harness.engines"]
@@ -232,3 +234,13 @@ def f():
 other.path.append(1)
 """
     assert top_level_path_edits(ast.parse(source)) == [3, 5, 7]
+
+
+def test_no_module_name_is_used_twice():
+    """A name of harness/ is one module's: no command script beside a study of its name (a
+    study's command line is its module's main)."""
+    names = {}
+    for path in HARNESS.rglob("*.py"):
+        if path.stem != "__init__":
+            names.setdefault(path.stem, []).append(str(path.relative_to(HARNESS)))
+    assert {name: paths for name, paths in names.items() if len(paths) > 1} == {}

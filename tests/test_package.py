@@ -51,7 +51,7 @@ def test_a_subcommand_gets_every_argument_after_its_name(monkeypatch):
         seen.append((argv, sys.argv[0]))
         return 3
 
-    monkeypatch.setattr(importlib.import_module("harness.compare"), "main", main)
+    monkeypatch.setattr(importlib.import_module("harness.studies.compare"), "main", main)
     before = sys.argv[0]
     assert cli.dispatch(["compare", "--out", "x", "--set", "a.b=-1", "-h"]) == 3
     assert seen == [(["--out", "x", "--set", "a.b=-1", "-h"], "t3nwr compare")]
@@ -77,7 +77,7 @@ def test_a_missing_extra_ends_the_subcommand_with_its_install_line(monkeypatch):
     def main(argv):
         raise MissingExtra("the tuning", "optuna", "studies")
 
-    monkeypatch.setattr(importlib.import_module("harness.tune"), "main", main)
+    monkeypatch.setattr(importlib.import_module("harness.studies.tune"), "main", main)
     assert cli.dispatch(["tune"]) == ("error: the tuning needs optuna, which is not "
                                       "installed: pip install 't3nwr[studies]'")
 

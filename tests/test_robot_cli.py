@@ -1,6 +1,6 @@
 """`python harness/cosim.py --config harness/configs/diffdrive_*.toml` as a robotics user runs
 it: every engine (our master, libcosim, ecos, the exported SSP) on the same robot, the robot
-metrics in metrics.json, its figures and the animation; and `python harness/robot.py`'s
+metrics in metrics.json, its figures and the animation; and `t3nwr robot`'s
 verdicts on rows.  The command runs in this process (conftest.cosim_in_process)."""
 import json
 import math
@@ -8,7 +8,7 @@ import math
 import pytest
 
 from conftest import ROOT, cosim_in_process, csv_rows
-from harness import robot as robot_command
+from harness.studies import robot
 
 CIRCLE = ROOT / "harness" / "configs" / "diffdrive_circle.toml"
 
@@ -119,7 +119,7 @@ def test_the_robot_study_names_each_missed_target():
     rows = [row("circle", "nominal", 0.019, 0.019), row("lane", "slip and skid", 0.099),
             row("circle", "wheel limit", 5.0), row("lane", "nominal", 0.9, controller="Kanayama"
                                                    "Controller")]
-    assert robot_command.missed_targets(rows) == []
+    assert robot.missed_targets(rows) == []
     rows += [row("figure8", "nominal", 0.051, step=0.001), row("circle", "nominal", 0.0, 0.03),
              row("lane", "motor lag", 0.0, ended="error: x"),
              row("figure8", "slip and skid", 0.02), row("figure8", "slip and skid", 0.01,
@@ -127,7 +127,7 @@ def test_the_robot_study_names_each_missed_target():
              row("circle", "wheel limit, told", 0.0, peak_omega=4.7,
                  settings={"controller.max_turn_rate": 4.6}),
              row("circle", "motor lag", 0.0, peak_v=float("nan"))]
-    assert robot_command.missed_targets(rows) == [
+    assert robot.missed_targets(rows) == [
         "figure8, nominal, 0.001 s: position 0.051 > 0.05",
         "circle, nominal, 0.01 s: heading 0.03 > 0.02",
         "lane, motor lag, 0.01 s: error: x",

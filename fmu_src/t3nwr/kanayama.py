@@ -35,8 +35,8 @@ class KanayamaParams:
         K_theta [1/m] (default 2 sqrt(K_y) = 10.12, critical damping of the linearised
         heading).
 
-    The defaults are the winners of the robot study's tuning procedure (harness/robot.py
-    --tune, docs/baselines.md), from Kanayama et al.'s K_x = 10, K_y = 64 as the first cut.
+    The defaults are the winners of the robot study's tuning procedure (``t3nwr robot
+    --tune``, docs/baselines.md), from Kanayama et al.'s K_x = 10, K_y = 64 as the first cut.
     """
     x_gain: float = gain(25.0, "1/s", "K_x: v = v_r cos(theta_e) + K_x x_e")
     y_gain: float = gain(25.6, "1/m2",

@@ -68,8 +68,8 @@ ROBOT_FUZZY_RANGES = ((-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0))
 def robot_params(**changes):
     """The controller's parameters for a robot: Table 1's gains, with the channel threshold
     on the speed, no measurement filter (f = 0: no model gradient amplifies noise), and the
-    learning rate and observer filter that the robot study's tuning picks (harness/robot.py
-    --tune, docs/baselines.md).
+    learning rate and observer filter that the robot study's tuning picks (``t3nwr robot
+    --tune``, docs/baselines.md).
 
     Parameters
     ----------

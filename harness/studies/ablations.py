@@ -1,16 +1,25 @@
 """Ablations of the proposed controller in the reference simulation (paper scenario, 20 s at
 1 ms): the worth of each part as a measured number.
 
-Command: harness/ablations.py (writes DIR/ablations.json).  On an FMU engine
-(``--engine master``, ...) the variants that are parameters of T3Controller.fmu
-(FMU_SETTINGS) run as a co-simulation of the paper's loop instead; the one that is not (the
-T3-FLS without the reference prior) is left out, and the command says so before it starts.
+    t3nwr ablations [--out DIR] [--engine reference|master|libcosim|ecos]
+                    [--scheduler ADDRESS | --workers N] [--resume]
+        writes DIR/ablations.json, and each case as it ends, DIR/ablations_cases.csv
+        (and .parquet)
+
+The cases run on a Dask cluster (harness/studies/cluster.py): the scheduler at ADDRESS, or a
+local one of N workers (default: one per core).  --engine reference (the default) is the
+reference simulation; on an FMU engine (``--engine master``, ...) the variants that are
+parameters of T3Controller.fmu (FMU_SETTINGS) run as a co-simulation of the paper's loop
+instead; the one that is not (the T3-FLS without the reference prior) is left out, and the
+command says so before it starts.
 """
 from t3nwr.control import ControllerParams
 from t3nwr.controller import T3Law
 from t3nwr.simulate import simulate
 
 from harness.core.metrics import simulate_summary
+from harness.core.process import run_and_exit
+from harness.studies.report import table_command
 
 VARIANTS = {
     "proposed (defaults)": ({}, "reference"),
@@ -31,3 +40,13 @@ def run_case(name):
     overrides, prior = VARIANTS[name]
     r = simulate(T3Law(ControllerParams(**overrides), f_prior=prior), stop=20.0, step=1e-3)
     return name, simulate_summary(r)
+
+
+def main(argv=None):
+    """The command line: run the ablations and print their table; returns the exit code."""
+    return table_command(__doc__.splitlines()[0], run_case, VARIANTS, "variant", "ablations",
+                         argv, FMU_SETTINGS)
+
+
+if __name__ == "__main__":
+    run_and_exit(main)

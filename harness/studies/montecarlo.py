@@ -1,5 +1,20 @@
-"""Monte Carlo robustness: every controller FMU on the same random plants, on Dask
-(harness/studies/cluster.py).  Command: harness/montecarlo.py.
+"""Monte Carlo robustness of every controller FMU on random plants, on Dask
+(harness/studies/cluster.py; with --robot, of the robot's controllers on random robots,
+harness/studies/robot_montecarlo.py).
+
+    t3nwr montecarlo [--robot] --samples N [--seed S] [--out DIR]
+                     [--controller MODEL ...] [--engine master|libcosim|ecos]
+                     [--scheduler ADDRESS | --workers N] [--resume] [--stop S]
+                     [--no-progress]
+        writes DIR/cases.csv (each case as it finishes), DIR/cases.parquet,
+        DIR/summary.json and DIR/montecarlo_ecdf.png
+
+Without --scheduler the cases run on a local Dask cluster, one worker process per core (or
+--workers N).  --resume keeps DIR/cases.csv and runs only the cases not in it (the same
+--samples, --seed and --stop make the same cases).  --robot runs the robot's controllers
+(T3UnicycleController, KanayamaController) for 40 s at 0.01 s, into out/robot_montecarlo
+unless --out says otherwise.  --engine runs the cases on libcosim or ecos instead of our
+master; the reference engine runs neither study's systems (a sensor loop, a robot).
 
 Each sample draws, from its own seed, a plant of the paper's loop with a sensor
 (harness/configs/sensor_actuator.toml, the actuator passing its command through), from
@@ -16,15 +31,15 @@ sensor noise              sd U(0, 0.01), the sensor's seed drawn too
 
 Every controller runs every sample: 20 s at 1 ms, Gauss-Seidel, on our master or the engine
 the cases are given (harness/studies/engine_choice.py).  A run succeeds when it completes and
-its largest true |e| after 10 s (harness/core/metrics.py's late window) stays below 0.1.  The report gives per
-controller the success rate with its 95 % Wilson interval, quantiles of the late error and of
-the RMSE, and an ECDF plot of the late error.  The robot's study
-(harness/studies/robot_montecarlo.py) reports with the same functions, by its own
-:class:`Measure`.
+its largest true |e| after 10 s (harness/core/metrics.py's late window) stays below 0.1.  The
+report (harness/studies/success_rates.py, by :data:`CHAINED`) gives per controller the
+success rate with its 95 % Wilson interval, quantiles of the late error and of the RMSE, and
+an ECDF plot of the late error.  The robot's study reports with the same functions, by its
+own measure.
 """
+import argparse
 import json
 import math
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -32,41 +47,18 @@ from t3nwr.paper import PLANT_X0
 
 from harness.core.errors import CosimError
 from harness.core.metrics import tracking_summary
-from harness.studies import engine_choice
-from harness.studies.catalog import SENSOR_ACTUATOR_CONFIG, case_system
+from harness.core.process import run_and_exit
+from harness.studies import cluster as dask_cluster, engine_choice, robot_montecarlo
+from harness.studies.catalog import (SENSOR_ACTUATOR_CONFIG, case_system, controllers,
+                                     ensure_built)
 from harness.studies.cluster import Case
+from harness.studies.success_rates import Measure, plot_ecdf, summarise
+
+CHAINED_STOP = 20.0          # s: the chained-form study's stop time
+CHAINED_OUT = "out/montecarlo"
+ROBOT_OUT = "out/robot_montecarlo"
 
 BOUND = 0.1                 # the late error a run that succeeds stays below
-QUANTILES = (0.05, 0.5, 0.95)
-Z95 = 1.959963984540054     # the standard normal's 97.5 % quantile
-ECDF_CLIP = 10.0            # the ECDF's right edge: larger errors and failed runs are drawn there
-
-
-@dataclass(frozen=True)
-class Measure:
-    """What a Monte Carlo study's report reads of its results.
-
-    Parameters
-    ----------
-    late : str
-        The result's key of the late error a run that succeeds keeps below `bound`; the
-        ECDF is of it.
-    bound : float
-        The success bound of `late`, drawn on the ECDF.
-    quantiles : dict
-        {summary name: result key}: the summary gives ``<name>_quantiles`` of each key, over
-        the completed runs.
-    label : str
-        The ECDF's x-axis label.
-    title : str
-        The ECDF's title.
-    """
-
-    late: str
-    bound: float
-    quantiles: dict = field(default_factory=dict)
-    label: str = ""
-    title: str = "Monte Carlo robustness"
 
 
 # the chained-form study's report
@@ -122,78 +114,85 @@ def run_draw(params):
             "rmse_max": float(max(rmse.values())), "rmse": rmse, "wall_s": result.wall_s}
 
 
-def wilson(successes, n):
-    """The 95 % Wilson score interval of a success rate: (low, high)."""
-    if n == 0:
-        return (0.0, 1.0)
-    p, z2 = successes / n, Z95 ** 2
-    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
-    half = Z95 * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n)
-    return (max(0.0, centre - half), min(1.0, centre + half))
-
-
-def summarise(rows, names, measure=CHAINED):
-    """Per controller: cases, successes (the results' ``success``), the rate and its
-    interval, the quantiles of `measure` (of the completed runs), crashed and failed cases
-    and the runs that ended in an FMU's error."""
-    out = {}
-    for name in names:
-        mine = [r for r in rows if r["params"]["controller"] == name]
-        done = [r for r in mine if r["status"] == "ok"]
-        wins = sum(bool(r["result"].get("success")) for r in done)
-        completed = [r["result"] for r in done if r["result"].get("ended") == "completed"]
-        out[name] = {
-            "cases": len(mine), "successes": wins,
-            "success_rate": wins / len(mine) if mine else float("nan"),
-            "success_rate_95": list(wilson(wins, len(mine))),
-            **{f"{label}_quantiles": _quantiles(np.array([r[key] for r in completed], float))
-               for label, key in measure.quantiles.items()},
-            "crashed": sum(r["status"] == "crashed" for r in mine),
-            "failed": sum(r["status"] == "failed" for r in mine),
-            "run_errors": sum(r["result"].get("ended", "").startswith("error")
-                              for r in done)}
-    return out
-
-
-def _quantiles(values):
-    if not len(values):
-        return {}
-    return {f"{q:g}": float(np.nanquantile(values, q)) for q in QUANTILES}
-
-
-def plot_ecdf(rows, names, path, measure=CHAINED):
-    """The ECDF of each controller's late error (`measure.late`; runs that failed or did not
-    complete at the right edge, ECDF_CLIP)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for name in names:
-        values = np.sort([_late(r, measure.late) for r in rows
-                          if r["params"]["controller"] == name])
-        if len(values):
-            ax.step(np.minimum(values, ECDF_CLIP),
-                    np.arange(1, len(values) + 1) / len(values), where="post", label=name)
-    ax.axvline(measure.bound, color="grey", linestyle=":",
-               label=f"success bound {measure.bound:g}")
-    ax.set(xscale="log", xlabel=measure.label, ylabel="fraction of samples",
-           title=measure.title)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
-
-
-def _late(row, key):
-    """A logged case's late error, infinite when it did not complete (or has none)."""
-    value = row["result"].get(key) if row["result"].get("ended") == "completed" else None
-    return np.inf if value is None else value
-
-
 def write_summary(folder, summary, settings):
     """summary.json in folder."""
     path = Path(folder) / "summary.json"
     path.write_text(json.dumps({"settings": settings, "controllers": summary}, indent=2) + "\n")
     return path
+
+
+def parse(argv=None):
+    """The command's parsed options, with --stop, --out and --controller filled in for the
+    study chosen; refuses (exit 2) a bad one."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robot", action="store_true",
+                    help="the robot's controllers on random robots and trajectories")
+    ap.add_argument("--samples", type=int, required=True, help="random plants to draw")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
+    ap.add_argument("--out", help=f"output folder (default {CHAINED_OUT}, "
+                                  f"{ROBOT_OUT} with --robot)")
+    ap.add_argument("--controller", action="append", metavar="MODEL",
+                    choices=controllers() + controllers(robot=True),
+                    help="a controller to run (repeatable; default: all of the study's): "
+                         f"{', '.join(controllers())}; with --robot "
+                         f"{', '.join(controllers(robot=True))}")
+    ap.add_argument("--stop", type=float,
+                    help=f"stop time [s] (default {CHAINED_STOP:g}, "
+                         f"{robot_montecarlo.STOP:g} with --robot)")
+    dask_cluster.add_arguments(ap)
+    args = ap.parse_args(argv)
+    if args.samples < 1:
+        ap.error("--samples must be at least 1")
+    names = controllers(robot=args.robot)
+    wrong = [name for name in args.controller or () if name not in names]
+    if wrong:
+        study = "with --robot" if args.robot else "without --robot"
+        ap.error(f"argument --controller: {wrong[0]!r} is not a controller {study} "
+                 f"(choose from {', '.join(names)})")
+    args.controller = list(dict.fromkeys(args.controller or names))    # each once
+    if args.stop is None:
+        args.stop = robot_montecarlo.STOP if args.robot else CHAINED_STOP
+    if args.stop <= 0:
+        ap.error("--stop must be positive")
+    args.out = Path(args.out or (ROBOT_OUT if args.robot else CHAINED_OUT))
+    return ap, args
+
+
+def main(argv=None):
+    """The command line: run the study, print its summary, write its files; returns the exit
+    code."""
+    ap, args = parse(argv)
+    where = dask_cluster.cluster_of(ap, args, args.out)
+    names = args.controller
+    ensure_built()
+    engine_choice.refuse(ap, args.engine, robot_montecarlo.systems(names) if args.robot
+                         else systems(names))
+    if args.robot:
+        drawn = robot_montecarlo.cases(args.samples, args.seed, names, args.stop,
+                                       engine=args.engine)
+        rows = dask_cluster.run_study(robot_montecarlo.run_sample, drawn, where, args.out)
+        summary = robot_montecarlo.summarise(rows, names)
+        measure = robot_montecarlo.MEASURE
+        settings = {"robot": True, "samples": args.samples, "seed": args.seed,
+                    "stop": args.stop, "step": robot_montecarlo.STEP,
+                    "bound": robot_montecarlo.BOUND,
+                    **engine_choice.named({"engine": args.engine})}
+    else:
+        drawn = cases(args.samples, args.seed, names, args.stop, args.engine)
+        rows = dask_cluster.run_study(run_draw, drawn, where, args.out)
+        summary = summarise(rows, names, CHAINED)
+        measure = CHAINED
+        settings = {"samples": args.samples, "seed": args.seed, "stop": args.stop,
+                    **engine_choice.named({"engine": args.engine})}
+    print(json.dumps(summary, indent=2))
+    if args.robot:
+        print(robot_montecarlo.table(summary))
+    out = args.out
+    for path in (out / "cases.parquet", write_summary(out, summary, settings),
+                 plot_ecdf(rows, names, out / "montecarlo_ecdf.png", measure)):
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    run_and_exit(main)

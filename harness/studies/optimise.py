@@ -1,12 +1,12 @@
 """Gain tuning by optimisation, on Dask: an established optimiser searches a controller's two
 main gains for the smallest worst late error over a training set of random plants, the result
 is checked on a held-out set, and the grid search runs beside it with the same number of
-simulations.  Command: ``harness/tune.py --optimizer NAME`` (docs/distributed.md).
+simulations.  Command: ``t3nwr tune --optimizer NAME`` (docs/distributed.md).
 
 The plants are the Monte Carlo study's (harness/studies/montecarlo.py): its loop with a sensor
 and its distributions; the training set and the held-out set are disjoint children of one
 seed.  The searched gains are those of the grid search behind the defaults
-(harness/studies/tune.py, FIRST_CUT), over the grid's span (first cut x 0.4 to x 2.5, or
+(harness/studies/searched_gains.py, FIRST_CUT), over the grid's span (first cut x 0.4 to x 2.5, or
 another: ``--span``), on a log scale.
 
 A candidate's objective is the largest, over the training plants, of the late max |e| (after
@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from harness.core.extras import requires
-from harness.studies import engine_choice, montecarlo, tune
+from harness.studies import engine_choice, montecarlo, searched_gains, success_rates
 from harness.studies.cluster import Case, run_cases
 
 with requires("studies", "the tuning"):
@@ -44,7 +44,8 @@ with requires("studies", "the tuning"):
 OPTIMIZERS = ("tpe", "cmaes", "de")
 PENALTY = 10.0          # the objective of a failed run, and the most any run counts
 DE_POPSIZE = 4          # scipy's popsize: 4 x (number of gains) candidates per generation
-SPAN = (min(tune.SPREAD), max(tune.SPREAD))    # the first cut's factors: the grid search's
+# the first cut's factors: the grid search's
+SPAN = (min(searched_gains.SPREAD), max(searched_gains.SPREAD))
 
 
 @dataclass(frozen=True)
@@ -62,7 +63,7 @@ class Space:
         if not 0 < low < 1 < high:
             raise ValueError(f"span {low:g} to {high:g}: it must run from below 1 to above 1, "
                              "about the first cut")
-        centres = tune.FIRST_CUT[controller][1]
+        centres = searched_gains.FIRST_CUT[controller][1]
         return cls(controller, {name: (c * low, c * high) for name, c in centres.items()})
 
     def grid(self, points):
@@ -128,8 +129,8 @@ class Evaluator:
     def cases(self, gains, plants, label):
         """The simulations of one candidate on each plant of a set."""
         extra = [["controller", name, value] for name, value in gains.items()]
-        return [Case(engine_choice.keyed(
-                    f"{label}/{self.controller}/{tune.gains_key(gains)}/{i}", self.engine),
+        key = searched_gains.gains_key(gains)
+        return [Case(engine_choice.keyed(f"{label}/{self.controller}/{key}/{i}", self.engine),
                      engine_choice.with_engine(
                          {"controller": self.controller, "sample": i, "gains": gains,
                           "settings": plant + extra, "stop": self.stop}, self.engine))
@@ -157,7 +158,7 @@ class Evaluator:
         errors = [late_error(r) for r in results]
         wins = sum(bool(r.get("success")) for r in results)
         return {"worst_late_max_abs_e": max(errors), "successes": wins, "cases": len(results),
-                "success_rate_95": list(montecarlo.wilson(wins, len(results)))}
+                "success_rate_95": list(success_rates.wilson(wins, len(results)))}
 
 
 def optuna_search(name, space, trials, batch, seed, evaluate):
@@ -284,7 +285,7 @@ def tuning_report(tuning, space, plants, evaluator, evaluate):
     grid = space.grid(points)
     grid_history = list(zip([rounded(g) for g in grid], evaluate(grid)))
     best, grid_best = best_of(history), best_of(grid_history)
-    defaults = tune.defaults(tuning.controller)
+    defaults = searched_gains.defaults(tuning.controller)
     return {
         "tuning": tuning.__dict__, "bounds": space.bounds,
         "optimizer": {"history": [{"gains": g, "objective": v} for g, v in history],
@@ -305,7 +306,7 @@ def parameter_file(report):
     ``[parameters.controller]`` table, as in a system file)."""
     t, best = report["tuning"], report["optimizer"]["best"]
     held = report["optimizer"]["heldout"]
-    lines = [f"# {t['controller']} gains tuned by harness/tune.py --optimizer {t['optimizer']}"
+    lines = [f"# {t['controller']} gains tuned by t3nwr tune --optimizer {t['optimizer']}"
              f" (seed {t['seed']}, {t['trials']} trials on {t['training']} plants)",
              f"# worst late max |e|: {best['objective']:.4g} on the training plants, "
              f"{held['worst_late_max_abs_e']:.4g} on {held['cases']} held-out plants",

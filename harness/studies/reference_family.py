@@ -1,5 +1,12 @@
-"""Every controller FMU on a family of references it was not tuned for (command:
-harness/reference_family.py).
+"""Every controller FMU on a family of references it was not tuned for, where the x3
+channel's gain passes zero.
+
+    t3nwr reference-family [--out DIR] [--controller MODEL ...]
+                           [--part start|sine ...] [--start X ...] [--stop S]
+                           [--engine master|libcosim|ecos|reference]
+                           [--scheduler ADDRESS | --workers N] [--resume]
+        writes DIR/reference_family.json, DIR/reference_family.png and the runs as they end,
+        DIR/reference_family_cases.csv (and .parquet)
 
 The family moves the reference where the x3 channel's gain g_d = u1d + df/dx2(xd) passes
 zero (docs/paper-deviations.md, "The channel gain passes zero"):
@@ -10,21 +17,31 @@ zero (docs/paper-deviations.md, "The channel gain passes zero"):
 * sine: the paper's start and offset, u1d = 1 - exp(-2 t) + A sin(w t) with A from 0.5 to 2
   and w from 0.3 to 2 rad/s.
 
-Each member runs 20 s at 1 ms under our master (or the engine it is given,
-harness/studies/engine_choice.py) with default parameters; a run's figures are
-those of `harness.studies.runs.run_case`: the RMSE of the true errors, the largest |e| after
-10 s and the largest |u1|, |u2| over every step.  TARGETS are what the proposed controller
-has to meet on every member.
+Each member runs 20 s at 1 ms under our master with default parameters, on a Dask cluster
+(harness/studies/cluster.py): the scheduler at ADDRESS, or a local one of N workers (default:
+one per core).  A run's figures are those of `harness.studies.runs.run_case`: the RMSE of
+the true errors, the largest |e| after 10 s and the largest |u1|, |u2| over every step.
+TARGETS are what the proposed controller has to meet on every member; the exit code is 1
+when it misses a target on a member it ran (docs/results.md).  --engine runs the members on
+libcosim, ecos or, for T3Controller alone (--controller T3Controller), the reference engine
+(harness/studies/engine_choice.py).
 """
+import argparse
 from dataclasses import dataclass
 import json
 from pathlib import Path
 
 from t3nwr.paper import PLANT_X0, REFERENCE_X0
 
+from harness.core.config import PAPER_CONFIG
+from harness.core.process import run_and_exit
+from harness.studies import cluster as dask_cluster, engine_choice
+from harness.studies.catalog import case_system, controllers, ensure_built
 from harness.studies.cluster import Cluster, outcome, run_study
 from harness.studies.engine_choice import DEFAULT as DEFAULT_ENGINE
 from harness.studies.runs import case, run_case
+
+LOG = "reference_family_cases"     # the runs' log: DIR/reference_family_cases.csv
 
 OFFSET = tuple(x - xd for x, xd in zip(PLANT_X0, REFERENCE_X0))      # (0.5, 0.5, 0.5)
 STARTS = tuple(round(-3.0 + 0.1 * i, 1) for i in range(61))
@@ -196,3 +213,39 @@ def write(rows, out):
     plot(rows, out / "reference_family.png")
     return [out / "reference_family.json", out / "reference_family.png"]
 
+
+def main(argv=None):
+    """The command line: run the family, print its table, write its files; returns the exit
+    code."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out", help="output folder (default out/)")
+    ap.add_argument("--controller", action="append", choices=controllers(),
+                    help="a controller to run (repeatable; default: all)")
+    ap.add_argument("--part", action="append", choices=("start", "sine"),
+                    help="a part of the family (repeatable; default: both)")
+    ap.add_argument("--start", action="append", type=float,
+                    help="only the start members with this x1d(0) (repeatable)")
+    ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
+    dask_cluster.add_arguments(ap, LOG)
+    args = ap.parse_args(argv)
+    where = dask_cluster.cluster_of(ap, args, args.out, LOG)
+    parts = set(args.part or ("start", "sine"))
+    chosen = [m for m in members()
+              if ("sine" if m.sine_amplitude else "start") in parts
+              and (args.start is None or m.sine_amplitude or m.x1d_start in args.start)]
+    names = list(dict.fromkeys(args.controller or controllers()))      # each once
+    engine_choice.refuse(ap, args.engine, (case_system(PAPER_CONFIG, n) for n in names))
+    ensure_built()
+    rows = run(names, chosen, args.stop, cluster=where, folder=args.out, engine=args.engine)
+    print(table(rows))
+    verdict = verdicts(rows)
+    missed = [name for name, v in verdict.items() if not v["ok"]]
+    print(f"{TARGET_CONTROLLER}: targets met on {len(verdict) - len(missed)} of "
+          f"{len(verdict)} members" + (f"; missed on {', '.join(missed)}" if missed else ""))
+    for path in write(rows, args.out):
+        print(f"wrote {path}")
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    run_and_exit(main)

@@ -1,7 +1,21 @@
-"""The robot study: the proposed controller against Kanayama's on a differential-drive robot,
-three trajectories under four conditions, co-simulated (docs/results.md, "The robot").
+"""The proposed controller against Kanayama's on a differential-drive robot: three
+trajectories, four conditions, two communication steps, co-simulated (docs/results.md, "The
+robot").
 
-Command: harness/robot.py (writes DIR/robot.json).
+    t3nwr robot [--out DIR] [--step H ...] [--tune] [--engine master|libcosim|ecos]
+                [--scheduler ADDRESS | --workers N] [--resume]
+        writes DIR/robot.json, and the runs as they end, DIR/robot_cases.csv (and .parquet);
+        prints the tables
+
+The runs go to a Dask cluster (harness/studies/cluster.py): the scheduler at ADDRESS, or a
+local one of N workers (default: one per core).  --engine runs them on libcosim or ecos
+instead of our master (their Jacobi coupling holds the plant one step behind the controller's
+command: docs/engines.md); the reference engine runs no robot.
+
+--tune runs the tuning procedure instead (nine candidates per controller on the three
+trajectories under slip and skid) and exits 1 when a controller's defaults are not its
+winner.  The comparison exits 1 when the proposed controller misses a target
+(`missed_targets`; docs/robot.md).
 
 Each case is one of the configs harness/configs/diffdrive_{circle,figure8,lane}.toml (the
 robot 0.3 m ahead, 0.2 m to the left and 0.2 rad off the reference's start; 40 s) with a
@@ -28,7 +42,8 @@ each run on the three trajectories under slip and skid at 0.01 s; a candidate is
 when every run completes with a late position error below 0.1 m, and the admissible one with
 the smallest sum over the trajectories of RMSE(position) [m] + RMSE(heading) [rad] wins.
 """
-from dataclasses import asdict, dataclass
+import argparse
+from dataclasses import asdict, dataclass, fields
 import itertools
 import json
 import math
@@ -36,13 +51,16 @@ from pathlib import Path
 
 import numpy as np
 from t3nwr.diffdrive import DiffDriveParams
+from t3nwr.kanayama import KanayamaParams
+from t3nwr.unicycle import TwistLimits, robot_params
 
 from harness.core.config import CONFIGS
 from harness.core.errors import CosimError
 from harness.core.metrics import robot_metrics
+from harness.core.process import run_and_exit
 from harness.core.system import split_name
 from harness.studies import cluster, engine_choice
-from harness.studies.catalog import case_system, controller_instance
+from harness.studies.catalog import case_system, controller_instance, ensure_built
 from harness.studies.robot_figures import wheel_limit
 
 SHAPES = ("circle", "figure8", "lane")
@@ -66,6 +84,12 @@ FIRST_CUT = {"T3UnicycleController": {"learning_rate": 12.5, "phi_filter_time": 
 SPREAD = (0.4, 1.0, 2.5)
 ADMISSIBLE = 0.1        # m: the late position error of every tuning run stays below
 TUNE_LOG = "robot_tune_cases"   # the tuning's log, beside the comparison's robot_cases
+# the issue's targets after 10 s: {shape: {condition: position [m]}}; heading on the circle
+TARGETS = {"circle": {"nominal": 0.02, "slip and skid": 0.05},
+           "figure8": {"nominal": 0.05, "slip and skid": 0.1},
+           "lane": {"nominal": 0.05, "slip and skid": 0.1}}
+HEADING_TARGET = ("circle", "nominal", 0.02)
+LOG = "robot_cases"             # the comparison's log: DIR/robot_cases.csv
 
 
 def cases(steps=STEPS, shapes=SHAPES, conditions=tuple(CONDITIONS)):
@@ -112,8 +136,8 @@ class Case:
     def params(self):
         """The case's fields as a study's log keeps them (the engine off the master only,
         so that logs written before there was a choice resume)."""
-        fields = asdict(self)
-        return engine_choice.with_engine(fields, fields.pop("engine"))
+        row = asdict(self)
+        return engine_choice.with_engine(row, row.pop("engine"))
 
 
 def config_path(shape):
@@ -252,3 +276,93 @@ def write(result, out_dir):
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result, indent=1) + "\n")
     return path
+
+
+def defaults():
+    """The controllers' defaults of the tuned gains."""
+    kanayama = {f.name: f.default for f in fields(KanayamaParams)}
+    t3 = robot_params()
+    return {"T3UnicycleController": {k: getattr(t3, k) for k in FIRST_CUT[
+                "T3UnicycleController"]},
+            "KanayamaController": {k: kanayama[k] for k in (*FIRST_CUT[
+                "KanayamaController"], "theta_gain")}}
+
+
+def missed_targets(rows):
+    """The proposed controller's rows that miss a target, as text: a run that does not
+    complete, a command beyond its limits, a position (or on the circle, nominal, heading)
+    error above its target, a position error under slip and skid above Kanayama's."""
+    missed = []
+    kanayama = {(r["shape"], r["condition"], r["step"]): r for r in rows
+                if r["controller"] == "KanayamaController" and r["ended"] == "completed"}
+    for r in rows:
+        if r["controller"] != "T3UnicycleController":
+            continue
+        target = TARGETS[r["shape"]].get(r["condition"])
+        where = f"{r['shape']}, {r['condition']}, {r['step']} s"
+        other = kanayama.get((r["shape"], r["condition"], r["step"]))
+        if r["ended"] != "completed":
+            missed.append(f"{where}: {r['ended']}")
+        elif not commands_bounded(r):
+            missed.append(f"{where}: a command beyond its limits")
+        elif (r["condition"] == "slip and skid" and other is not None
+              and r["late_max_position_error"] > other["late_max_position_error"]):
+            missed.append(f"{where}: position {r['late_max_position_error']:.3g} > "
+                          f"Kanayama's {other['late_max_position_error']:.3g}")
+        elif target is not None and r["late_max_position_error"] > target:
+            missed.append(f"{r['shape']}, {r['condition']}, {r['step']} s: position "
+                          f"{r['late_max_position_error']:.3g} > {target}")
+        elif (r["shape"], r["condition"]) == HEADING_TARGET[:2] and \
+                r["late_max_heading_error"] > HEADING_TARGET[2]:
+            missed.append(f"{r['shape']}, {r['condition']}, {r['step']} s: heading "
+                          f"{r['late_max_heading_error']:.3g} > {HEADING_TARGET[2]}")
+    return missed
+
+
+def commands_bounded(row):
+    """Whether a row's peak commands are finite and within the twist limits it ran with."""
+    limits = TwistLimits(**{k.split(".", 1)[1]: v for k, v in row.get("settings", {}).items()
+                            if k in ("controller.max_speed", "controller.max_turn_rate")})
+    return (math.isfinite(row["peak_v"]) and math.isfinite(row["peak_omega"])
+            and row["peak_v"] <= limits.max_speed * (1 + 1e-9)
+            and row["peak_omega"] <= limits.max_turn_rate * (1 + 1e-9))
+
+
+def main(argv=None):
+    """The command line: run the comparison (or the tuning), print, write; returns the exit
+    code."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out", help="output folder (default out/)")
+    ap.add_argument("--step", type=float, action="append",
+                    help="a communication step [s] (repeatable; default 0.01 and 0.001)")
+    ap.add_argument("--stop", type=float, default=STOP, help="stop time [s] (40)")
+    ap.add_argument("--tune", action="store_true", help="run the tuning procedure instead")
+    cluster.add_arguments(ap, LOG)
+    args = ap.parse_args(argv)
+    where = cluster.cluster_of(ap, args, args.out, TUNE_LOG if args.tune else LOG)
+    engine_choice.refuse(ap, args.engine, systems())
+    ensure_built()
+    if args.tune:
+        rows = tune(where, args.stop, args.out, args.engine)
+        best = winners(rows)
+        agree = defaults_are_winners(best, defaults())
+        for controller, ok in agree.items():
+            gains, score = best.get(controller, ({}, float("nan")))
+            print(f"{controller}: winner {gains} (objective {score:.4g}); defaults "
+                  f"{defaults()[controller]}: {'the winner' if ok else 'NOT the winner'}")
+        print(f"wrote {write({'tuning': rows}, args.out)}")
+        return 0 if all(agree.values()) else 1
+    steps = tuple(dict.fromkeys(args.step or STEPS))             # each once
+    rows = compare(steps, args.stop, where, args.out, args.engine)
+    for step in steps:
+        print(f"\ncommunication step {step} s: late (after 10 s) max position error [m], "
+              "heading error [rad], peak |omega| [rad/s]\n" + table(rows, step))
+    missed = missed_targets(rows)
+    print("\nproposed controller: " + ("every target met" if not missed
+                                       else "missed: " + "; ".join(missed)))
+    print(f"wrote {write({'comparison': rows}, args.out)}")
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    run_and_exit(main)

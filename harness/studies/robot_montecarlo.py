@@ -1,6 +1,6 @@
 """Monte Carlo robustness of the robot: every robot controller FMU on the same random robots
-and trajectories, on Dask (harness/studies/cluster.py).  Command: harness/montecarlo.py
---robot.
+and trajectories, on Dask (harness/studies/cluster.py).  Command: ``t3nwr montecarlo
+--robot`` (harness/studies/montecarlo.py).
 
 Each sample draws, from its own seed, one of the robot study's trajectories
 (harness/configs/diffdrive_<shape>.toml, harness/studies/robot.py) and a DiffDrivePlant
@@ -28,7 +28,7 @@ Every controller runs every sample: 40 s (the robot study's) at a communication 
 (harness/studies/engine_choice.py).  A run succeeds when it completes and its late position
 error (harness/core/metrics.py's robot_metrics, from 10 s on; from stop / 2 in runs shorter
 than 20 s, the project's one late window) stays below 0.1 m.  The report
-(harness/studies/montecarlo.py's, by :data:`MEASURE`) gives per controller the success rate
+(harness/studies/success_rates.py's, by :data:`MEASURE`) gives per controller the success rate
 with its 95 % Wilson interval, quantiles of the late position and heading errors and of
 their RMSEs, the successes per trajectory, and an ECDF plot of the late position error.
 """
@@ -41,7 +41,7 @@ from t3nwr.diffdrive import DiffDriveParams
 from harness.core.config import load_config
 from harness.core.errors import CosimError
 from harness.core.metrics import robot_metrics
-from harness.studies import engine_choice, montecarlo
+from harness.studies import engine_choice, success_rates
 from harness.studies.catalog import case_system
 from harness.studies.cluster import Case
 from harness.studies.robot import ADMISSIBLE, SHAPES, STOP, WHEEL_LIMIT, config_path
@@ -52,7 +52,7 @@ BOUND = ADMISSIBLE          # m: the late position error a run that succeeds sta
 PLANT_WHEEL_LIMIT = DiffDriveParams().max_wheel_speed     # rad/s: the plant's default, 40
 AT_LIMIT = 0.01             # a wheel within 1 % of its limit counts as at it
 START = ("x_start", "y_start", "theta_start")
-MEASURE = montecarlo.Measure(
+MEASURE = success_rates.Measure(
     late="late_max_position_error", bound=BOUND,
     quantiles={key: key for key in ("late_max_position_error", "rmse_position",
                                     "late_max_heading_error", "rmse_heading")},
@@ -165,9 +165,9 @@ def at_limit(columns, system, settings):
 
 
 def summarise(rows, names):
-    """montecarlo.summarise by MEASURE, and per controller ``by_shape``: {shape: {cases,
+    """success_rates.summarise by MEASURE, and per controller ``by_shape``: {shape: {cases,
     successes}} of the cases that ran (status ok)."""
-    out = montecarlo.summarise(rows, names, MEASURE)
+    out = success_rates.summarise(rows, names, MEASURE)
     for name in names:
         mine = [r for r in rows if r["params"]["controller"] == name]
         out[name]["by_shape"] = {

@@ -1,14 +1,24 @@
-"""The closed loop under measurement noise, quantisation, delay, actuator saturation, rate
-limit and lag, stronger disturbances and perturbed plant coefficients: every controller FMU
-of the project over one grid, 20 s at 1 ms, Gauss-Seidel (harness/configs/sensor_actuator.toml).
+"""Every controller FMU of the project under noise, quantisation, delay, saturation, rate limit,
+lag, stronger disturbances and perturbed plants, in one grid: 20 s at 1 ms, Gauss-Seidel
+(harness/configs/sensor_actuator.toml).
+
+    t3nwr robustness [--out DIR] [--stop S] [--engine master|libcosim|ecos]
+                     [--scheduler ADDRESS | --workers N] [--resume]
+        writes DIR/robustness.json, DIR/robustness.csv, DIR/robustness.png, and the runs as
+        they end, DIR/robustness_cases.csv (and .parquet)
 
 Errors are the true tracking errors of the system's tracked variables (plant state minus
 reference; the controller's own e_i outputs see the noise).  A controller loses tracking where
 the run fails or its largest |e| after 10 s (harness/core/metrics.py's late window) reaches
-0.1.  The saturation rows clip at multiples of the largest |u| of the nominal run.  Every case
-runs on the engine it is given (harness/studies/engine_choice.py; default our master).
-Command: harness/robustness.py.
+0.1.  The saturation rows clip at multiples of the largest |u| of the nominal run.
+
+The runs go to a Dask cluster (harness/studies/cluster.py): the scheduler at ADDRESS, or a
+local one of N workers (default: one per core).  Every case runs on the engine it is given
+(harness/studies/engine_choice.py; default our master): --engine runs them on libcosim or
+ecos instead (both pass a feed-through FMU's output, the sensor's and the actuator's, on one
+step late: docs/engines.md); the reference engine runs no sensor or actuator.
 """
+import argparse
 import csv
 import json
 from pathlib import Path
@@ -17,11 +27,14 @@ import numpy as np
 
 from harness.core.errors import CosimError
 from harness.core.metrics import late_window, tracking_summary
+from harness.core.process import run_and_exit
 from harness.core.system import split_name
-from harness.studies import engine_choice
+from harness.studies import cluster as dask_cluster, engine_choice
 from harness.studies.catalog import (SENSOR_ACTUATOR_CONFIG as CONFIG, case_system,
                                      controllers, ensure_built)
 from harness.studies.cluster import Case, Cluster, outcome, run_study
+
+LOG = "robustness_cases"       # the runs' log: DIR/robustness_cases.csv
 
 BOUND = 0.1
 
@@ -182,3 +195,24 @@ def write(rows, out):
                         r.get("peak_u1"), r.get("peak_u2"), r["tracks"], r["ended"]])
     plot(rows, out / "robustness.png")
     return [out / name for name in ("robustness.json", "robustness.csv", "robustness.png")]
+
+
+def main(argv=None):
+    """The command line: run the grid, print its table, write its files; returns the exit
+    code."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out", help="output folder (default out/)")
+    ap.add_argument("--stop", type=float, default=20.0, help="stop time [s] (default 20)")
+    dask_cluster.add_arguments(ap, LOG)
+    args = ap.parse_args(argv)
+    where = dask_cluster.cluster_of(ap, args, args.out, LOG)
+    engine_choice.refuse(ap, args.engine, systems())
+    rows = run_grid(args.stop, where, args.out, args.engine)
+    print(table(rows))
+    paths = write(rows, args.out)
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+if __name__ == "__main__":
+    run_and_exit(main)

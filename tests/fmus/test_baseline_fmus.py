@@ -1,7 +1,7 @@
 """The baseline controllers of Table 2 (SMC, MPC, T3-FLC): their FMUs under a master written in
 the tests (tests/fmus/fmu_child.py) and under ours.  Their mathematics in the package is tested
-in tests/mathematics/test_baselines_math.py and tests/mathematics/test_mpc.py, harness/compare.py in
-tests/test_compare_cli.py."""
+in tests/mathematics/test_baselines_math.py and tests/mathematics/test_mpc.py, `t3nwr compare` in
+tests/test_commands.py."""
 import numpy as np
 import pytest
 from fmpy import read_model_description

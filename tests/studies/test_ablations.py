@@ -1,5 +1,5 @@
 """harness/studies/ablations.py: the ablations of the proposed controller; each variant is a
-valid controller of the package (the runs are harness/ablations.py's, 20 s each)."""
+valid controller of the package (the runs are `t3nwr ablations`'s, 20 s each)."""
 import pytest
 
 from harness.studies import ablations

@@ -12,7 +12,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -23,8 +22,8 @@ from fmpy.validation import validate_fmu
 from pythonfmu import FmuBuilder
 
 import build_fmu
-from conftest import ROOT
-from harness.studies import montecarlo
+from conftest import harness_command
+from harness.studies import montecarlo, success_rates
 from harness.studies.cluster import (ALLOWED_FAILURES, FMU_FOLDER_VARIABLE, Case, CaseLog,
                                      Cluster, ShippedFmus, run_cases, run_study,
                                      scheduler_settings, settings_warnings)
@@ -167,21 +166,20 @@ def test_the_draws_follow_the_documented_distributions():
 
 
 def test_wilson_interval():
-    low, high = montecarlo.wilson(18, 20)
+    low, high = success_rates.wilson(18, 20)
     assert low == pytest.approx(0.699, abs=1e-3) and high == pytest.approx(0.972, abs=1e-3)
-    assert montecarlo.wilson(0, 10)[0] == 0.0
-    assert montecarlo.wilson(10, 10)[1] == pytest.approx(1.0, abs=1e-12)
-    assert montecarlo.wilson(0, 10)[1] == pytest.approx(0.2775, abs=1e-4)
+    assert success_rates.wilson(0, 10)[0] == 0.0
+    assert success_rates.wilson(10, 10)[1] == pytest.approx(1.0, abs=1e-12)
+    assert success_rates.wilson(0, 10)[1] == pytest.approx(0.2775, abs=1e-4)
 
 
 @pytest.mark.slow
 def test_the_command_writes_every_file_and_resumes(tmp_path, dist):
-    """harness/montecarlo.py on a local cluster of two: the files; then --resume runs nothing
+    """`t3nwr montecarlo` on a local cluster of two: the files; then --resume runs nothing
     new, and the same --out without it is refused."""
     out = tmp_path / "mc"
-    command = [sys.executable, str(ROOT / "harness" / "montecarlo.py"), "--samples", "2",
-               "--controller", "T3Controller", "--stop", "2", "--workers", "2", "--out",
-               str(out), "--no-progress"]
+    command = harness_command("montecarlo", "--samples", "2", "--controller", "T3Controller",
+                              "--stop", "2", "--workers", "2", "--out", out, "--no-progress")
     r = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
     summary = json.loads((out / "summary.json").read_text())["controllers"]["T3Controller"]

@@ -6,15 +6,9 @@ import json
 
 import pytest
 
-from harness import ablations as ablations_command
-from harness import compare as compare_command
-from harness import montecarlo as montecarlo_command
-from harness import robot as robot_command
-from harness import robustness as robustness_command
-from harness import unseen_plants as unseen_plants_command
 from harness.core.config import PAPER_CONFIG
 from harness.core.errors import CosimError
-from harness.studies import (ablations, engine_choice, montecarlo, report, robot,
+from harness.studies import (ablations, compare, engine_choice, montecarlo, report, robot,
                              robot_montecarlo, robustness, runs, unseen_plants)
 from harness.studies.catalog import SENSOR_ACTUATOR_CONFIG, case_system
 from harness.studies.cluster import FMU_FOLDER_VARIABLE
@@ -80,9 +74,9 @@ def test_the_fmu_engines_run_every_system_of_the_studies():
 
 
 @pytest.mark.parametrize("command, argv", [
-    (robustness_command, []), (compare_command, ["--no-cases"]),
-    (robot_command, []), (montecarlo_command, ["--samples", "1"]),
-    (montecarlo_command, ["--robot", "--samples", "1"])])
+    (robustness, []), (compare, ["--no-cases"]),
+    (robot, []), (montecarlo, ["--samples", "1"]),
+    (montecarlo, ["--robot", "--samples", "1"])])
 def test_a_study_refuses_an_engine_that_cannot_run_its_systems_before_it_starts(
         tmp_path, capsys, command, argv):
     with pytest.raises(SystemExit) as stop:
@@ -103,8 +97,8 @@ def test_the_math_studies_run_on_fmu_engines_what_the_fmus_can_express():
 
 
 @pytest.mark.parametrize("command, left_out", [
-    (ablations_command, "T3-FLS without reference prior (paper's f_hat)"),
-    (unseen_plants_command, "3 sin(0.5 t) + 3 cos(0.3 t)")])
+    (ablations, "T3-FLS without reference prior (paper's f_hat)"),
+    (unseen_plants, "3 sin(0.5 t) + 3 cos(0.3 t)")])
 def test_a_math_study_on_an_fmu_engine_says_what_it_leaves_out_before_it_starts(
         tmp_path, monkeypatch, capsys, command, left_out):
     seen = {}

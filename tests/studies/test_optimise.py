@@ -6,14 +6,13 @@ import csv
 import json
 import math
 import subprocess
-import sys
 import tomllib
 
 import pytest
 
-from conftest import ROOT, cosim_in_process
+from conftest import cosim_in_process, harness_command, run_harness
 from harness.cosim import read_set_file
-from harness.studies import montecarlo, optimise, tune
+from harness.studies import montecarlo, optimise, searched_gains
 from harness.studies.cluster import FMU_FOLDER_VARIABLE
 
 SPACE = optimise.Space.of("T3Controller")
@@ -26,7 +25,7 @@ def bowl(candidates):
 
 
 def test_the_space_is_the_grid_search_s_span_on_each_gain():
-    centres = tune.FIRST_CUT["T3Controller"][1]
+    centres = searched_gains.FIRST_CUT["T3Controller"][1]
     for name, (low, high) in SPACE.bounds.items():
         assert (low, high) == pytest.approx((0.4 * centres[name], 2.5 * centres[name]))
     grid = SPACE.grid(3)
@@ -37,7 +36,7 @@ def test_the_space_is_the_grid_search_s_span_on_each_gain():
 
 def test_a_span_widens_every_gain_about_its_first_cut():
     wide = optimise.Space.of("T3Controller", (0.1, 10.0))
-    centres = tune.FIRST_CUT["T3Controller"][1]
+    centres = searched_gains.FIRST_CUT["T3Controller"][1]
     assert wide.bounds == {k: (c * 0.1, c * 10.0) for k, c in centres.items()}
     for span in ((1.0, 2.0), (0.5, 1.0), (-1.0, 2.0)):
         with pytest.raises(ValueError, match="from below 1 to above 1"):
@@ -103,9 +102,9 @@ def test_the_training_and_held_out_plants_are_disjoint_draws_of_one_seed():
 def test_the_command_tunes_validates_resumes_and_writes_a_file_cosim_runs(tmp_path, dist):
     out = tmp_path / "tuned"
     env = {**__import__("os").environ, FMU_FOLDER_VARIABLE: str(dist)}
-    command = [sys.executable, str(ROOT / "harness" / "tune.py"), "--optimizer", "tpe",
-               "--trials", "4", "--batch", "2", "--train", "2", "--heldout", "1",
-               "--stop", "1", "--workers", "2", "--no-progress", "--out", str(out)]
+    command = harness_command("tune", "--optimizer", "tpe", "--trials", "4", "--batch", "2",
+                              "--train", "2", "--heldout", "1", "--stop", "1", "--workers", "2",
+                              "--no-progress", "--out", out)
     r = subprocess.run(command, capture_output=True, text=True, timeout=900, env=env)
     assert r.returncode == 0, r.stdout + r.stderr[-3000:]
     report = json.loads((out / "tuning_tpe.json").read_text())
@@ -156,7 +155,6 @@ def test_the_command_tunes_validates_resumes_and_writes_a_file_cosim_runs(tmp_pa
     (["--span", "0.1", "10"], "--span is an option of --optimizer"),
 ])
 def test_the_command_refuses_a_bad_budget_before_anything_runs(tmp_path, args, said):
-    r = subprocess.run([sys.executable, str(ROOT / "harness" / "tune.py"), *args, "--out",
-                        str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    r = run_harness("tune", *args, "--out", tmp_path / "out", timeout=120)
     assert r.returncode == 2 and said in r.stderr, r.stderr
     assert not (tmp_path / "out").exists()

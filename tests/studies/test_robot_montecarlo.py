@@ -1,18 +1,17 @@
 """harness/studies/robot_montecarlo.py: the robot's Monte Carlo draws, its cases, two short
 cases co-simulated here with the session's FMUs, its summary, and the command
-harness/montecarlo.py --robot end to end on a local cluster of two."""
+`t3nwr montecarlo --robot` end to end on a local cluster of two."""
 import dataclasses
 import json
 import os
 import subprocess
-import sys
 
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from conftest import ROOT
-from harness.studies import montecarlo, robot_montecarlo
+from conftest import harness_command
+from harness.studies import robot_montecarlo, success_rates
 from harness.studies.cluster import FMU_FOLDER_VARIABLE
 
 ROBOT_CONTROLLERS = ["T3UnicycleController", "KanayamaController"]
@@ -124,7 +123,7 @@ def test_the_summary_counts_successes_quantiles_and_trajectories():
     summary = robot_montecarlo.summarise(rows, ["K"])["K"]
     assert summary["cases"] == 4 and summary["successes"] == 1
     assert summary["success_rate"] == 0.25
-    assert summary["success_rate_95"] == pytest.approx(list(montecarlo.wilson(1, 4)))
+    assert summary["success_rate_95"] == pytest.approx(list(success_rates.wilson(1, 4)))
     assert summary["late_max_position_error_quantiles"]["0.5"] == pytest.approx(0.255)
     assert summary["rmse_position_quantiles"]["0.05"] == pytest.approx(0.11)
     assert set(summary["late_max_heading_error_quantiles"]) == {"0.05", "0.5", "0.95"}
@@ -139,9 +138,8 @@ def test_the_summary_counts_successes_quantiles_and_trajectories():
 @pytest.mark.slow
 def test_the_command_runs_the_robot_study_on_a_local_cluster(tmp_path, dist):
     out = tmp_path / "robotmc"
-    r = subprocess.run([sys.executable, str(ROOT / "harness" / "montecarlo.py"), "--robot",
-                        "--samples", "1", "--stop", "3", "--workers", "2", "--no-progress",
-                        "--out", str(out)],
+    r = subprocess.run(harness_command("montecarlo", "--robot", "--samples", "1", "--stop", "3",
+                                       "--workers", "2", "--no-progress", "--out", out),
                        capture_output=True, text=True, timeout=600,
                        env={**os.environ, FMU_FOLDER_VARIABLE: str(dist)})
     assert r.returncode == 0, r.stdout + r.stderr

@@ -4,20 +4,20 @@ from dataclasses import fields
 
 import pytest
 
-from harness.studies import tune
+from harness.studies import searched_gains, tune
 from harness.studies.runs import BOUND
 
 
 def test_each_controller_has_a_grid_of_nine_around_its_first_cut():
-    assert list(tune.FIRST_CUT) == ["T3Controller", "SMCController", "MPCController",
+    assert list(searched_gains.FIRST_CUT) == ["T3Controller", "SMCController", "MPCController",
                                     "T3FLCController"]
-    for controller, (params, first_cut) in tune.FIRST_CUT.items():
+    for controller, (params, first_cut) in searched_gains.FIRST_CUT.items():
         assert set(first_cut) <= {f.name for f in fields(params)}, controller
-        points = list(tune.grid(controller))
+        points = list(searched_gains.grid(controller))
         assert len(points) == 9 and len({tuple(p.items()) for p in points}) == 9
         name = next(iter(first_cut))
         assert sorted({p[name] for p in points}) == pytest.approx(
-            [first_cut[name] * f for f in tune.SPREAD])
+            [first_cut[name] * f for f in searched_gains.SPREAD])
         assert dict(zip(first_cut, first_cut.values())) in points     # the centre
 
 
@@ -30,9 +30,9 @@ def test_the_objective_is_the_sum_of_rmses_of_admissible_runs():
 
 
 def test_defaults_are_the_dataclass_defaults_of_the_searched_gains():
-    assert tune.defaults("SMCController").keys() == {"surface_gain", "reaching_gain"}
-    for controller, (params, first_cut) in tune.FIRST_CUT.items():
-        assert tune.defaults(controller) == {f.name: f.default for f in fields(params)
+    assert searched_gains.defaults("SMCController").keys() == {"surface_gain", "reaching_gain"}
+    for controller, (params, first_cut) in searched_gains.FIRST_CUT.items():
+        assert searched_gains.defaults(controller) == {f.name: f.default for f in fields(params)
                                              if f.name in first_cut}
 
 
