@@ -164,9 +164,9 @@ def main(argv=None):
     ap, args = parse(argv)
     where = dask_cluster.cluster_of(ap, args, args.out)
     names = args.controller
-    ensure_built()
     engine_choice.refuse(ap, args.engine, robot_montecarlo.systems(names) if args.robot
                          else systems(names))
+    ensure_built()
     if args.robot:
         drawn = robot_montecarlo.cases(args.samples, args.seed, names, args.stop,
                                        engine=args.engine)
