@@ -33,6 +33,7 @@ from distributed import Client
 from filelock import FileLock
 
 from harness import cosim
+from harness.core.stepping import NATIVE_FOLDER_VARIABLE
 from harness.studies.cluster import ALLOWED_FAILURES, FMU_FOLDER_VARIABLE
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -287,6 +288,8 @@ def fmus_outside_the_checkout(tmp_path_factory):
     blocker.touch()
     patch = pytest.MonkeyPatch()
     patch.setenv(FMU_FOLDER_VARIABLE, str(blocker / "dist"))
+    # the masters' loop in C is no FMU: every test may use it, built in the session's folder
+    patch.setenv(NATIVE_FOLDER_VARIABLE, str(session_folder(tmp_path_factory) / "native"))
     yield
     patch.undo()
 

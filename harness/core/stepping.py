@@ -11,10 +11,11 @@ copies them in Python (Wire.transfer), and keeps the master in its Python loop. 
 loop leaves out is the Python loop's cost around each call (harness/bench.py measures it);
 the results are the same to the bit (tests/core/test_stepping.py).
 
-The library is compiled with cc on first use into native/ of the folder T3NWR_FMU_FOLDER
-names, where the project's FMUs are built then, else of harness.core.config.build_cache
-(dist/ of a checkout; for an installed t3nwr, the user's cache); without a compiler, or with
-T3NWR_NATIVE_LOOP=0 in the environment, the master runs its Python loop.
+The library is compiled with cc on first use into the folder T3NWR_NATIVE_FOLDER names, else
+native/ of the folder T3NWR_FMU_FOLDER names, where the project's FMUs are, else native/ of
+harness.core.config.build_cache (dist/ of a checkout; for an installed t3nwr, the user's
+cache); without a compiler, or with T3NWR_NATIVE_LOOP=0 in the environment, the master runs
+its Python loop.
 """
 import ctypes
 import functools
@@ -30,6 +31,7 @@ import numpy as np
 from harness.core.config import build_cache
 
 SOURCE = Path(__file__).resolve().with_name("native") / "stepping.c"
+NATIVE_FOLDER_VARIABLE = "T3NWR_NATIVE_FOLDER"     # where the library is built, if set
 GET, SET, STEP = 0, 1, 2          # a call's kind, as stepping.c's CALL_*
 CHUNK = 128                       # iterations per run_iterations (rows passed on in between)
 
@@ -71,9 +73,13 @@ def library():
 
 
 def build_folder():
-    """Where the loop's library is built: native/ beside the project's FMUs, in the folder
-    T3NWR_FMU_FOLDER names (as harness.studies.catalog.fmu_folder reads it), else in
-    build_cache() (dist/ of a checkout, the user's cache for an installed t3nwr)."""
+    """Where the loop's library is built: the folder T3NWR_NATIVE_FOLDER names, else native/
+    beside the project's FMUs in the folder T3NWR_FMU_FOLDER names (as
+    harness.studies.catalog.fmu_folder reads it), else native/ of build_cache() (dist/ of a
+    checkout, the user's cache for an installed t3nwr)."""
+    named = os.environ.get(NATIVE_FOLDER_VARIABLE)
+    if named:
+        return Path(named)
     folder = os.environ.get("T3NWR_FMU_FOLDER")
     return (Path(folder) if folder else build_cache()) / "native"
 
