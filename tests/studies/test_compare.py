@@ -67,23 +67,25 @@ def test_write_gives_json_csv_and_the_error_plot(tmp_path):
     assert paths[2].stat().st_size > 10_000
 
 
+class Inline:
+    """The pool of fresh processes, run in this process instead."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def submit(self, fn, job):
+        result = fn(job)
+        return type("Done", (), {"result": lambda self: result})()
+
+
 def test_run_paper_takes_the_medians_of_the_timings(monkeypatch):
     timings = iter([3.0, 1.0, 2.0])
 
     def fake_run_case(params):
         return {**paper_row(params["controller"], wall=next(timings)), "keep": params["keep"]}
-
-    class Inline:
-        """The pool, run in this process."""
-        def __enter__(self):
-            return self
-
-        def __exit__(self, *exc):
-            return False
-
-        def submit(self, fn, job):
-            result = fn(job)
-            return type("Done", (), {"result": lambda self: result})()
 
     monkeypatch.setattr(compare, "run_case", fake_run_case)
     monkeypatch.setattr(compare, "pool", lambda workers: Inline())
@@ -102,17 +104,6 @@ def test_on_another_engine_the_paper_case_has_no_step_time_and_says_its_engine(m
         seen.append(params)
         return {**paper_row(params["controller"]), "controller_step_us": None,
                 "engine": params["engine"]}
-
-    class Inline:
-        def __enter__(self):
-            return self
-
-        def __exit__(self, *exc):
-            return False
-
-        def submit(self, fn, job):
-            result = fn(job)
-            return type("Done", (), {"result": lambda self: result})()
 
     monkeypatch.setattr(compare, "run_case", fake_run_case)
     monkeypatch.setattr(compare, "pool", lambda workers: Inline())
