@@ -28,7 +28,7 @@ from harness.engines import ecos as ecos_engine
 from harness.engines import libcosim as libcosim_engine
 
 # in a venv's environment: nothing that points back at the checkout or its FMUs
-LEFT_OUT_OF_VENVS = ("PYTHONPATH", "T3NWR_FMU_FOLDER", "VIRTUAL_ENV")
+LEFT_OUT_OF_VENVS = ("PYTHONPATH", "T3NWR_FMU_FOLDER", "T3NWR_NATIVE_FOLDER", "VIRTUAL_ENV")
 # files of an FMU's resources that are not its own sources
 NOT_SOURCES = re.compile(r"^resources/(pythonfmu/|fmi_bridge\.py$|slavemodule\.txt$|"
                          r"source_hash\.txt$)")
