@@ -85,6 +85,23 @@ def pytest_sessionfinish(session, exitstatus):
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
+# the test files that take longest, measured, in the order the two workers should start them
+# (--dist loadfile --no-loadscope-reorder hands files out in collection order): the long ones
+# first, so that the workers end together, and the bench first of all, whose standalone build
+# the Python hosts' file then finds done.  Every other file follows in its own order.
+LONGEST_FIRST = ["tests/benchmark/test_measure.py", "tests/t3nwr/test_scenarios.py",
+                 "tests/fmus/test_python_hosts.py", "tests/fmus/test_robot_fmus.py",
+                 "tests/fmus/test_standalone_fmus.py", "tests/studies/test_reference_family.py",
+                 "tests/fmus/test_unseen_plant_fmus.py", "tests/fmus/test_baseline_fmus.py",
+                 "tests/test_commands.py", "tests/test_robot_cli.py"]
+
+
+def pytest_collection_modifyitems(config, items):
+    """The files of LONGEST_FIRST first, in its order; the rest after, as collected."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::")[0], len(rank)))
+
+
 def session_folder(tmp_path_factory):
     """The temporary folder of this pytest session that every xdist worker shares: the parent
     of a worker's own base folder (pytest-N/popen-gwK), the base folder itself without
@@ -134,10 +151,11 @@ def dist(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def standalone(tmp_path_factory):
+def standalone(tmp_path_factory, dist):
     """The standalone NWRPlant, T3Controller and MPCController (scipy and osqp inside), built
-    once per session by the entry point a user calls."""
-    return shared_once(tmp_path_factory, "standalone", build_fmus(
+    once per session by the entry point a user calls, into standalone/ of `dist`, where
+    `build_fmu.py --standalone` and the bench put them."""
+    return shared_once(tmp_path_factory, f"{dist.name}/standalone", build_fmus(
         "--standalone", "--model", "NWRPlant", "--model", "T3Controller", "--model",
         "MPCController", timeout=600))
 

@@ -347,10 +347,11 @@ def paper_host_figures(folder, stop):
 def standalone_figures(stop):
     """The standalone T3Controller.fmu beside the ordinary one: the files' sizes [MB], the
     first fmi2Instantiate and the controller's cost per step in the native host [us]
-    (each host process starts its Python afresh)."""
+    (each host process starts its Python afresh).  The standalone FMU is built, when missing
+    or stale, where `build_fmu.py --standalone` puts it: standalone/ in the FMU folder."""
+    built = build_fmu.build_all(fmu_folder() / "standalone", report_current=False,
+                                standalone=True, models=["T3Controller"])[0]
     with tempfile.TemporaryDirectory(prefix="t3nwr_bench_") as tmp:
-        built = build_fmu.build_all(Path(tmp) / "standalone", report_current=False,
-                                    standalone=True, models=["T3Controller"])[0]
         out, ordinary = {}, fmu_folder() / "T3Controller.fmu"
         for kind, fmu in (("standalone", built), ("ordinary", ordinary)):
             folder = Path(tmp) / kind

@@ -20,7 +20,8 @@ DASK_KEYS = ("serial_wall_s", "cluster_wall_s", "pool_wall_s", "pool_efficiency"
 
 
 @pytest.mark.slow
-def test_quick_bench_writes_every_figure(tmp_path, dist):
+def test_quick_bench_writes_every_figure(tmp_path, dist, standalone):
+    """The bench's standalone T3Controller is the session's (in dist/standalone/)."""
     r = subprocess.run([sys.executable, str(ROOT / "harness" / "bench.py"), "--quick",
                         "--repeats", "1", "--out", str(tmp_path)],
                        capture_output=True, text=True, timeout=600)

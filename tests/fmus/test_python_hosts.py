@@ -67,8 +67,9 @@ def here(dist):
     return run_child(*LOOP[:1], dist, *LOOP[1:])
 
 
-@pytest.mark.parametrize("kind", ["ordinary", "standalone"])
 @pytest.mark.parametrize("version", OTHER_VERSIONS)
+@pytest.mark.parametrize("kind", ["ordinary", "standalone"])    # ordinary first: the standalone
+                                                                 # build may be going on
 @pytest.mark.slow
 @pytest.mark.venv
 def test_fmpy_on_every_python_runs_them_as_this_one(version, kind, venvs, here, request):
