@@ -1,13 +1,20 @@
-"""What the tests share: the repository root, the FMUs built once per session (`dist`,
-`standalone`: one build that every test worker waits for and reuses, `shared_once`), the
-project's FMUs of every harness run taken from the session's folders and never from the
-checkout's dist/ (`fmus_outside_the_checkout`), a child process that drives FMUs through plain
-fmpy (`run_child`), FMU files that hold a model description only (`fake_fmu`), for the tests
-of what reads one and runs none, a Ctrl-C of a cosim.py run at a point it cannot have passed
-(`interrupt_through_fifo`), cosim.py runs in a child process and in this one and their result
-files (`run_cosim`, `cosim_in_process`, `read_results`, `read_metrics`), the paper's run on
-each master once per session (`paper_cosim`), an exported SSP
-package of the paper's system (`exported`), and a real Dask cluster on 127.0.0.1 (`cluster`).
+"""What the tests share.
+
+- Where they write: the session's temporary folders, never the checkout, which the run
+  compares with what it was at the start (`pytest_sessionfinish`); every harness run takes
+  the project's FMUs from the folder T3NWR_FMU_FOLDER names (`fmus_outside_the_checkout`,
+  `the_session_fmus`).
+- What is made once per session for every test worker (`shared_once`, under a file lock):
+  the FMUs (`dist`, `standalone`) and the paper's run on each of our masters (`paper_cosim`).
+- The order the two workers take the files in (`LONGEST_FIRST`), and parametrisations of
+  which the quick tier runs a few (`slow_except`).
+- Runs: a child process that drives FMUs through plain fmpy (`run_child`); cosim.py in a
+  child process and in this one (`run_cosim`, `cosim_in_process`, and any command's main:
+  `command_in_process`) and its result files (`read_results`, `read_metrics`); a Ctrl-C of
+  a cosim.py run at a point it cannot have passed (`interrupt_through_fifo`).
+- FMU files that hold a model description only (`fake_fmu`), for the tests of what reads
+  one and runs none; an exported SSP package of the paper's system (`exported`); a real Dask
+  cluster on 127.0.0.1 (`cluster`).
 
 The harness and build_fmu are installed (pip install -e .): nothing is put on sys.path here.
 """
@@ -39,13 +46,13 @@ ROOT = Path(__file__).resolve().parents[1]
 # hypothesis_outside_the_checkout): nothing of a test run is written into the checkout
 hypothesis.settings.register_profile("t3nwr", database=None)
 hypothesis.settings.load_profile("t3nwr")
-CHECKOUT_BEFORE = pytest.StashKey[dict]()
 FMU_CHILD = ROOT / "tests" / "fmus" / "fmu_child.py"
 DASK = Path(sys.executable).with_name("dask")
 
 
 # what a test run may leave in the checkout: Python's and pytest's caches
 CACHES = {".git", "__pycache__", ".pytest_cache"}
+CHECKOUT_BEFORE = pytest.StashKey[dict]()
 
 
 def checkout_files():
