@@ -1,14 +1,22 @@
-"""What the tests share: the repository root, the FMUs built once per session (`dist`,
-`standalone`: one build that every test worker waits for and reuses, `shared_once`), the
-project's FMUs of every harness run taken from the session's folders and never from the
-checkout's dist/ (`fmus_outside_the_checkout`), a child process that drives FMUs through plain
-fmpy (`run_child`), FMU files that hold a model description only (`fake_fmu`), for the tests
-of what reads one and runs none, a Ctrl-C of a cosim.py run at a point it cannot have passed
-(`interrupt_through_fifo`), cosim.py runs in a child process and in this one and their result
-files (`run_cosim`, `cosim_in_process`, `read_results`, `read_metrics`), the `t3nwr`
-command in a child (`run_harness`, `harness_command`), the paper's run on
-each master once per session (`paper_cosim`), an exported SSP
-package of the paper's system (`exported`), and a real Dask cluster on 127.0.0.1 (`cluster`).
+"""What the tests share.
+
+- Where they write: the session's temporary folders, never the checkout, which the run
+  compares with what it was at the start (`pytest_sessionfinish`); every harness run takes
+  the project's FMUs from the folder T3NWR_FMU_FOLDER names (`fmus_outside_the_checkout`,
+  `the_session_fmus`), and the masters' C loop is built in the session's folder
+  (T3NWR_NATIVE_FOLDER).
+- What is made once per session for every test worker (`shared_once`, under a file lock):
+  the FMUs (`dist`, `standalone`) and the paper's run on each of our masters (`paper_cosim`).
+- The order the two workers take the files in (`LONGEST_FIRST`), and parametrisations of
+  which the quick tier runs a few (`slow_except`).
+- Runs: a child process that drives FMUs through plain fmpy (`run_child`); cosim.py in a
+  child process and in this one (`run_cosim`, `cosim_in_process`, and any command's main:
+  `command_in_process`; the `t3nwr` command in a child: `run_harness`,
+  `harness_command`) and its result files (`read_results`, `read_metrics`); a Ctrl-C of
+  a cosim.py run at a point it cannot have passed (`interrupt_through_fifo`).
+- FMU files that hold a model description only (`fake_fmu`), for the tests of what reads
+  one and runs none; an exported SSP package of the paper's system (`exported`); a real Dask
+  cluster on 127.0.0.1 (`cluster`).
 
 The harness and build_fmu are installed (pip install -e .): nothing is put on sys.path here.
 """
@@ -41,13 +49,13 @@ ROOT = Path(__file__).resolve().parents[1]
 # hypothesis_outside_the_checkout): nothing of a test run is written into the checkout
 hypothesis.settings.register_profile("t3nwr", database=None)
 hypothesis.settings.load_profile("t3nwr")
-CHECKOUT_BEFORE = pytest.StashKey[dict]()
 FMU_CHILD = ROOT / "tests" / "fmus" / "fmu_child.py"
 DASK = Path(sys.executable).with_name("dask")
 
 
 # what a test run may leave in the checkout: Python's and pytest's caches
 CACHES = {".git", "__pycache__", ".pytest_cache"}
+CHECKOUT_BEFORE = pytest.StashKey[dict]()
 
 
 def checkout_files():
@@ -85,6 +93,23 @@ def pytest_sessionfinish(session, exitstatus):
         reporter.write_line(f"{ROOT}: " + ", ".join(written[:10])
                             + (" ..." if len(written) > 10 else ""), red=True)
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+# the test files that take longest, measured, in the order the two workers should start them
+# (--dist loadfile --no-loadscope-reorder hands files out in collection order): the long ones
+# first, so that the workers end together, and the bench first of all, whose standalone build
+# the Python hosts' file then finds done.  Every other file follows in its own order.
+LONGEST_FIRST = ["tests/benchmark/test_measure.py", "tests/mathematics/test_scenarios.py",
+                 "tests/fmus/test_python_hosts.py", "tests/fmus/test_robot_fmus.py",
+                 "tests/fmus/test_standalone_fmus.py", "tests/studies/test_reference_family.py",
+                 "tests/fmus/test_unseen_plant_fmus.py", "tests/fmus/test_baseline_fmus.py",
+                 "tests/test_commands.py", "tests/test_robot_cli.py"]
+
+
+def pytest_collection_modifyitems(config, items):
+    """The files of LONGEST_FIRST first, in its order; the rest after, as collected."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::")[0], len(rank)))
 
 
 def session_folder(tmp_path_factory):
@@ -136,10 +161,11 @@ def dist(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def standalone(tmp_path_factory):
+def standalone(tmp_path_factory, dist):
     """The standalone NWRPlant, T3Controller and MPCController (scipy and osqp inside), built
-    once per session by the entry point a user calls."""
-    return shared_once(tmp_path_factory, "standalone", build_fmus(
+    once per session by the entry point a user calls, into standalone/ of `dist`, where
+    `build_fmu.py --standalone` and the bench put them."""
+    return shared_once(tmp_path_factory, f"{dist.name}/standalone", build_fmus(
         "--standalone", "--model", "NWRPlant", "--model", "T3Controller", "--model",
         "MPCController", timeout=600))
 
