@@ -60,6 +60,12 @@ class Wire:
         state = src.changes if self.feedthrough else src.version
         if state == self.sent:
             return
+        self.send()
+        self.sent = state
+
+    def send(self):
+        """Set the destination's inputs from the source's outputs now."""
+        src = self.src
         if not src.feedthrough:     # nothing set later changes them: read them for the row
             src.read_outputs()
         read = src.outputs_read()
@@ -73,7 +79,6 @@ class Wire:
             values = self.values
             src.get_reals(self.src_refs, values)
         self.dst.set_reals(self.dst_refs, values)
-        self.sent = state
 
 
 class TypedWire(Wire):
@@ -94,14 +99,9 @@ class TypedWire(Wire):
         self.feedthrough = any(self.src.direct_inputs(name) for name in self.src_names)
         self.sent = None
 
-    def transfer(self):
-        """Set the destination's inputs from the source's outputs, if those can have changed
-        since the last time."""
-        src = self.src
-        state = src.changes if self.feedthrough else src.version
-        if state == self.sent:
-            return
-        values = self.values
+    def send(self):
+        """Set the destination's inputs from the source's outputs now."""
+        src, values = self.src, self.values
         if self.kind == "String":
             src.get_values("String", self.src_refs, values)
             # the FMU's strings may go with its next call: set copies of them
@@ -115,7 +115,6 @@ class TypedWire(Wire):
             else:
                 src.get_values(self.kind, self.src_refs, values)
         self.dst.set_values(self.kind, self.dst_refs, values)
-        self.sent = state
 
 
 def check_types(src, dst, role):
