@@ -16,7 +16,7 @@ state it is in (`FmuState`), so that `free` terminates only an instance that was
 and has not failed, frees one that returned fmi2Error without any other call, and makes no
 call at all into an FMU one of whose instances returned fmi2Fatal.
 """
-from ctypes import CDLL, byref, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
+from ctypes import CDLL, byref, c_double, c_int, c_size_t, c_uint, c_void_p
 from dataclasses import dataclass
 import enum
 import atexit
