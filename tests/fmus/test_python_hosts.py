@@ -45,8 +45,9 @@ def venvs(tmp_path_factory):
             subprocess.run([str(interpreter(version)), "-m", "venv", str(folder)], check=True,
                            timeout=300)
             python = folder / "bin" / "python"
-            r = subprocess.run([str(python), "-m", "pip", "install", "-q", "fmpy", "numpy"],
-                               capture_output=True, text=True, timeout=900)
+            # no .pyc written ahead: the loop imports a small part of what pip installs
+            r = subprocess.run([str(python), "-m", "pip", "install", "-q", "--no-compile",
+                                "fmpy", "numpy"], capture_output=True, text=True, timeout=900)
             assert r.returncode == 0, f"pip install fmpy numpy for {version}:\n{r.stderr[-3000:]}"
             made[version] = python
         return made[version]
