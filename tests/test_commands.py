@@ -141,9 +141,10 @@ def test_compare_writes_the_table_for_every_controller(tmp_path, dist):
 
 @pytest.mark.slow
 def test_reference_family_writes_its_verdicts_and_plot(tmp_path, dist):
+    """On a local cluster of one worker: studies on several are tests/studies/test_cluster.py's."""
     r = run("reference_family.py", "--out", tmp_path, "--part", "start", "--start", "0.8",
             "--start", "2", "--controller", "T3Controller", "--controller", "SMCController",
-            "--stop", "12", timeout=600)
+            "--stop", "12", "--workers", "1", timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
     summary = json.loads((tmp_path / "reference_family.json").read_text())
     runs = {(row["controller"], row["case"]) for row in summary["runs"]}
