@@ -32,7 +32,8 @@ from harness.core.algorithm import MASTERS
 from harness.core.observers import CsvWriter, LiveMetrics, ProgressBar
 from harness.core.process import run_and_exit
 from harness.engines import ENGINES, FMU_ENGINES, RENAMED
-from harness.engines.execution import DEFAULT_STEP, DEFAULT_STOP, run as harness_run
+from harness.engines.execution import DEFAULT_STEP, DEFAULT_STOP, experiment_of
+from harness.engines.execution import run as harness_run
 from harness.studies.catalog import build_needed, controllers, fmu_folder, prepared
 from harness.studies.figures import plot_all
 from harness.studies.robot_figures import animate_robot, plot_robot, wheel_limit
@@ -95,15 +96,11 @@ def catch_ctrl_c():
 def experiment_defaults(args):
     """--stop and --step when not given: the .ssp's DefaultExperiment or the TOML's
     [experiment], else 20 s at 1e-3 s."""
-    stop = step = None
     if Path(args.config).suffix.lower() == ".ssp":
-        stop, step = ssp.default_experiment(args.config)
+        experiment = ssp.default_experiment(args.config)
     else:
-        stop, step = load_config(args.config).experiment or (None, None)
-    if args.stop is None:
-        args.stop = stop if stop is not None else DEFAULT_STOP
-    if args.step is None:
-        args.step = step if step is not None else DEFAULT_STEP
+        experiment = load_config(args.config).experiment
+    args.stop, args.step = experiment_of(experiment, args.stop, args.step)
 
 
 def export(args, settings):

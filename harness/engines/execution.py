@@ -21,9 +21,10 @@ from harness.engines import FMU_ENGINES, canonical_engine, make_engine
 DEFAULT_STOP, DEFAULT_STEP = 20.0, 1e-3
 
 
-def experiment_of(system, stop=None, step=None):
-    """(stop, step) [s]: those given, else the system's experiment, else 20 s at 1e-3 s."""
-    default_stop, default_step = system.experiment or (None, None)
+def experiment_of(experiment, stop=None, step=None):
+    """(stop, step) [s]: those given, else the system's `experiment` ((stop, step) with
+    either None, or None), else 20 s at 1e-3 s."""
+    default_stop, default_step = experiment or (None, None)
     stop = stop if stop is not None else default_stop if default_stop is not None \
         else DEFAULT_STOP
     step = step if step is not None else default_step if default_step is not None \
@@ -79,7 +80,7 @@ def run(system, engine="master", stop=None, step=None, *, master="gauss-seidel",
     if isinstance(system, (str, Path)):
         system = load_config(system)
     name = canonical_engine(engine)
-    stop, step = experiment_of(system, stop, step)
+    stop, step = experiment_of(system.experiment, stop, step)
     n = steps_for(stop, step)
     if name in FMU_ENGINES:
         system.check_files()
